@@ -1,0 +1,11 @@
+//! Where are things, and what sees what? Planar polygons, ray intersection,
+//! the BVH with its visibility queries, and seeded sampling.
+
+pub mod bvh;
+pub mod intersect;
+pub mod polygon;
+pub mod sampling;
+
+pub use bvh::{Bvh, Hit, NO_PRIMITIVE};
+pub use polygon::{Aabb, Polygon};
+pub use sampling::{Rng, WeightedPoint, stratified_points, warp_to_polygon};
