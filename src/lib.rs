@@ -16,6 +16,8 @@
 //! assert!(scene.emitted_power().r() > 0.0);
 //! ```
 
+#![warn(missing_docs)]
+
 pub mod form_factor;
 pub mod geometry;
 pub mod math;
