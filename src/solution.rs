@@ -62,3 +62,39 @@ impl Solution {
             .collect()
     }
 }
+
+/// The error of per-surface radiance `estimate` against `reference` (both indexed
+/// like the scene's surfaces): the relative, area-weighted L2 norm over surfaces
+/// and channels, √(Σ A_s ‖L_s − L*_s‖²) / √(Σ A_s ‖L*_s‖²). Zero when they agree;
+/// surfaces of zero area do not count.
+pub fn surface_error(estimate: &[SurfaceRadiance], reference: &[SurfaceRadiance]) -> Real {
+    let mut num = 0.0;
+    let mut den = 0.0;
+    for (e, r) in estimate.iter().zip(reference) {
+        num += r.area * (e.radiance - r.radiance).norm_squared();
+        den += r.area * r.radiance.norm_squared();
+    }
+    if den > 0.0 {
+        (num / den).sqrt()
+    } else {
+        num.sqrt()
+    }
+}
+
+/// The largest relative error of any surface's radiance (max over channels of
+/// |L − L*| / max(L*, floor)), the "within 2% on every surface" measure.
+pub fn max_surface_relative_error(
+    estimate: &[SurfaceRadiance],
+    reference: &[SurfaceRadiance],
+    floor: Real,
+) -> Real {
+    estimate
+        .iter()
+        .zip(reference)
+        .flat_map(|(e, r)| {
+            (0..3).map(move |c| {
+                (e.radiance[c] - r.radiance[c]).abs() / r.radiance[c].abs().max(floor)
+            })
+        })
+        .fold(0.0, Real::max)
+}
