@@ -1,15 +1,40 @@
-//! Bounding volume hierarchy over the scene's input polygons, with an any-hit
-//! segment query (visibility) and a closest-hit ray query (rendering, path tracing).
+//! What does a segment or ray hit? A bounding volume hierarchy over the scene's
+//! input polygons, with an any-hit segment query (visibility) and a closest-hit
+//! ray query (rendering, path tracing).
 //!
-//! PLACEHOLDER IMPLEMENTATION: brute force over all polygons, with the final API.
-//! The binned-SAH build (Wald 2007) replaces it.
+//! Build: binned surface-area heuristic (Wald 2007, "On fast Construction of
+//! SAH-based Bounding Volume Hierarchies"), 16 bins per axis by default, on
+//! primitive centroids; subtrees of large nodes are built in parallel with
+//! `rayon::join` and concatenated in a fixed order, so the tree is the same on
+//! any thread count. Nodes are flattened depth first into one `Vec` (the left
+//! child follows its parent; 32 bytes a node: an `f32` box, a child or first
+//! primitive offset and a count), and primitives are reordered into leaf order
+//! with their edges precomputed (a quad keeps its two fan triangles together).
+//!
+//! Traversal: a stack on the stack, near child first by the sign of the ray
+//! direction on the node's split axis; any-hit exits at the first hit.
+//!
+//! Robustness: boxes are tested in `f32` and primitives in `f64`, with the very
+//! arithmetic of [`super::intersect::ray_polygon`], so both queries return what a
+//! brute-force loop over all polygons returns. The `f32` box test is conservative:
+//! every node box is padded by δ = 10⁻⁵·R (R the scene's largest coordinate or
+//! diagonal) and rounded outward, which covers the rounding of the ray origin to
+//! `f32`; the slab interval is compared with a relative slack of 2⁻¹⁹, which
+//! covers the rounding of the slab distances (Ize 2013, "Robust BVH Ray
+//! Traversal"). Origins far from the scene (|x| > 32·R) and negative `t_min` first
+//! move the ray origin onto the scene box in `f64`. Non-finite or degenerate rays
+//! fall back to the brute-force loop.
 
-use super::intersect::ray_polygon;
-use super::polygon::Polygon;
+use super::intersect::{TriangleHit, ray_triangle_edges};
+use super::polygon::{Aabb, Polygon};
 use crate::math::{Real, Vec3};
 
 /// Sentinel for "ignore no primitive".
 pub const NO_PRIMITIVE: u32 = u32::MAX;
+
+/// The segment parameter range of [`Bvh::occluded`]: t in (1e-9, 1 − 1e-9) of the
+/// segment p + t·(q − p), so that end points lying on surfaces do not hit them.
+pub const SEGMENT_T_RANGE: (Real, Real) = (1e-9, 1.0 - 1e-9);
 
 /// A ray's first hit.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -27,44 +52,728 @@ pub struct Hit {
     pub sub: u8,
 }
 
+/// One visibility query of a batch: the segment from `p` to `q`, ignoring the
+/// primitives `ignore` (the patches its end points lie on).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Segment {
+    /// The first end point.
+    pub p: Vec3,
+    /// The second end point.
+    pub q: Vec3,
+    /// Primitives that never occlude this segment ([`NO_PRIMITIVE`] for none).
+    pub ignore: [u32; 2],
+}
+
+/// How the hierarchy is built.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BvhOptions {
+    /// SAH bins per axis, 2 to 64 (default: 16).
+    pub bins: usize,
+    /// Largest leaf the SAH may choose; larger sets are always split unless
+    /// their centroids coincide (default: 4).
+    pub max_leaf: usize,
+    /// Cost of visiting a node relative to testing one primitive (default: 0.5).
+    pub traversal_cost: Real,
+}
+
+impl Default for BvhOptions {
+    fn default() -> Self {
+        BvhOptions {
+            bins: 16,
+            max_leaf: 4,
+            traversal_cost: 0.5,
+        }
+    }
+}
+
+/// The shape of a built hierarchy.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BvhStats {
+    /// Number of primitives.
+    pub primitives: usize,
+    /// Number of nodes, leaves included.
+    pub nodes: usize,
+    /// Number of leaves.
+    pub leaves: usize,
+    /// Depth of the deepest leaf (the root alone has depth 0).
+    pub max_depth: usize,
+    /// Primitives in the largest leaf.
+    pub max_leaf_size: usize,
+    /// The SAH cost of the tree: Σ over nodes of area(node)/area(root) times
+    /// `traversal_cost` for interior nodes and the primitive count for leaves.
+    pub sah_cost: Real,
+}
+
+/// Deepest leaf the build makes; the traversal stack holds this many entries.
+const MAX_DEPTH: usize = 60;
+const STACK: usize = MAX_DEPTH + 4;
+/// Subtrees with more primitives than this are built on another rayon task.
+const PARALLEL_MIN: usize = 4096;
+/// Relative slack of the `f32` slab comparison (see the module doc).
+const SLAB_SLACK: f32 = 1.0 + 1.0 / (1u32 << 19) as f32;
+
+/// A node: an `f32` box (min, max) padded and rounded outward; `offset` is the
+/// first primitive of a leaf or the second child of an interior node (the first
+/// child is the next node); `meta` is count << 2 | split axis, count 0 inside.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[repr(C, align(32))]
+struct Node {
+    bounds: [[f32; 3]; 2],
+    offset: u32,
+    meta: u32,
+}
+
+impl Node {
+    #[inline(always)]
+    fn count(&self) -> u32 {
+        self.meta >> 2
+    }
+    #[inline(always)]
+    fn axis(&self) -> usize {
+        (self.meta & 3) as usize
+    }
+}
+
+/// A primitive in leaf order: v0 and the edges e1 = v1 − v0, e2 = v2 − v0 and,
+/// for a quad, e3 = v3 − v0, the inputs of the two fan triangles' tests.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Prim {
+    v0: Vec3,
+    e1: Vec3,
+    e2: Vec3,
+    e3: Vec3,
+    id: u32,
+    quad: bool,
+}
+
+impl Prim {
+    fn new(poly: &Polygon, id: u32) -> Prim {
+        let v = poly.vertices();
+        let v3 = v[v.len() - 1];
+        Prim {
+            v0: v[0],
+            e1: v[1] - v[0],
+            e2: v[2] - v[0],
+            e3: v3 - v[0],
+            id,
+            quad: poly.is_quad(),
+        }
+    }
+
+    /// Exactly [`super::intersect::ray_polygon`]: fan triangle 0 first.
+    #[inline(always)]
+    fn hit(&self, o: Vec3, d: Vec3, t_min: Real, t_max: Real) -> Option<(TriangleHit, u8)> {
+        if let Some(h) = ray_triangle_edges(o, d, self.v0, self.e1, self.e2, t_min, t_max) {
+            return Some((h, 0));
+        }
+        if self.quad {
+            if let Some(h) = ray_triangle_edges(o, d, self.v0, self.e2, self.e3, t_min, t_max) {
+                return Some((h, 1));
+            }
+        }
+        None
+    }
+}
+
+/// The `f32` form of a ray for the box tests (see the module doc).
+struct Ray32 {
+    origin: [f32; 3],
+    inv_dir: [f32; 3],
+    /// 1 where the direction is negative: the index of the near bound.
+    near: [usize; 3],
+    t_min: f32,
+    t_max: f32,
+    /// f64 ray parameter t = t_shift + t32 / t_scale.
+    t_shift: Real,
+    t_scale: Real,
+}
+
+enum Setup {
+    Ray(Ray32),
+    /// The ray cannot meet the scene box.
+    Miss,
+    /// Not finite or degenerate: use the brute-force loop.
+    Degenerate,
+}
+
+/// The largest f32 ≤ x.
+#[inline]
+fn f32_down(x: f64) -> f32 {
+    let f = x as f32;
+    if (f as f64) > x { next_down(f) } else { f }
+}
+
+/// The smallest f32 ≥ x.
+#[inline]
+fn f32_up(x: f64) -> f32 {
+    let f = x as f32;
+    if (f as f64) < x { -next_down(-f) } else { f }
+}
+
+fn next_down(f: f32) -> f32 {
+    if f.is_nan() || f == f32::NEG_INFINITY {
+        return f;
+    }
+    if f == 0.0 {
+        return -f32::from_bits(1);
+    }
+    let b = f.to_bits();
+    f32::from_bits(if f > 0.0 { b - 1 } else { b + 1 })
+}
+
+impl Ray32 {
+    /// The box test: true unless the ray surely misses the node's box in (t_min, t_max).
+    #[inline(always)]
+    fn hits(&self, n: &Node) -> bool {
+        let b = &n.bounds;
+        let tx0 = (b[self.near[0]][0] - self.origin[0]) * self.inv_dir[0];
+        let tx1 = (b[1 - self.near[0]][0] - self.origin[0]) * self.inv_dir[0];
+        let ty0 = (b[self.near[1]][1] - self.origin[1]) * self.inv_dir[1];
+        let ty1 = (b[1 - self.near[1]][1] - self.origin[1]) * self.inv_dir[1];
+        let tz0 = (b[self.near[2]][2] - self.origin[2]) * self.inv_dir[2];
+        let tz1 = (b[1 - self.near[2]][2] - self.origin[2]) * self.inv_dir[2];
+        let tn = fmax(fmax(tx0, ty0), fmax(tz0, self.t_min));
+        let tf = fmin(fmin(tx1, ty1), fmin(tz1, self.t_max));
+        tn <= tf * SLAB_SLACK
+    }
+
+    /// Lowers the far end to the f64 ray parameter `t`.
+    #[inline]
+    fn clip(&mut self, t: Real) {
+        self.t_max = f32_up((t - self.t_shift) * self.t_scale);
+    }
+}
+
+#[inline(always)]
+fn fmax(a: f32, b: f32) -> f32 {
+    if a > b { a } else { b }
+}
+
+#[inline(always)]
+fn fmin(a: f32, b: f32) -> f32 {
+    if a < b { a } else { b }
+}
+
 /// The acceleration structure over a fixed set of polygons.
 #[derive(Clone, Debug)]
 pub struct Bvh {
-    polygons: Vec<Polygon>,
+    nodes: Vec<Node>,
+    prims: Vec<Prim>,
+    /// The scene box padded by `pad` (f64).
+    scene: Aabb,
+    /// Origins with all |coordinates| ≤ this go to f32 directly.
+    safe_radius: Real,
+}
+
+/// A primitive during the build.
+#[derive(Clone, Copy)]
+struct Item {
+    lo: Vec3,
+    hi: Vec3,
+    centroid: Vec3,
+    index: u32,
+}
+
+#[derive(Clone, Copy)]
+struct BuildCtx {
+    opts: BvhOptions,
+    pad: Real,
+}
+
+fn padded_node(lo: Vec3, hi: Vec3, pad: Real, offset: u32, count: u32, axis: u32) -> Node {
+    Node {
+        bounds: [
+            [
+                f32_down(lo.x - pad),
+                f32_down(lo.y - pad),
+                f32_down(lo.z - pad),
+            ],
+            [f32_up(hi.x + pad), f32_up(hi.y + pad), f32_up(hi.z + pad)],
+        ],
+        offset,
+        meta: (count << 2) | axis,
+    }
+}
+
+fn item_bounds(items: &[Item]) -> (Vec3, Vec3) {
+    items.iter().fold(
+        (Vec3::splat(Real::INFINITY), Vec3::splat(Real::NEG_INFINITY)),
+        |(lo, hi), it| (lo.min(it.lo), hi.max(it.hi)),
+    )
+}
+
+fn half_area(lo: Vec3, hi: Vec3) -> Real {
+    let e = (hi - lo).max(Vec3::ZERO);
+    e.x * e.y + e.y * e.z + e.z * e.x
+}
+
+/// The bin of a centroid coordinate.
+#[inline]
+fn bin_of(c: Real, lo: Real, scale: Real, bins: usize) -> usize {
+    // `as usize` saturates (negative or NaN → 0), so no input can index out of range.
+    (((c - lo) * scale) as usize).min(bins - 1)
+}
+
+/// Builds the subtree over `items` (reordered in place into leaf order); the
+/// returned nodes' offsets are relative to the subtree's first node and first item.
+fn build_rec(items: &mut [Item], ctx: BuildCtx, depth: usize) -> Vec<Node> {
+    let n = items.len();
+    let (lo, hi) = item_bounds(items);
+    let leaf = |items: &[Item]| vec![padded_node(lo, hi, ctx.pad, 0, items.len() as u32, 0)];
+    if n == 1 || depth >= MAX_DEPTH {
+        return leaf(items);
+    }
+    // Bin the centroids along each axis and sweep for the cheapest split (Wald 2007).
+    let (clo, chi) = items.iter().fold(
+        (Vec3::splat(Real::INFINITY), Vec3::splat(Real::NEG_INFINITY)),
+        |(a, b), it| (a.min(it.centroid), b.max(it.centroid)),
+    );
+    let bins = ctx.opts.bins.clamp(2, 64);
+    let parent_area = half_area(lo, hi);
+    let mut best: Option<(Real, usize, usize)> = None; // (cost, axis, first right bin)
+    for axis in 0..3 {
+        let extent = chi[axis] - clo[axis];
+        if extent.is_nan() || extent <= 0.0 || !extent.is_finite() {
+            continue;
+        }
+        let scale = bins as Real / extent;
+        let mut count = [0usize; 64];
+        let mut blo = [Vec3::splat(Real::INFINITY); 64];
+        let mut bhi = [Vec3::splat(Real::NEG_INFINITY); 64];
+        for it in items.iter() {
+            let b = bin_of(it.centroid[axis], clo[axis], scale, bins);
+            count[b] += 1;
+            blo[b] = blo[b].min(it.lo);
+            bhi[b] = bhi[b].max(it.hi);
+        }
+        // Right-to-left sweep: area × count of bins i.. for each i.
+        let mut right_cost = [0.0; 64];
+        let (mut rlo, mut rhi, mut rn) = (blo[bins - 1], bhi[bins - 1], 0usize);
+        for i in (1..bins).rev() {
+            rlo = rlo.min(blo[i]);
+            rhi = rhi.max(bhi[i]);
+            rn += count[i];
+            right_cost[i] = if rn > 0 {
+                half_area(rlo, rhi) * rn as Real
+            } else {
+                -1.0
+            };
+        }
+        let (mut llo, mut lhi, mut ln) = (blo[0], bhi[0], 0usize);
+        for i in 1..bins {
+            llo = llo.min(blo[i - 1]);
+            lhi = lhi.max(bhi[i - 1]);
+            ln += count[i - 1];
+            if ln == 0 || ln == n || right_cost[i] < 0.0 {
+                continue;
+            }
+            let cost = half_area(llo, lhi) * ln as Real + right_cost[i];
+            if best.is_none_or(|(c, _, _)| cost < c) {
+                best = Some((cost, axis, i));
+            }
+        }
+    }
+    let split_cost = best.map(|(c, _, _)| {
+        ctx.opts.traversal_cost
+            + if parent_area > 0.0 {
+                c / parent_area
+            } else {
+                n as Real
+            }
+    });
+    let mid = match best {
+        Some((_, axis, split)) => {
+            if n <= ctx.opts.max_leaf && split_cost.is_some_and(|c| c >= n as Real) {
+                return leaf(items);
+            }
+            // Partition in place: bins < split to the left.
+            let extent = chi[axis] - clo[axis];
+            let scale = bins as Real / extent;
+            let mut left = 0;
+            for i in 0..n {
+                if bin_of(items[i].centroid[axis], clo[axis], scale, bins) < split {
+                    items.swap(i, left);
+                    left += 1;
+                }
+            }
+            (left, axis)
+        }
+        None => {
+            // All centroids coincide: no plane separates them.
+            if n <= ctx.opts.max_leaf {
+                return leaf(items);
+            }
+            let e = hi - lo;
+            let axis = if e.x >= e.y && e.x >= e.z {
+                0
+            } else if e.y >= e.z {
+                1
+            } else {
+                2
+            };
+            (n / 2, axis)
+        }
+    };
+    let (mid, axis) = mid;
+    let (left_items, right_items) = items.split_at_mut(mid);
+    let (left, mut right) = if n > PARALLEL_MIN {
+        rayon::join(
+            || build_rec(left_items, ctx, depth + 1),
+            || build_rec(right_items, ctx, depth + 1),
+        )
+    } else {
+        (
+            build_rec(left_items, ctx, depth + 1),
+            build_rec(right_items, ctx, depth + 1),
+        )
+    };
+    // Concatenate [this, left…, right…], shifting the right subtree's offsets.
+    let right_base = 1 + left.len() as u32;
+    for node in &mut right {
+        node.offset += if node.count() > 0 {
+            mid as u32
+        } else {
+            right_base
+        };
+    }
+    let mut nodes = Vec::with_capacity(1 + left.len() + right.len());
+    nodes.push(padded_node(lo, hi, ctx.pad, right_base, 0, axis as u32));
+    for node in left.iter().map(|n| {
+        let mut n = *n;
+        if n.count() == 0 {
+            n.offset += 1;
+        }
+        n
+    }) {
+        nodes.push(node);
+    }
+    nodes.extend_from_slice(&right);
+    nodes
 }
 
 impl Bvh {
-    /// Builds the hierarchy over `polygons`; primitive ids are their indices.
+    /// Builds the hierarchy over `polygons` with [`BvhOptions::default`];
+    /// primitive ids are their indices.
     pub fn build(polygons: &[Polygon]) -> Bvh {
+        Bvh::build_with(polygons, &BvhOptions::default())
+    }
+
+    /// Builds the hierarchy over `polygons` with the given options.
+    pub fn build_with(polygons: &[Polygon], opts: &BvhOptions) -> Bvh {
+        use rayon::prelude::*;
+        let mut items: Vec<Item> = polygons
+            .par_iter()
+            .enumerate()
+            .map(|(i, p)| {
+                let b = p.bbox();
+                Item {
+                    lo: b.min,
+                    hi: b.max,
+                    centroid: b.center(),
+                    index: i as u32,
+                }
+            })
+            .collect();
+        let (lo, hi) = item_bounds(&items);
+        let scale = if items.is_empty() {
+            1.0
+        } else {
+            let r = lo.abs().max(hi.abs()).max_element().max((hi - lo).length());
+            if r > 0.0 { r } else { 1.0 }
+        };
+        let pad = 1e-5 * scale;
+        let ctx = BuildCtx { opts: *opts, pad };
+        let nodes = if items.is_empty() {
+            Vec::new()
+        } else {
+            build_rec(&mut items, ctx, 0)
+        };
+        let prims = items
+            .par_iter()
+            .map(|it| Prim::new(&polygons[it.index as usize], it.index))
+            .collect();
         Bvh {
-            polygons: polygons.to_vec(),
+            nodes,
+            prims,
+            scene: Aabb {
+                min: lo - Vec3::splat(pad),
+                max: hi + Vec3::splat(pad),
+            },
+            safe_radius: 32.0 * scale,
         }
     }
 
     /// The number of primitives.
     pub fn len(&self) -> usize {
-        self.polygons.len()
+        self.prims.len()
     }
 
     /// True when built over no polygons.
     pub fn is_empty(&self) -> bool {
-        self.polygons.is_empty()
+        self.prims.is_empty()
     }
 
-    /// True when some polygon other than `ignore[0]` and `ignore[1]` crosses the
-    /// open segment from `p` to `q` (a relative margin of 1e-9 at each end keeps
-    /// surface points from hitting their own surface).
-    pub fn occluded(&self, p: Vec3, q: Vec3, ignore: [u32; 2]) -> bool {
-        let d = q - p;
-        let (t_min, t_max) = (1e-9, 1.0 - 1e-9);
-        self.polygons.iter().enumerate().any(|(i, poly)| {
-            let i = i as u32;
-            i != ignore[0] && i != ignore[1] && ray_polygon(p, d, poly, t_min, t_max).is_some()
+    /// The number of nodes, leaves included.
+    pub fn node_count(&self) -> usize {
+        self.nodes.len()
+    }
+
+    /// The shape of the tree: node and leaf counts, depth, leaf sizes, SAH cost.
+    pub fn stats(&self) -> BvhStats {
+        let mut s = BvhStats {
+            primitives: self.prims.len(),
+            nodes: self.nodes.len(),
+            leaves: 0,
+            max_depth: 0,
+            max_leaf_size: 0,
+            sah_cost: 0.0,
+        };
+        if self.nodes.is_empty() {
+            return s;
+        }
+        let area = |n: &Node| {
+            let lo = Vec3::from_array(n.bounds[0].map(Real::from));
+            let hi = Vec3::from_array(n.bounds[1].map(Real::from));
+            half_area(lo, hi)
+        };
+        let root_area = area(&self.nodes[0]).max(Real::MIN_POSITIVE);
+        let mut stack = vec![(0usize, 0usize)];
+        while let Some((i, depth)) = stack.pop() {
+            let n = &self.nodes[i];
+            let rel = area(n) / root_area;
+            if n.count() > 0 {
+                s.leaves += 1;
+                s.max_depth = s.max_depth.max(depth);
+                s.max_leaf_size = s.max_leaf_size.max(n.count() as usize);
+                s.sah_cost += rel * n.count() as Real;
+            } else {
+                s.sah_cost += rel * BvhOptions::default().traversal_cost;
+                stack.push((i + 1, depth + 1));
+                stack.push((n.offset as usize, depth + 1));
+            }
+        }
+        s
+    }
+
+    /// Checks the tree's invariants (a test aid, parry style): every node box holds
+    /// its children's boxes and its primitives' vertices, every primitive sits in
+    /// exactly one leaf, offsets are in range and depth ≤ 60.
+    ///
+    /// # Panics
+    /// With a message naming the node, when an invariant fails.
+    pub fn assert_well_formed(&self) {
+        if self.nodes.is_empty() {
+            assert!(
+                self.prims.is_empty(),
+                "no nodes but {} primitives",
+                self.prims.len()
+            );
+            return;
+        }
+        let mut seen = vec![false; self.prims.len()];
+        let contains = |outer: &Node, inner: &Node| {
+            (0..3).all(|a| {
+                outer.bounds[0][a] <= inner.bounds[0][a] && outer.bounds[1][a] >= inner.bounds[1][a]
+            })
+        };
+        let mut stack = vec![(0usize, 0usize)];
+        while let Some((i, depth)) = stack.pop() {
+            assert!(i < self.nodes.len(), "node index {i} out of range");
+            assert!(depth <= MAX_DEPTH, "node {i} at depth {depth}");
+            let n = &self.nodes[i];
+            let count = n.count() as usize;
+            if count > 0 {
+                let first = n.offset as usize;
+                assert!(
+                    first + count <= self.prims.len(),
+                    "leaf {i} primitives out of range"
+                );
+                for p in &self.prims[first..first + count] {
+                    let id = p.id as usize;
+                    assert!(!seen[id], "primitive {id} in two leaves");
+                    seen[id] = true;
+                    let mut verts = vec![p.v0, p.v0 + p.e1, p.v0 + p.e2];
+                    if p.quad {
+                        verts.push(p.v0 + p.e3);
+                    }
+                    for v in verts {
+                        for a in 0..3 {
+                            assert!(
+                                Real::from(n.bounds[0][a]) <= v[a]
+                                    && v[a] <= Real::from(n.bounds[1][a]),
+                                "leaf {i} box {:?} misses vertex {v} of primitive {id}",
+                                n.bounds
+                            );
+                        }
+                    }
+                }
+            } else {
+                let (l, r) = (i + 1, n.offset as usize);
+                assert!(r > l && r < self.nodes.len(), "node {i} children {l}, {r}");
+                assert!(
+                    contains(n, &self.nodes[l]),
+                    "node {i} does not hold child {l}"
+                );
+                assert!(
+                    contains(n, &self.nodes[r]),
+                    "node {i} does not hold child {r}"
+                );
+                stack.push((l, depth + 1));
+                stack.push((r, depth + 1));
+            }
+        }
+        assert!(seen.iter().all(|&s| s), "a primitive is in no leaf");
+    }
+
+    /// The f32 ray for the box tests, or why there is none.
+    #[inline]
+    fn setup(&self, origin: Vec3, dir: Vec3, t_min: Real, t_max: Real) -> Setup {
+        if !(origin.is_finite() && dir.is_finite() && t_min <= t_max && !t_min.is_nan()) {
+            return Setup::Degenerate;
+        }
+        let m = dir.abs().max_element();
+        if !(m > 1e-280 && m < 1e280) {
+            return Setup::Degenerate;
+        }
+        // Scale the direction by a power of two (exactly) so its largest component is in [1, 2).
+        let exp = ((m.to_bits() >> 52) & 0x7ff) as i64 - 1023;
+        let t_scale = f64::from_bits(((1023 + exp) as u64) << 52);
+        let d = dir / t_scale;
+        // Move a far origin (or the start of a ray with t_min < 0) onto the scene box.
+        let mut t_shift = 0.0;
+        if t_min < 0.0 || origin.abs().max_element() > self.safe_radius {
+            let (mut enter, mut exit) = (t_min, t_max);
+            for a in 0..3 {
+                if dir[a] == 0.0 {
+                    if origin[a] < self.scene.min[a] || origin[a] > self.scene.max[a] {
+                        return Setup::Miss;
+                    }
+                    continue;
+                }
+                let t0 = (self.scene.min[a] - origin[a]) / dir[a];
+                let t1 = (self.scene.max[a] - origin[a]) / dir[a];
+                enter = enter.max(t0.min(t1));
+                exit = exit.min(t0.max(t1));
+            }
+            if enter.is_nan() || exit.is_nan() || enter > exit {
+                return Setup::Miss;
+            }
+            if !enter.is_finite() {
+                return Setup::Degenerate;
+            }
+            t_shift = enter;
+        }
+        let o = origin + t_shift * dir;
+        if o.abs().max_element() > self.safe_radius {
+            return Setup::Degenerate;
+        }
+        let tiny = 1.0 / (1u64 << 60) as Real;
+        let mut inv_dir = [0.0f32; 3];
+        let mut near = [0usize; 3];
+        for a in 0..3 {
+            // Components below 2⁻⁶⁰ become ±2⁻⁶⁰: the ray moves less than
+            // 2⁻⁶⁰·t by that, far below the padding where it can hit anything.
+            let c = if d[a].abs() < tiny {
+                if d[a].is_sign_negative() { -tiny } else { tiny }
+            } else {
+                d[a]
+            };
+            inv_dir[a] = 1.0 / (c as f32);
+            near[a] = usize::from(c < 0.0);
+        }
+        Setup::Ray(Ray32 {
+            origin: [o.x as f32, o.y as f32, o.z as f32],
+            inv_dir,
+            near,
+            t_min: f32_down((t_min - t_shift) * t_scale).max(0.0),
+            t_max: f32_up((t_max - t_shift) * t_scale),
+            t_shift,
+            t_scale,
         })
     }
 
+    /// True when some polygon other than `ignore[0]` and `ignore[1]` crosses the
+    /// open segment from `p` to `q`, i.e. the segment p + t·(q − p) for t in
+    /// [`SEGMENT_T_RANGE`] = (1e-9, 1 − 1e-9): the relative margin at each end
+    /// keeps surface points from hitting their own surface.
+    #[inline]
+    pub fn occluded(&self, p: Vec3, q: Vec3, ignore: [u32; 2]) -> bool {
+        self.occluded_ray(p, q - p, SEGMENT_T_RANGE.0, SEGMENT_T_RANGE.1, ignore)
+    }
+
+    /// True when some polygon other than `ignore[0]` and `ignore[1]` meets the ray
+    /// origin + t·dir for t in (t_min, t_max) (any hit, first found).
+    pub fn occluded_ray(
+        &self,
+        origin: Vec3,
+        dir: Vec3,
+        t_min: Real,
+        t_max: Real,
+        ignore: [u32; 2],
+    ) -> bool {
+        if self.nodes.is_empty() {
+            return false;
+        }
+        let hit = |p: &Prim| {
+            p.id != ignore[0] && p.id != ignore[1] && p.hit(origin, dir, t_min, t_max).is_some()
+        };
+        let ray = match self.setup(origin, dir, t_min, t_max) {
+            Setup::Ray(r) => r,
+            Setup::Miss => return false,
+            Setup::Degenerate => return self.prims.iter().any(hit),
+        };
+        let mut stack = [0u32; STACK];
+        let mut sp = 0;
+        let mut idx = 0usize;
+        loop {
+            let node = &self.nodes[idx];
+            if ray.hits(node) {
+                let count = node.count() as usize;
+                if count > 0 {
+                    let first = node.offset as usize;
+                    if self.prims[first..first + count].iter().any(hit) {
+                        return true;
+                    }
+                } else {
+                    let (first, second) = if ray.near[node.axis()] == 1 {
+                        (node.offset as usize, idx + 1)
+                    } else {
+                        (idx + 1, node.offset as usize)
+                    };
+                    stack[sp] = second as u32;
+                    sp += 1;
+                    idx = first;
+                    continue;
+                }
+            }
+            if sp == 0 {
+                return false;
+            }
+            sp -= 1;
+            idx = stack[sp] as usize;
+        }
+    }
+
+    /// [`Bvh::occluded`] for each segment, in order, on the calling thread.
+    pub fn occluded_batch(&self, segments: &[Segment], out: &mut Vec<bool>) {
+        out.clear();
+        out.extend(segments.iter().map(|s| self.occluded(s.p, s.q, s.ignore)));
+    }
+
+    /// [`Bvh::occluded`] for each segment, in order, on all rayon threads.
+    pub fn par_occluded_batch(&self, segments: &[Segment]) -> Vec<bool> {
+        use rayon::prelude::*;
+        segments
+            .par_iter()
+            .with_min_len(256)
+            .map(|s| self.occluded(s.p, s.q, s.ignore))
+            .collect()
+    }
+
     /// The nearest polygon hit by the ray origin + t·dir for t in (t_min, t_max),
-    /// skipping primitive `ignore` (use [`NO_PRIMITIVE`] to skip none).
+    /// skipping primitive `ignore` (use [`NO_PRIMITIVE`] to skip none). Among hits
+    /// at the same t the lowest primitive id wins; within a quad, fan triangle 0
+    /// wins (as [`super::intersect::ray_polygon`]).
     pub fn closest_hit(
         &self,
         origin: Vec3,
@@ -73,23 +782,94 @@ impl Bvh {
         t_max: Real,
         ignore: u32,
     ) -> Option<Hit> {
+        if self.nodes.is_empty() {
+            return None;
+        }
         let mut best: Option<Hit> = None;
-        let mut t_far = t_max;
-        for (i, poly) in self.polygons.iter().enumerate() {
-            if i as u32 == ignore {
-                continue;
+        let consider = |p: &Prim, best: &mut Option<Hit>| -> bool {
+            if p.id == ignore {
+                return false;
             }
-            if let Some((h, sub)) = ray_polygon(origin, dir, poly, t_min, t_far) {
-                t_far = h.t;
-                best = Some(Hit {
+            let Some((h, sub)) = p.hit(origin, dir, t_min, t_max) else {
+                return false;
+            };
+            let better = match best {
+                None => true,
+                Some(b) => h.t < b.t || (h.t == b.t && p.id < b.primitive),
+            };
+            if better {
+                *best = Some(Hit {
                     t: h.t,
-                    primitive: i as u32,
+                    primitive: p.id,
                     u: h.u,
                     v: h.v,
                     sub,
                 });
             }
+            better
+        };
+        let mut ray = match self.setup(origin, dir, t_min, t_max) {
+            Setup::Ray(r) => r,
+            Setup::Miss => return None,
+            Setup::Degenerate => {
+                for p in &self.prims {
+                    consider(p, &mut best);
+                }
+                return best;
+            }
+        };
+        let mut stack = [0u32; STACK];
+        let mut sp = 0;
+        let mut idx = 0usize;
+        loop {
+            let node = &self.nodes[idx];
+            if ray.hits(node) {
+                let count = node.count() as usize;
+                if count > 0 {
+                    let first = node.offset as usize;
+                    let mut improved = false;
+                    for p in &self.prims[first..first + count] {
+                        improved |= consider(p, &mut best);
+                    }
+                    if improved {
+                        if let Some(b) = best {
+                            ray.clip(b.t);
+                        }
+                    }
+                } else {
+                    let (first, second) = if ray.near[node.axis()] == 1 {
+                        (node.offset as usize, idx + 1)
+                    } else {
+                        (idx + 1, node.offset as usize)
+                    };
+                    stack[sp] = second as u32;
+                    sp += 1;
+                    idx = first;
+                    continue;
+                }
+            }
+            if sp == 0 {
+                return best;
+            }
+            sp -= 1;
+            idx = stack[sp] as usize;
         }
-        best
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn node_is_32_bytes() {
+        assert_eq!(std::mem::size_of::<Node>(), 32);
+    }
+
+    #[test]
+    fn rounding_is_outward() {
+        for x in [0.1, -0.1, 1e-30, -3.3e7, 548.8, 0.0] {
+            assert!(f32_down(x) as f64 <= x && f32_up(x) as f64 >= x, "{x}");
+        }
     }
 }

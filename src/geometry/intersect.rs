@@ -26,8 +26,22 @@ pub fn ray_triangle(
     t_min: Real,
     t_max: Real,
 ) -> Option<TriangleHit> {
-    let e1 = b - a;
-    let e2 = c - a;
+    ray_triangle_edges(origin, dir, a, b - a, c - a, t_min, t_max)
+}
+
+/// [`ray_triangle`] with the edges `e1 = b − a` and `e2 = c − a` precomputed
+/// (the BVH stores them); the same arithmetic, so the same bits.
+#[inline(always)]
+pub fn ray_triangle_edges(
+    origin: Vec3,
+    dir: Vec3,
+    a: Vec3,
+    e1: Vec3,
+    e2: Vec3,
+    t_min: Real,
+    t_max: Real,
+) -> Option<TriangleHit> {
+    // Möller–Trumbore: Cramer's rule on origin + t·dir = a + u·e1 + v·e2.
     let pvec = dir.cross(e2);
     let det = e1.dot(pvec);
     if det == 0.0 || !det.is_finite() {

@@ -6,6 +6,6 @@ pub mod intersect;
 pub mod polygon;
 pub mod sampling;
 
-pub use bvh::{Bvh, Hit, NO_PRIMITIVE};
+pub use bvh::{Bvh, BvhOptions, BvhStats, Hit, NO_PRIMITIVE, SEGMENT_T_RANGE, Segment};
 pub use polygon::{Aabb, Polygon};
 pub use sampling::{Rng, WeightedPoint, stratified_points, warp_to_polygon};
