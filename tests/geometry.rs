@@ -401,7 +401,12 @@ fn bvh_options_and_degenerate_rays() {
     let bvh = Bvh::build(&polys);
     let stats = bvh.stats();
     assert_eq!(stats.primitives, polys.len());
-    assert_eq!(stats.nodes, 2 * stats.leaves - 1, "{stats:?}");
+    // A 4-wide tree over n primitives in leaves of ≤ 4 has ≥ n/4 leaves and ≥ (leaves − 1)/3 nodes.
+    assert!(
+        stats.max_leaf_size <= 4 && 4 * stats.leaves >= polys.len(),
+        "{stats:?}"
+    );
+    assert!(3 * stats.nodes + 1 >= stats.leaves, "{stats:?}");
     assert_eq!(stats.nodes, bvh.node_count());
     // Zero, NaN and infinite directions: the brute-force answer (no hit).
     let p = Vec3::new(278.0, 273.0, 279.0);

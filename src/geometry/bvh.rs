@@ -106,7 +106,9 @@ pub struct BvhStats {
 
 /// Deepest leaf the build makes; the traversal stack holds this many entries.
 const MAX_DEPTH: usize = 60;
-const STACK: usize = MAX_DEPTH + 4;
+/// A 4-wide visit pushes at most 4 nodes and pops 1; the wide tree is no deeper
+/// than the binary one.
+const STACK: usize = 3 * MAX_DEPTH + 8;
 /// Subtrees with more primitives than this are built on another rayon task.
 const PARALLEL_MIN: usize = 4096;
 /// Relative slack of the `f32` slab comparison (see the module doc).
@@ -127,10 +129,6 @@ impl Node {
     #[inline(always)]
     fn count(&self) -> u32 {
         self.meta >> 2
-    }
-    #[inline(always)]
-    fn axis(&self) -> usize {
-        (self.meta & 3) as usize
     }
 }
 
@@ -179,8 +177,11 @@ impl Prim {
 struct Ray32 {
     origin: [f32; 3],
     inv_dir: [f32; 3],
-    /// 1 where the direction is negative: the index of the near bound.
+    /// Per axis, the row of a [`Node4`] with the near (entry) bound: the min
+    /// row for a positive direction, the max row for a negative one.
     near: [usize; 3],
+    /// Per axis, the row with the far (exit) bound.
+    far: [usize; 3],
     t_min: f32,
     t_max: f32,
     /// f64 ray parameter t = t_shift + t32 / t_scale.
@@ -222,19 +223,32 @@ fn next_down(f: f32) -> f32 {
 }
 
 impl Ray32 {
-    /// The box test: true unless the ray surely misses the node's box in (t_min, t_max).
+    /// The box test of a node's four children: bit k of the mask is set unless
+    /// the ray surely misses child k's box in (t_min, t_max); the array holds
+    /// the entry distances.
     #[inline(always)]
-    fn hits(&self, n: &Node) -> bool {
-        let b = &n.bounds;
-        let tx0 = (b[self.near[0]][0] - self.origin[0]) * self.inv_dir[0];
-        let tx1 = (b[1 - self.near[0]][0] - self.origin[0]) * self.inv_dir[0];
-        let ty0 = (b[self.near[1]][1] - self.origin[1]) * self.inv_dir[1];
-        let ty1 = (b[1 - self.near[1]][1] - self.origin[1]) * self.inv_dir[1];
-        let tz0 = (b[self.near[2]][2] - self.origin[2]) * self.inv_dir[2];
-        let tz1 = (b[1 - self.near[2]][2] - self.origin[2]) * self.inv_dir[2];
-        let tn = fmax(fmax(tx0, ty0), fmax(tz0, self.t_min));
-        let tf = fmin(fmin(tx1, ty1), fmin(tz1, self.t_max));
-        tn <= tf * SLAB_SLACK
+    fn hits4(&self, n: &Node4) -> (u32, [f32; 4]) {
+        let (nx, ny, nz) = (&n.b[self.near[0]], &n.b[self.near[1]], &n.b[self.near[2]]);
+        let (fx, fy, fz) = (&n.b[self.far[0]], &n.b[self.far[1]], &n.b[self.far[2]]);
+        let mut tn = [0.0f32; 4];
+        let mut hit = [false; 4];
+        for k in 0..4 {
+            let tx0 = (nx[k] - self.origin[0]) * self.inv_dir[0];
+            let ty0 = (ny[k] - self.origin[1]) * self.inv_dir[1];
+            let tz0 = (nz[k] - self.origin[2]) * self.inv_dir[2];
+            let tx1 = (fx[k] - self.origin[0]) * self.inv_dir[0];
+            let ty1 = (fy[k] - self.origin[1]) * self.inv_dir[1];
+            let tz1 = (fz[k] - self.origin[2]) * self.inv_dir[2];
+            let t0 = fmax(fmax(tx0, ty0), fmax(tz0, self.t_min));
+            let t1 = fmin(fmin(tx1, ty1), fmin(tz1, self.t_max));
+            tn[k] = t0;
+            hit[k] = t0 <= t1 * SLAB_SLACK;
+        }
+        let mask = u32::from(hit[0])
+            | (u32::from(hit[1]) << 1)
+            | (u32::from(hit[2]) << 2)
+            | (u32::from(hit[3]) << 3);
+        (mask, tn)
     }
 
     /// Lowers the far end to the f64 ray parameter `t`.
@@ -257,7 +271,9 @@ fn fmin(a: f32, b: f32) -> f32 {
 /// The acceleration structure over a fixed set of polygons.
 #[derive(Clone, Debug)]
 pub struct Bvh {
-    nodes: Vec<Node>,
+    nodes: Vec<Node4>,
+    /// The SAH cost of the binary tree before widening.
+    sah_cost: Real,
     prims: Vec<Prim>,
     /// The scene box padded by `pad` (f64).
     scene: Aabb,
@@ -451,6 +467,115 @@ fn build_rec(items: &mut [Item], ctx: BuildCtx, depth: usize) -> Vec<Node> {
     nodes
 }
 
+/// A 4-wide node (Dammertz et al. 2008, "Shallow Bounding Volume Hierarchies
+/// for Fast SIMD Ray Tracing of Incoherent Rays"): the boxes of up to four
+/// children as rows (min x, y, z, max x, y, z) of four `f32` lanes, so that one
+/// vectorised slab test covers all four. A child with `count` > 0 is a leaf of
+/// `count` primitives from `child`; with `count` 0 it is the node `child`. An
+/// unused slot has an inverted box (min +∞, max −∞) that no ray meets.
+/// 128 bytes: 32 bytes per child.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[repr(C, align(64))]
+struct Node4 {
+    b: [[f32; 4]; 6],
+    child: [u32; 4],
+    count: [u32; 4],
+}
+
+const EMPTY_NODE4: Node4 = Node4 {
+    b: [
+        [f32::INFINITY; 4],
+        [f32::INFINITY; 4],
+        [f32::INFINITY; 4],
+        [f32::NEG_INFINITY; 4],
+        [f32::NEG_INFINITY; 4],
+        [f32::NEG_INFINITY; 4],
+    ],
+    child: [0; 4],
+    count: [0; 4],
+};
+
+fn node_half_area(n: &Node) -> Real {
+    let lo = Vec3::from_array(n.bounds[0].map(Real::from));
+    let hi = Vec3::from_array(n.bounds[1].map(Real::from));
+    half_area(lo, hi)
+}
+
+/// Collapses the binary tree under `idx` into 4-wide nodes appended to `out`
+/// (depth first); returns the new node's index. Each wide node takes the binary
+/// node's children and repeatedly opens the interior child of largest area.
+fn collapse(bin: &[Node], idx: usize, out: &mut Vec<Node4>) -> u32 {
+    let mut kids: Vec<usize> = vec![idx + 1, bin[idx].offset as usize];
+    while kids.len() < 4 {
+        let open = kids
+            .iter()
+            .enumerate()
+            .filter(|(_, k)| bin[**k].count() == 0)
+            .max_by(|a, b| node_half_area(&bin[*a.1]).total_cmp(&node_half_area(&bin[*b.1])))
+            .map(|(j, _)| j);
+        let Some(j) = open else { break };
+        let k = kids[j];
+        kids[j] = k + 1;
+        kids.insert(j + 1, bin[k].offset as usize);
+    }
+    let me = out.len();
+    out.push(EMPTY_NODE4);
+    let mut node = EMPTY_NODE4;
+    for (slot, &k) in kids.iter().enumerate() {
+        let n = &bin[k];
+        for a in 0..3 {
+            node.b[a][slot] = n.bounds[0][a];
+            node.b[3 + a][slot] = n.bounds[1][a];
+        }
+        if n.count() > 0 {
+            node.child[slot] = n.offset;
+            node.count[slot] = n.count();
+        } else {
+            node.child[slot] = collapse(bin, k, out);
+        }
+    }
+    out[me] = node;
+    me as u32
+}
+
+/// The 4-wide tree of a binary one (a lone leaf becomes one slot of a root).
+fn widen(bin: &[Node]) -> Vec<Node4> {
+    let mut out = Vec::with_capacity(bin.len() / 2 + 1);
+    match bin.first() {
+        None => {}
+        Some(root) if root.count() > 0 => {
+            let mut node = EMPTY_NODE4;
+            for a in 0..3 {
+                node.b[a][0] = root.bounds[0][a];
+                node.b[3 + a][0] = root.bounds[1][a];
+            }
+            node.child[0] = root.offset;
+            node.count[0] = root.count();
+            out.push(node);
+        }
+        Some(_) => {
+            collapse(bin, 0, &mut out);
+        }
+    }
+    out
+}
+
+/// The SAH cost of a binary tree (see [`BvhStats::sah_cost`]).
+fn sah_cost(bin: &[Node], traversal_cost: Real) -> Real {
+    let Some(root) = bin.first() else { return 0.0 };
+    let root_area = node_half_area(root).max(Real::MIN_POSITIVE);
+    bin.iter()
+        .map(|n| {
+            let w = if n.count() > 0 {
+                n.count() as Real
+            } else {
+                traversal_cost
+            };
+            w * node_half_area(n) / root_area
+        })
+        .sum()
+}
+
 impl Bvh {
     /// Builds the hierarchy over `polygons` with [`BvhOptions::default`];
     /// primitive ids are their indices.
@@ -483,17 +608,19 @@ impl Bvh {
         };
         let pad = 1e-5 * scale;
         let ctx = BuildCtx { opts: *opts, pad };
-        let nodes = if items.is_empty() {
+        let binary = if items.is_empty() {
             Vec::new()
         } else {
             build_rec(&mut items, ctx, 0)
         };
+        let nodes = widen(&binary);
         let prims = items
             .par_iter()
             .map(|it| Prim::new(&polygons[it.index as usize], it.index))
             .collect();
         Bvh {
             nodes,
+            sah_cost: sah_cost(&binary, opts.traversal_cost),
             prims,
             scene: Aabb {
                 min: lo - Vec3::splat(pad),
@@ -513,7 +640,7 @@ impl Bvh {
         self.prims.is_empty()
     }
 
-    /// The number of nodes, leaves included.
+    /// The number of (4-wide) nodes.
     pub fn node_count(&self) -> usize {
         self.nodes.len()
     }
@@ -526,38 +653,34 @@ impl Bvh {
             leaves: 0,
             max_depth: 0,
             max_leaf_size: 0,
-            sah_cost: 0.0,
+            sah_cost: self.sah_cost,
         };
         if self.nodes.is_empty() {
             return s;
         }
-        let area = |n: &Node| {
-            let lo = Vec3::from_array(n.bounds[0].map(Real::from));
-            let hi = Vec3::from_array(n.bounds[1].map(Real::from));
-            half_area(lo, hi)
-        };
-        let root_area = area(&self.nodes[0]).max(Real::MIN_POSITIVE);
         let mut stack = vec![(0usize, 0usize)];
         while let Some((i, depth)) = stack.pop() {
             let n = &self.nodes[i];
-            let rel = area(n) / root_area;
-            if n.count() > 0 {
-                s.leaves += 1;
-                s.max_depth = s.max_depth.max(depth);
-                s.max_leaf_size = s.max_leaf_size.max(n.count() as usize);
-                s.sah_cost += rel * n.count() as Real;
-            } else {
-                s.sah_cost += rel * BvhOptions::default().traversal_cost;
-                stack.push((i + 1, depth + 1));
-                stack.push((n.offset as usize, depth + 1));
+            for k in 0..4 {
+                if n.b[0][k] > n.b[3][k] {
+                    continue;
+                }
+                if n.count[k] > 0 {
+                    s.leaves += 1;
+                    s.max_depth = s.max_depth.max(depth + 1);
+                    s.max_leaf_size = s.max_leaf_size.max(n.count[k] as usize);
+                } else {
+                    stack.push((n.child[k] as usize, depth + 1));
+                }
             }
         }
         s
     }
 
     /// Checks the tree's invariants (a test aid, parry style): every node box holds
-    /// its children's boxes and its primitives' vertices, every primitive sits in
-    /// exactly one leaf, offsets are in range and depth ≤ 60.
+    /// its children's boxes and every leaf box its primitives' vertices, every
+    /// primitive sits in exactly one leaf, offsets are in range, unused slots
+    /// come last, and the depth fits the traversal stack.
     ///
     /// # Panics
     /// With a message naming the node, when an invariant fails.
@@ -571,22 +694,40 @@ impl Bvh {
             return;
         }
         let mut seen = vec![false; self.prims.len()];
-        let contains = |outer: &Node, inner: &Node| {
-            (0..3).all(|a| {
-                outer.bounds[0][a] <= inner.bounds[0][a] && outer.bounds[1][a] >= inner.bounds[1][a]
-            })
-        };
-        let mut stack = vec![(0usize, 0usize)];
-        while let Some((i, depth)) = stack.pop() {
+        // (node, depth, the parent's box of this node)
+        let mut stack = vec![(0usize, 0usize, None::<[[f32; 3]; 2]>)];
+        while let Some((i, depth, parent)) = stack.pop() {
             assert!(i < self.nodes.len(), "node index {i} out of range");
             assert!(depth <= MAX_DEPTH, "node {i} at depth {depth}");
             let n = &self.nodes[i];
-            let count = n.count() as usize;
-            if count > 0 {
-                let first = n.offset as usize;
+            let mut used = 4;
+            for k in 0..4 {
+                let bx = [
+                    [n.b[0][k], n.b[1][k], n.b[2][k]],
+                    [n.b[3][k], n.b[4][k], n.b[5][k]],
+                ];
+                if bx[0][0] > bx[1][0] {
+                    used = used.min(k);
+                    continue;
+                }
+                assert!(k < used, "node {i}: slot {k} used after an unused one");
+                if let Some(pb) = parent {
+                    for a in 0..3 {
+                        assert!(
+                            pb[0][a] <= bx[0][a] && bx[1][a] <= pb[1][a],
+                            "node {i} slot {k} box {bx:?} outside its parent's {pb:?}"
+                        );
+                    }
+                }
+                let count = n.count[k] as usize;
+                if count == 0 {
+                    stack.push((n.child[k] as usize, depth + 1, Some(bx)));
+                    continue;
+                }
+                let first = n.child[k] as usize;
                 assert!(
                     first + count <= self.prims.len(),
-                    "leaf {i} primitives out of range"
+                    "node {i} slot {k} primitives out of range"
                 );
                 for p in &self.prims[first..first + count] {
                     let id = p.id as usize;
@@ -599,28 +740,14 @@ impl Bvh {
                     for v in verts {
                         for a in 0..3 {
                             assert!(
-                                Real::from(n.bounds[0][a]) <= v[a]
-                                    && v[a] <= Real::from(n.bounds[1][a]),
-                                "leaf {i} box {:?} misses vertex {v} of primitive {id}",
-                                n.bounds
+                                Real::from(bx[0][a]) <= v[a] && v[a] <= Real::from(bx[1][a]),
+                                "node {i} slot {k} box {bx:?} misses vertex {v} of primitive {id}"
                             );
                         }
                     }
                 }
-            } else {
-                let (l, r) = (i + 1, n.offset as usize);
-                assert!(r > l && r < self.nodes.len(), "node {i} children {l}, {r}");
-                assert!(
-                    contains(n, &self.nodes[l]),
-                    "node {i} does not hold child {l}"
-                );
-                assert!(
-                    contains(n, &self.nodes[r]),
-                    "node {i} does not hold child {r}"
-                );
-                stack.push((l, depth + 1));
-                stack.push((r, depth + 1));
             }
+            assert!(used >= 1, "node {i} has no children");
         }
         assert!(seen.iter().all(|&s| s), "a primitive is in no leaf");
     }
@@ -670,6 +797,7 @@ impl Bvh {
         let tiny = 1.0 / (1u64 << 60) as Real;
         let mut inv_dir = [0.0f32; 3];
         let mut near = [0usize; 3];
+        let mut far = [0usize; 3];
         for a in 0..3 {
             // Components below 2⁻⁶⁰ become ±2⁻⁶⁰: the ray moves less than
             // 2⁻⁶⁰·t by that, far below the padding where it can hit anything.
@@ -679,12 +807,13 @@ impl Bvh {
                 d[a]
             };
             inv_dir[a] = 1.0 / (c as f32);
-            near[a] = usize::from(c < 0.0);
+            (near[a], far[a]) = if c < 0.0 { (3 + a, a) } else { (a, 3 + a) };
         }
         Setup::Ray(Ray32 {
             origin: [o.x as f32, o.y as f32, o.z as f32],
             inv_dir,
             near,
+            far,
             t_min: f32_down((t_min - t_shift) * t_scale).max(0.0),
             t_max: f32_up((t_max - t_shift) * t_scale),
             t_shift,
@@ -727,23 +856,20 @@ impl Bvh {
         let mut idx = 0usize;
         loop {
             let node = &self.nodes[idx];
-            if ray.hits(node) {
-                let count = node.count() as usize;
+            let (mask, _) = ray.hits4(node);
+            for k in 0..4 {
+                if mask & (1 << k) == 0 {
+                    continue;
+                }
+                let count = node.count[k] as usize;
                 if count > 0 {
-                    let first = node.offset as usize;
+                    let first = node.child[k] as usize;
                     if self.prims[first..first + count].iter().any(hit) {
                         return true;
                     }
                 } else {
-                    let (first, second) = if ray.near[node.axis()] == 1 {
-                        (node.offset as usize, idx + 1)
-                    } else {
-                        (idx + 1, node.offset as usize)
-                    };
-                    stack[sp] = second as u32;
+                    stack[sp] = node.child[k];
                     sp += 1;
-                    idx = first;
-                    continue;
                 }
             }
             if sp == 0 {
@@ -818,41 +944,52 @@ impl Bvh {
                 return best;
             }
         };
-        let mut stack = [0u32; STACK];
+        // Stack entries: a node and the f32 entry distance of its box.
+        let mut stack = [(0u32, 0.0f32); STACK];
         let mut sp = 0;
         let mut idx = 0usize;
         loop {
             let node = &self.nodes[idx];
-            if ray.hits(node) {
-                let count = node.count() as usize;
-                if count > 0 {
-                    let first = node.offset as usize;
-                    let mut improved = false;
-                    for p in &self.prims[first..first + count] {
-                        improved |= consider(p, &mut best);
-                    }
-                    if improved {
-                        if let Some(b) = best {
-                            ray.clip(b.t);
-                        }
-                    }
-                } else {
-                    let (first, second) = if ray.near[node.axis()] == 1 {
-                        (node.offset as usize, idx + 1)
-                    } else {
-                        (idx + 1, node.offset as usize)
-                    };
-                    stack[sp] = second as u32;
-                    sp += 1;
-                    idx = first;
+            let (mask, tn) = ray.hits4(node);
+            // Visit the hit children nearest first: leaves now, nodes via the
+            // stack (pushed farthest first, so the nearest pops next).
+            let mut order = [0usize, 1, 2, 3];
+            order.sort_unstable_by(|&a, &b| tn[a].total_cmp(&tn[b]));
+            for &k in order.iter().rev() {
+                if mask & (1 << k) == 0 || node.count[k] > 0 {
                     continue;
                 }
+                stack[sp] = (node.child[k], tn[k]);
+                sp += 1;
             }
-            if sp == 0 {
-                return best;
+            for &k in &order {
+                let count = node.count[k] as usize;
+                if mask & (1 << k) == 0 || count == 0 || tn[k] > ray.t_max * SLAB_SLACK {
+                    continue;
+                }
+                let first = node.child[k] as usize;
+                let mut improved = false;
+                for p in &self.prims[first..first + count] {
+                    improved |= consider(p, &mut best);
+                }
+                if improved {
+                    if let Some(b) = best {
+                        ray.clip(b.t);
+                    }
+                }
             }
-            sp -= 1;
-            idx = stack[sp] as usize;
+            // Pop the next node whose box still starts before the nearest hit.
+            loop {
+                if sp == 0 {
+                    return best;
+                }
+                sp -= 1;
+                let (n, t) = stack[sp];
+                if t <= ray.t_max * SLAB_SLACK {
+                    idx = n as usize;
+                    break;
+                }
+            }
         }
     }
 }
