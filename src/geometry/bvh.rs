@@ -109,10 +109,25 @@ const MAX_DEPTH: usize = 60;
 /// A 4-wide visit pushes at most 4 nodes and pops 1; the wide tree is no deeper
 /// than the binary one.
 const STACK: usize = 3 * MAX_DEPTH + 8;
+const _: () = assert!(STACK + 4 <= 256);
 /// Subtrees with more primitives than this are built on another rayon task.
 const PARALLEL_MIN: usize = 4096;
 /// Relative slack of the `f32` slab comparison (see the module doc).
 const SLAB_SLACK: f32 = 1.0 + 1.0 / (1u32 << 19) as f32;
+/// Factors that move an f32-rounded range end outward past its f64 value and
+/// the slack: (x as f32)·(1 + 2⁻¹⁸) ≥ x·(1 + 2⁻¹⁹) for x ≥ 0, and likewise down.
+const T_UP: f32 = 1.0 + 1.0 / (1u32 << 18) as f32;
+const T_DOWN: f32 = 1.0 - 1.0 / (1u32 << 18) as f32;
+
+/// A power of two s with m·/s in [1, 2), and 1/s (both exact), for 1e-280 < m < 1e280.
+#[inline(always)]
+fn pow2_scale(m: Real) -> (Real, Real) {
+    let exp = ((m.to_bits() >> 52) & 0x7ff) as i64 - 1023;
+    (
+        f64::from_bits(((1023 + exp) as u64) << 52),
+        f64::from_bits(((1023 - exp) as u64) << 52),
+    )
+}
 
 /// A node: an `f32` box (min, max) padded and rounded outward; `offset` is the
 /// first primitive of a leaf or the second child of an interior node (the first
@@ -140,6 +155,11 @@ struct Prim {
     e1: Vec3,
     e2: Vec3,
     e3: Vec3,
+    /// The unit normal of fan triangle 0 (zero when degenerate).
+    normal: Vec3,
+    /// The plane-test margin per unit of query scale (see [`Prim::segment_misses`]);
+    /// +∞ for a degenerate primitive, which the plane test never rejects.
+    margin: Real,
     id: u32,
     quad: bool,
 }
@@ -148,14 +168,53 @@ impl Prim {
     fn new(poly: &Polygon, id: u32) -> Prim {
         let v = poly.vertices();
         let v3 = v[v.len() - 1];
+        let (e1, e2, e3) = (v[1] - v[0], v[2] - v[0], v3 - v[0]);
+        // κ = |e1||e2| / |e1 × e2| per fan triangle: how much the rounding of
+        // Möller–Trumbore's numerator and determinant is amplified relative to
+        // the plane distance they encode.
+        let n0 = e1.cross(e2);
+        let mut kappa = e1.length() * e2.length() / n0.length();
+        let mut bend = 0.0;
+        if poly.is_quad() {
+            let n1 = e2.cross(e3);
+            kappa = kappa.max(e2.length() * e3.length() / n1.length());
+            // A quad whose fan triangles are not coplanar: distances to the two
+            // planes differ by at most |n̂1 − n̂0| times the distance from v0.
+            bend = (n1.normalize_or_zero() - n0.normalize_or_zero()).length();
+        }
+        let margin = (1024.0 * kappa + 16.0) * Real::EPSILON + 2.0 * bend;
         Prim {
             v0: v[0],
-            e1: v[1] - v[0],
-            e2: v[2] - v[0],
-            e3: v3 - v[0],
+            e1,
+            e2,
+            e3,
+            normal: n0.normalize_or_zero(),
+            margin: if margin.is_finite() {
+                margin
+            } else {
+                Real::INFINITY
+            },
             id,
             quad: poly.is_quad(),
         }
+    }
+
+    /// True when the segment from `p` to `q` surely stays on one side of the
+    /// primitive's plane, so that [`Prim::hit`] over t in (1e-9, 1 − 1e-9) of
+    /// p + t·(q − p) surely misses; `scale` ≥ ‖p‖∞ + ‖q‖∞ + max‖vertex‖∞.
+    ///
+    /// Why it agrees with the exact test: Möller–Trumbore's t is the ratio of
+    /// (p − v0)·N to −(q − p)·N (N = e1 × e2), i.e. s0 / (s0 − s1) for the plane
+    /// distances s0, s1 of p and q. With both distances beyond the margin m on
+    /// one side, the computed numerator and determinant are off by less than
+    /// m·|N| (their rounding is ≲ 6ε·|p − v0|·|e1||e2| and 6ε·|q − p|·|e1||e2|),
+    /// which cannot bring the computed ratio into (0, 1).
+    #[inline(always)]
+    fn segment_misses(&self, p: Vec3, q: Vec3, scale: Real) -> bool {
+        let s0 = self.normal.dot(p - self.v0);
+        let s1 = self.normal.dot(q - self.v0);
+        let m = self.margin * scale;
+        (s0 > m && s1 > m) || (s0 < -m && s1 < -m)
     }
 
     /// Exactly [`super::intersect::ray_polygon`]: fan triangle 0 first.
@@ -177,12 +236,15 @@ impl Prim {
 struct Ray32 {
     origin: [f32; 3],
     inv_dir: [f32; 3],
+    /// `inv_dir` times the slack 1 + 2⁻¹⁹, for the far (exit) slab distances.
+    inv_far: [f32; 3],
     /// Per axis, the row of a [`Node4`] with the near (entry) bound: the min
     /// row for a positive direction, the max row for a negative one.
     near: [usize; 3],
     /// Per axis, the row with the far (exit) bound.
     far: [usize; 3],
     t_min: f32,
+    /// The far end of the ray, times the slack 1 + 2⁻¹⁹.
     t_max: f32,
     /// f64 ray parameter t = t_shift + t32 / t_scale.
     t_shift: Real,
@@ -225,44 +287,117 @@ fn next_down(f: f32) -> f32 {
 impl Ray32 {
     /// The box test of a node's four children: bit k of the mask is set unless
     /// the ray surely misses child k's box in (t_min, t_max); the array holds
-    /// the entry distances.
+    /// the entry distances. Portable form; x86-64 uses the SSE form below.
+    #[cfg(not(target_arch = "x86_64"))]
     #[inline(always)]
     fn hits4(&self, n: &Node4) -> (u32, [f32; 4]) {
         let (nx, ny, nz) = (&n.b[self.near[0]], &n.b[self.near[1]], &n.b[self.near[2]]);
         let (fx, fy, fz) = (&n.b[self.far[0]], &n.b[self.far[1]], &n.b[self.far[2]]);
         let mut tn = [0.0f32; 4];
-        let mut hit = [false; 4];
+        let mut mask = 0;
         for k in 0..4 {
             let tx0 = (nx[k] - self.origin[0]) * self.inv_dir[0];
             let ty0 = (ny[k] - self.origin[1]) * self.inv_dir[1];
             let tz0 = (nz[k] - self.origin[2]) * self.inv_dir[2];
-            let tx1 = (fx[k] - self.origin[0]) * self.inv_dir[0];
-            let ty1 = (fy[k] - self.origin[1]) * self.inv_dir[1];
-            let tz1 = (fz[k] - self.origin[2]) * self.inv_dir[2];
+            let tx1 = (fx[k] - self.origin[0]) * self.inv_far[0];
+            let ty1 = (fy[k] - self.origin[1]) * self.inv_far[1];
+            let tz1 = (fz[k] - self.origin[2]) * self.inv_far[2];
             let t0 = fmax(fmax(tx0, ty0), fmax(tz0, self.t_min));
             let t1 = fmin(fmin(tx1, ty1), fmin(tz1, self.t_max));
             tn[k] = t0;
-            hit[k] = t0 <= t1 * SLAB_SLACK;
+            mask |= u32::from(t0 <= t1) << k;
         }
-        let mask = u32::from(hit[0])
-            | (u32::from(hit[1]) << 1)
-            | (u32::from(hit[2]) << 2)
-            | (u32::from(hit[3]) << 3);
         (mask, tn)
+    }
+
+    /// The box test of a node's four children (see the portable form), four
+    /// lanes at once with SSE, part of every x86-64 target.
+    #[cfg(target_arch = "x86_64")]
+    #[inline(always)]
+    fn hits4(&self, n: &Node4) -> (u32, [f32; 4]) {
+        use std::arch::x86_64::*;
+        // SAFETY: SSE is part of every x86-64 target, so the intrinsics are
+        // available; `near` and `far` hold row indices below 6 (set in
+        // `Bvh::setup`); each row is four f32 at a 16-byte aligned offset of the
+        // 64-byte aligned node, as the aligned load requires; __m128 and
+        // [f32; 4] are both 16 plain bytes.
+        unsafe {
+            let row = |r: usize| _mm_load_ps(n.b.get_unchecked(r).as_ptr());
+            let ox = _mm_set1_ps(self.origin[0]);
+            let oy = _mm_set1_ps(self.origin[1]);
+            let oz = _mm_set1_ps(self.origin[2]);
+            let ix = _mm_set1_ps(self.inv_dir[0]);
+            let iy = _mm_set1_ps(self.inv_dir[1]);
+            let iz = _mm_set1_ps(self.inv_dir[2]);
+            let jx = _mm_set1_ps(self.inv_far[0]);
+            let jy = _mm_set1_ps(self.inv_far[1]);
+            let jz = _mm_set1_ps(self.inv_far[2]);
+            let tx0 = _mm_mul_ps(_mm_sub_ps(row(self.near[0]), ox), ix);
+            let ty0 = _mm_mul_ps(_mm_sub_ps(row(self.near[1]), oy), iy);
+            let tz0 = _mm_mul_ps(_mm_sub_ps(row(self.near[2]), oz), iz);
+            let tx1 = _mm_mul_ps(_mm_sub_ps(row(self.far[0]), ox), jx);
+            let ty1 = _mm_mul_ps(_mm_sub_ps(row(self.far[1]), oy), jy);
+            let tz1 = _mm_mul_ps(_mm_sub_ps(row(self.far[2]), oz), jz);
+            let t0 = _mm_max_ps(
+                _mm_max_ps(tx0, ty0),
+                _mm_max_ps(tz0, _mm_set1_ps(self.t_min)),
+            );
+            let t1 = _mm_min_ps(
+                _mm_min_ps(tx1, ty1),
+                _mm_min_ps(tz1, _mm_set1_ps(self.t_max)),
+            );
+            let hit = _mm_cmple_ps(t0, t1);
+            let mask = _mm_movemask_ps(hit) as u32;
+            (mask, std::mem::transmute::<__m128, [f32; 4]>(t0))
+        }
+    }
+
+    /// The f32 ray from `o` along `d` (largest component in [1, 2)) over the
+    /// parameter range [t0, t1] (t0 ≥ 0); the f64 parameter of the caller's ray
+    /// is t_shift + t32 / t_scale.
+    #[inline(always)]
+    fn new(o: Vec3, d: Vec3, t0: Real, t1: Real, t_shift: Real, t_scale: Real) -> Ray32 {
+        let tiny = 1.0 / (1u64 << 60) as Real;
+        let mut inv_dir = [0.0f32; 3];
+        let mut inv_far = [0.0f32; 3];
+        let mut near = [0usize; 3];
+        let mut far = [0usize; 3];
+        for a in 0..3 {
+            // Components below 2⁻⁶⁰ become ±2⁻⁶⁰: the ray moves less than
+            // 2⁻⁶⁰·t by that, far below the padding where it can hit anything.
+            let c = d[a].abs().max(tiny).copysign(d[a]);
+            inv_dir[a] = 1.0 / (c as f32);
+            inv_far[a] = inv_dir[a] * SLAB_SLACK;
+            let neg = usize::from(c < 0.0);
+            (near[a], far[a]) = (a + 3 * neg, a + 3 - 3 * neg);
+        }
+        Ray32 {
+            origin: [o.x as f32, o.y as f32, o.z as f32],
+            inv_dir,
+            inv_far,
+            near,
+            far,
+            t_min: (t0 as f32) * T_DOWN,
+            t_max: (t1 as f32) * T_UP,
+            t_shift,
+            t_scale,
+        }
     }
 
     /// Lowers the far end to the f64 ray parameter `t`.
     #[inline]
     fn clip(&mut self, t: Real) {
-        self.t_max = f32_up((t - self.t_shift) * self.t_scale);
+        self.t_max = (((t - self.t_shift) * self.t_scale) as f32) * T_UP;
     }
 }
 
+#[cfg(not(target_arch = "x86_64"))]
 #[inline(always)]
 fn fmax(a: f32, b: f32) -> f32 {
     if a > b { a } else { b }
 }
 
+#[cfg(not(target_arch = "x86_64"))]
 #[inline(always)]
 fn fmin(a: f32, b: f32) -> f32 {
     if a < b { a } else { b }
@@ -279,6 +414,8 @@ pub struct Bvh {
     scene: Aabb,
     /// Origins with all |coordinates| ≤ this go to f32 directly.
     safe_radius: Real,
+    /// The largest |coordinate| of any vertex.
+    max_coordinate: Real,
 }
 
 /// A primitive during the build.
@@ -482,6 +619,32 @@ struct Node4 {
     count: [u32; 4],
 }
 
+impl Node4 {
+    /// Bit k set when child k is a leaf (unused slots are not).
+    #[cfg(not(target_arch = "x86_64"))]
+    #[inline(always)]
+    fn leaf_bits(&self) -> u32 {
+        u32::from(self.count[0] != 0)
+            | (u32::from(self.count[1] != 0) << 1)
+            | (u32::from(self.count[2] != 0) << 2)
+            | (u32::from(self.count[3] != 0) << 3)
+    }
+
+    /// Bit k set when child k is a leaf (unused slots are not).
+    #[cfg(target_arch = "x86_64")]
+    #[inline(always)]
+    fn leaf_bits(&self) -> u32 {
+        use std::arch::x86_64::*;
+        // SAFETY: SSE2 is part of every x86-64 target; `count` is 16 bytes at a
+        // 16-byte aligned offset of the 64-byte aligned node.
+        unsafe {
+            let c = _mm_load_si128(self.count.as_ptr().cast());
+            let zero = _mm_cmpeq_epi32(c, _mm_setzero_si128());
+            (!_mm_movemask_ps(_mm_castsi128_ps(zero)) & 0xf) as u32
+        }
+    }
+}
+
 const EMPTY_NODE4: Node4 = Node4 {
     b: [
         [f32::INFINITY; 4],
@@ -614,6 +777,7 @@ impl Bvh {
             build_rec(&mut items, ctx, 0)
         };
         let nodes = widen(&binary);
+        let prims_empty = items.is_empty();
         let prims = items
             .par_iter()
             .map(|it| Prim::new(&polygons[it.index as usize], it.index))
@@ -627,6 +791,11 @@ impl Bvh {
                 max: hi + Vec3::splat(pad),
             },
             safe_radius: 32.0 * scale,
+            max_coordinate: if prims_empty {
+                0.0
+            } else {
+                lo.abs().max(hi.abs()).max_element()
+            },
         }
     }
 
@@ -752,9 +921,42 @@ impl Bvh {
         assert!(seen.iter().all(|&s| s), "a primitive is in no leaf");
     }
 
-    /// The f32 ray for the box tests, or why there is none.
-    #[inline]
+    /// The f32 ray for the box tests, or why there is none. The common case
+    /// (origin near the scene, t_min ≥ 0, a finite direction of sane length)
+    /// takes the inlined path; the rest goes to [`Bvh::setup_slow`].
+    #[inline(always)]
     fn setup(&self, origin: Vec3, dir: Vec3, t_min: Real, t_max: Real) -> Setup {
+        let r = self.safe_radius;
+        let a = dir.abs();
+        // Each comparison fails for NaN, so `fast` implies finite inputs.
+        let fast = origin.x.abs() <= r
+            && origin.y.abs() <= r
+            && origin.z.abs() <= r
+            && a.x < 1e280
+            && a.y < 1e280
+            && a.z < 1e280
+            && t_min >= 0.0
+            && t_max >= t_min;
+        let m = a.x.max(a.y).max(a.z);
+        if fast && m > 1e-280 {
+            let (scale, inv_scale) = pow2_scale(m);
+            Setup::Ray(Ray32::new(
+                origin,
+                dir * inv_scale,
+                t_min * scale,
+                t_max * scale,
+                0.0,
+                scale,
+            ))
+        } else {
+            self.setup_slow(origin, dir, t_min, t_max)
+        }
+    }
+
+    /// [`Bvh::setup`] for far origins, negative t_min and degenerate rays.
+    #[cold]
+    #[inline(never)]
+    fn setup_slow(&self, origin: Vec3, dir: Vec3, t_min: Real, t_max: Real) -> Setup {
         if !(origin.is_finite() && dir.is_finite() && t_min <= t_max && !t_min.is_nan()) {
             return Setup::Degenerate;
         }
@@ -762,63 +964,40 @@ impl Bvh {
         if !(m > 1e-280 && m < 1e280) {
             return Setup::Degenerate;
         }
-        // Scale the direction by a power of two (exactly) so its largest component is in [1, 2).
-        let exp = ((m.to_bits() >> 52) & 0x7ff) as i64 - 1023;
-        let t_scale = f64::from_bits(((1023 + exp) as u64) << 52);
-        let d = dir / t_scale;
         // Move a far origin (or the start of a ray with t_min < 0) onto the scene box.
-        let mut t_shift = 0.0;
-        if t_min < 0.0 || origin.abs().max_element() > self.safe_radius {
-            let (mut enter, mut exit) = (t_min, t_max);
-            for a in 0..3 {
-                if dir[a] == 0.0 {
-                    if origin[a] < self.scene.min[a] || origin[a] > self.scene.max[a] {
-                        return Setup::Miss;
-                    }
-                    continue;
+        let (mut enter, mut exit) = (t_min, t_max);
+        for a in 0..3 {
+            if dir[a] == 0.0 {
+                if origin[a] < self.scene.min[a] || origin[a] > self.scene.max[a] {
+                    return Setup::Miss;
                 }
-                let t0 = (self.scene.min[a] - origin[a]) / dir[a];
-                let t1 = (self.scene.max[a] - origin[a]) / dir[a];
-                enter = enter.max(t0.min(t1));
-                exit = exit.min(t0.max(t1));
+                continue;
             }
-            if enter.is_nan() || exit.is_nan() || enter > exit {
-                return Setup::Miss;
-            }
-            if !enter.is_finite() {
-                return Setup::Degenerate;
-            }
-            t_shift = enter;
+            let t0 = (self.scene.min[a] - origin[a]) / dir[a];
+            let t1 = (self.scene.max[a] - origin[a]) / dir[a];
+            enter = enter.max(t0.min(t1));
+            exit = exit.min(t0.max(t1));
         }
+        if enter.is_nan() || exit.is_nan() || enter > exit {
+            return Setup::Miss;
+        }
+        if !enter.is_finite() {
+            return Setup::Degenerate;
+        }
+        let t_shift = enter;
         let o = origin + t_shift * dir;
         if o.abs().max_element() > self.safe_radius {
             return Setup::Degenerate;
         }
-        let tiny = 1.0 / (1u64 << 60) as Real;
-        let mut inv_dir = [0.0f32; 3];
-        let mut near = [0usize; 3];
-        let mut far = [0usize; 3];
-        for a in 0..3 {
-            // Components below 2⁻⁶⁰ become ±2⁻⁶⁰: the ray moves less than
-            // 2⁻⁶⁰·t by that, far below the padding where it can hit anything.
-            let c = if d[a].abs() < tiny {
-                if d[a].is_sign_negative() { -tiny } else { tiny }
-            } else {
-                d[a]
-            };
-            inv_dir[a] = 1.0 / (c as f32);
-            (near[a], far[a]) = if c < 0.0 { (3 + a, a) } else { (a, 3 + a) };
-        }
-        Setup::Ray(Ray32 {
-            origin: [o.x as f32, o.y as f32, o.z as f32],
-            inv_dir,
-            near,
-            far,
-            t_min: f32_down((t_min - t_shift) * t_scale).max(0.0),
-            t_max: f32_up((t_max - t_shift) * t_scale),
+        let (scale, inv_scale) = pow2_scale(m);
+        Setup::Ray(Ray32::new(
+            o,
+            dir * inv_scale,
+            (t_min - t_shift).max(0.0) * scale,
+            (t_max - t_shift) * scale,
             t_shift,
-            t_scale,
-        })
+            scale,
+        ))
     }
 
     /// True when some polygon other than `ignore[0]` and `ignore[1]` crosses the
@@ -827,7 +1006,15 @@ impl Bvh {
     /// keeps surface points from hitting their own surface.
     #[inline]
     pub fn occluded(&self, p: Vec3, q: Vec3, ignore: [u32; 2]) -> bool {
-        self.occluded_ray(p, q - p, SEGMENT_T_RANGE.0, SEGMENT_T_RANGE.1, ignore)
+        let scale = p.abs().max_element() + q.abs().max_element() + self.max_coordinate;
+        let (t_min, t_max) = SEGMENT_T_RANGE;
+        let d = q - p;
+        self.any_hit(p, d, t_min, t_max, |pr: &Prim| {
+            pr.id != ignore[0]
+                && pr.id != ignore[1]
+                && !pr.segment_misses(p, q, scale)
+                && pr.hit(p, d, t_min, t_max).is_some()
+        })
     }
 
     /// True when some polygon other than `ignore[0]` and `ignore[1]` meets the ray
@@ -840,43 +1027,62 @@ impl Bvh {
         t_max: Real,
         ignore: [u32; 2],
     ) -> bool {
+        self.any_hit(origin, dir, t_min, t_max, |p: &Prim| {
+            p.id != ignore[0] && p.id != ignore[1] && p.hit(origin, dir, t_min, t_max).is_some()
+        })
+    }
+
+    /// The any-hit traversal: true when `hit` accepts a primitive in a leaf whose
+    /// box the ray meets.
+    #[inline(always)]
+    fn any_hit(
+        &self,
+        origin: Vec3,
+        dir: Vec3,
+        t_min: Real,
+        t_max: Real,
+        hit: impl Fn(&Prim) -> bool,
+    ) -> bool {
         if self.nodes.is_empty() {
             return false;
         }
-        let hit = |p: &Prim| {
-            p.id != ignore[0] && p.id != ignore[1] && p.hit(origin, dir, t_min, t_max).is_some()
-        };
         let ray = match self.setup(origin, dir, t_min, t_max) {
             Setup::Ray(r) => r,
             Setup::Miss => return false,
-            Setup::Degenerate => return self.prims.iter().any(hit),
+            Setup::Degenerate => return self.prims.iter().any(&hit),
         };
-        let mut stack = [0u32; STACK];
+        // 256 ≥ STACK + 4 entries, indexed modulo 256 so no bounds check is needed.
+        let mut stack = [std::mem::MaybeUninit::<u32>::uninit(); 256];
         let mut sp = 0;
         let mut idx = 0usize;
         loop {
             let node = &self.nodes[idx];
             let (mask, _) = ray.hits4(node);
-            for k in 0..4 {
-                if mask & (1 << k) == 0 {
-                    continue;
-                }
+            let leaves = node.leaf_bits();
+            // Leaves first (any hit ends the query), then push the inner nodes.
+            let mut hit_leaves = mask & leaves;
+            while hit_leaves != 0 {
+                let k = hit_leaves.trailing_zeros() as usize;
+                hit_leaves &= hit_leaves - 1;
+                let first = node.child[k] as usize;
                 let count = node.count[k] as usize;
-                if count > 0 {
-                    let first = node.child[k] as usize;
-                    if self.prims[first..first + count].iter().any(hit) {
-                        return true;
-                    }
-                } else {
-                    stack[sp] = node.child[k];
-                    sp += 1;
+                if self.prims[first..first + count].iter().any(&hit) {
+                    return true;
                 }
+            }
+            // Push the inner children hit, without branches: every child is
+            // written, and the stack top advances past those hit.
+            let inner = mask & !leaves;
+            for k in 0..4 {
+                stack[sp & 255].write(node.child[k]);
+                sp += ((inner >> k) & 1) as usize;
             }
             if sp == 0 {
                 return false;
             }
             sp -= 1;
-            idx = stack[sp] as usize;
+            // SAFETY: entries below `sp` (< STACK) were all written above.
+            idx = unsafe { stack[sp & 255].assume_init() } as usize;
         }
     }
 
@@ -964,7 +1170,7 @@ impl Bvh {
             }
             for &k in &order {
                 let count = node.count[k] as usize;
-                if mask & (1 << k) == 0 || count == 0 || tn[k] > ray.t_max * SLAB_SLACK {
+                if mask & (1 << k) == 0 || count == 0 || tn[k] > ray.t_max {
                     continue;
                 }
                 let first = node.child[k] as usize;
@@ -985,7 +1191,7 @@ impl Bvh {
                 }
                 sp -= 1;
                 let (n, t) = stack[sp];
-                if t <= ray.t_max * SLAB_SLACK {
+                if t <= ray.t_max {
                     idx = n as usize;
                     break;
                 }
