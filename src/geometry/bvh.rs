@@ -214,7 +214,7 @@ impl Prim {
         let s0 = self.normal.dot(p - self.v0);
         let s1 = self.normal.dot(q - self.v0);
         let m = self.margin * scale;
-        (s0 > m && s1 > m) || (s0 < -m && s1 < -m)
+        ((s0 > m) & (s1 > m)) | ((s0 < -m) & (s1 < -m))
     }
 
     /// Exactly [`super::intersect::ray_polygon`]: fan triangle 0 first.
@@ -291,8 +291,9 @@ impl Ray32 {
     #[cfg(not(target_arch = "x86_64"))]
     #[inline(always)]
     fn hits4(&self, n: &Node4) -> (u32, [f32; 4]) {
-        let (nx, ny, nz) = (&n.b[self.near[0]], &n.b[self.near[1]], &n.b[self.near[2]]);
-        let (fx, fy, fz) = (&n.b[self.far[0]], &n.b[self.far[1]], &n.b[self.far[2]]);
+        let row = |r: usize| &n.b[r];
+        let (nx, ny, nz) = (row(self.near[0]), row(self.near[1]), row(self.near[2]));
+        let (fx, fy, fz) = (row(self.far[0]), row(self.far[1]), row(self.far[2]));
         let mut tn = [0.0f32; 4];
         let mut mask = 0;
         for k in 0..4 {
@@ -368,8 +369,8 @@ impl Ray32 {
             let c = d[a].abs().max(tiny).copysign(d[a]);
             inv_dir[a] = 1.0 / (c as f32);
             inv_far[a] = inv_dir[a] * SLAB_SLACK;
-            let neg = usize::from(c < 0.0);
-            (near[a], far[a]) = (a + 3 * neg, a + 3 - 3 * neg);
+            let neg = 3 * usize::from(c < 0.0);
+            (near[a], far[a]) = (a + neg, a + 3 - neg);
         }
         Ray32 {
             origin: [o.x as f32, o.y as f32, o.z as f32],
@@ -416,6 +417,8 @@ pub struct Bvh {
     safe_radius: Real,
     /// The largest |coordinate| of any vertex.
     max_coordinate: Real,
+    /// Leaf-order position of each primitive id.
+    rank: Vec<u32>,
 }
 
 /// A primitive during the build.
@@ -645,6 +648,41 @@ impl Node4 {
     }
 }
 
+impl Node4 {
+    /// Bit k set when child k is a one-primitive leaf whose primitive (in leaf
+    /// order) is `skip[0]` or `skip[1]`.
+    #[cfg(not(target_arch = "x86_64"))]
+    #[inline(always)]
+    fn single_bits(&self, skip: [u32; 2]) -> u32 {
+        let mut bits = 0;
+        for k in 0..4 {
+            let is = self.count[k] == 1 && (self.child[k] == skip[0] || self.child[k] == skip[1]);
+            bits |= u32::from(is) << k;
+        }
+        bits
+    }
+
+    /// Bit k set when child k is a one-primitive leaf whose primitive (in leaf
+    /// order) is `skip[0]` or `skip[1]`.
+    #[cfg(target_arch = "x86_64")]
+    #[inline(always)]
+    fn single_bits(&self, skip: [u32; 2]) -> u32 {
+        use std::arch::x86_64::*;
+        // SAFETY: SSE2 is part of every x86-64 target; `child` and `count` are
+        // 16 bytes each at 16-byte aligned offsets of the 64-byte aligned node.
+        unsafe {
+            let c = _mm_load_si128(self.child.as_ptr().cast());
+            let n = _mm_load_si128(self.count.as_ptr().cast());
+            let same = _mm_or_si128(
+                _mm_cmpeq_epi32(c, _mm_set1_epi32(skip[0] as i32)),
+                _mm_cmpeq_epi32(c, _mm_set1_epi32(skip[1] as i32)),
+            );
+            let single = _mm_cmpeq_epi32(n, _mm_set1_epi32(1));
+            _mm_movemask_ps(_mm_castsi128_ps(_mm_and_si128(same, single))) as u32
+        }
+    }
+}
+
 const EMPTY_NODE4: Node4 = Node4 {
     b: [
         [f32::INFINITY; 4],
@@ -778,6 +816,10 @@ impl Bvh {
         };
         let nodes = widen(&binary);
         let prims_empty = items.is_empty();
+        let mut rank = vec![u32::MAX; items.len()];
+        for (pos, it) in items.iter().enumerate() {
+            rank[it.index as usize] = pos as u32;
+        }
         let prims = items
             .par_iter()
             .map(|it| Prim::new(&polygons[it.index as usize], it.index))
@@ -791,12 +833,19 @@ impl Bvh {
                 max: hi + Vec3::splat(pad),
             },
             safe_radius: 32.0 * scale,
+            rank,
             max_coordinate: if prims_empty {
                 0.0
             } else {
                 lo.abs().max(hi.abs()).max_element()
             },
         }
+    }
+
+    /// The leaf-order position of primitive `id` (u32::MAX when out of range).
+    #[inline(always)]
+    fn rank_of(&self, id: u32) -> u32 {
+        self.rank.get(id as usize).copied().unwrap_or(u32::MAX)
     }
 
     /// The number of primitives.
@@ -1009,10 +1058,10 @@ impl Bvh {
         let scale = p.abs().max_element() + q.abs().max_element() + self.max_coordinate;
         let (t_min, t_max) = SEGMENT_T_RANGE;
         let d = q - p;
-        self.any_hit(p, d, t_min, t_max, |pr: &Prim| {
-            pr.id != ignore[0]
-                && pr.id != ignore[1]
-                && !pr.segment_misses(p, q, scale)
+        let skip = [self.rank_of(ignore[0]), self.rank_of(ignore[1])];
+        self.any_hit(p, d, t_min, t_max, skip, |pr: &Prim| {
+            // One branch for the cheap tests (`&`, not `&&`), then the exact one.
+            (pr.id != ignore[0]) & (pr.id != ignore[1]) & !pr.segment_misses(p, q, scale)
                 && pr.hit(p, d, t_min, t_max).is_some()
         })
     }
@@ -1027,7 +1076,8 @@ impl Bvh {
         t_max: Real,
         ignore: [u32; 2],
     ) -> bool {
-        self.any_hit(origin, dir, t_min, t_max, |p: &Prim| {
+        let skip = [self.rank_of(ignore[0]), self.rank_of(ignore[1])];
+        self.any_hit(origin, dir, t_min, t_max, skip, |p: &Prim| {
             p.id != ignore[0] && p.id != ignore[1] && p.hit(origin, dir, t_min, t_max).is_some()
         })
     }
@@ -1041,6 +1091,7 @@ impl Bvh {
         dir: Vec3,
         t_min: Real,
         t_max: Real,
+        skip: [u32; 2],
         hit: impl Fn(&Prim) -> bool,
     ) -> bool {
         if self.nodes.is_empty() {
@@ -1059,8 +1110,9 @@ impl Bvh {
             let node = &self.nodes[idx];
             let (mask, _) = ray.hits4(node);
             let leaves = node.leaf_bits();
-            // Leaves first (any hit ends the query), then push the inner nodes.
-            let mut hit_leaves = mask & leaves;
+            // Leaves first (any hit ends the query), then push the inner nodes;
+            // one-primitive leaves holding an ignored primitive are dropped here.
+            let mut hit_leaves = mask & leaves & !node.single_bits(skip);
             while hit_leaves != 0 {
                 let k = hit_leaves.trailing_zeros() as usize;
                 hit_leaves &= hit_leaves - 1;
