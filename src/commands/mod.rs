@@ -1,5 +1,8 @@
 //! Subcommands, one file each; every one parses its options and calls the library.
 
+mod info;
+pub(crate) mod scene_args;
+
 use clap::{Parser, Subcommand};
 
 /// Hierarchical radiosity: solve diffuse global illumination, render it, compare methods.
@@ -13,11 +16,15 @@ pub struct Cli {
 
 /// The subcommands.
 #[derive(Debug, Subcommand)]
-pub enum Command {}
+pub enum Command {
+    /// Print a scene's polygon counts, area, bounds, surfaces, materials and emitted power.
+    Info(info::InfoArgs),
+}
 
 /// Runs the parsed command line.
 pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
         None => Ok(()),
+        Some(Command::Info(args)) => info::run(&args),
     }
 }

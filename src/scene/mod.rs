@@ -1,7 +1,80 @@
 //! What is lit? The scene model, built-in presets, OBJ + MTL loading and validation.
+//!
+//! The front door is [`load`]: a [`SceneSpec`] (a preset with its parameters,
+//! or an OBJ path) in, a validated [`Scene`] and its warnings out.
+//!
+//! ```
+//! use radiosity::scene::{self, SceneSpec};
+//! let loaded = scene::load(&"cornell".parse::<SceneSpec>().unwrap()).unwrap();
+//! assert_eq!(loaded.scene.patches.len(), 20);
+//! assert!(loaded.warnings.is_empty());
+//! ```
 
 mod cornell_data;
+pub mod error;
 pub mod model;
+pub mod obj;
 pub mod presets;
+pub mod spec;
+pub mod summary;
+pub mod validate;
 
+pub use error::{SceneError, SceneErrorKind, SceneWarning, SceneWarningKind};
 pub use model::{Camera, Material, Patch, Scene, Surface};
+pub use spec::SceneSpec;
+
+use crate::math::Real;
+
+/// A validated scene and the warnings its loading raised (for the caller to print).
+#[derive(Clone, Debug, PartialEq)]
+pub struct LoadedScene {
+    /// The scene, ready for the solvers.
+    pub scene: Scene,
+    /// What was odd about it and what was done (dropped faces, split quads …).
+    pub warnings: Vec<SceneWarning>,
+}
+
+/// Builds or reads the scene `spec` names and validates it
+/// ([`validate::validate`]): presets are checked like files, so a furnace with
+/// ρ = 1 is an error here, not a divergent solve later.
+pub fn load(spec: &SceneSpec) -> Result<LoadedScene, SceneError> {
+    let mut scene = match spec {
+        SceneSpec::Cornell => presets::cornell(),
+        SceneSpec::Furnace(p) => {
+            positive("furnace", "side", p.side)?;
+            presets::furnace(*p)
+        }
+        SceneSpec::Plates(p) => {
+            positive("plates", "side", p.side)?;
+            positive("plates", "distance", p.distance)?;
+            presets::plates(*p)
+        }
+        SceneSpec::Office(p) => {
+            if !presets::OFFICE_POLYGONS.contains(&p.polygons) {
+                return Err(SceneError::new(SceneErrorKind::BadParameter {
+                    preset: "office",
+                    name: "polygons",
+                    value: p.polygons.to_string(),
+                    expected: "use 100 to 10000000 polygons",
+                }));
+            }
+            presets::office(*p)
+        }
+        SceneSpec::Obj { path } => return obj::load(path),
+    };
+    let warnings = validate::validate(&mut scene)?;
+    Ok(LoadedScene { scene, warnings })
+}
+
+fn positive(preset: &'static str, name: &'static str, value: Real) -> Result<(), SceneError> {
+    if value.is_finite() && value > 0.0 {
+        Ok(())
+    } else {
+        Err(SceneError::new(SceneErrorKind::BadParameter {
+            preset,
+            name,
+            value: value.to_string(),
+            expected: "it must be a finite length > 0",
+        }))
+    }
+}

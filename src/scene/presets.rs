@@ -1,10 +1,16 @@
 //! Built-in scenes, each a function with parameters: the published Cornell box,
-//! the furnace cube (exact answer B = E/(1 − ρ)) and directly opposed plates.
+//! the furnace cube (exact answer B = E/(1 − ρ)), directly opposed plates and a
+//! generated office for scale.
+
+mod office;
+
+pub use office::{OFFICE_POLYGONS, OfficeParams, office};
 
 use super::cornell_data::CORNELL_FACES;
 use super::model::{Camera, Material, Patch, Scene, Surface};
 use crate::geometry::Polygon;
 use crate::math::{Real, Rgb, Vec3};
+use serde::{Deserialize, Serialize};
 
 /// The Cornell box (Cornell Program of Computer Graphics, published geometry in
 /// mm, materials of `shared/data/cornell_box.mtl`): the same scene, surface
@@ -57,7 +63,8 @@ pub fn cornell() -> Scene {
 }
 
 /// Parameters of the furnace cube.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct FurnaceParams {
     /// Edge length of the cube (default: 1).
     pub side: Real,
@@ -137,7 +144,8 @@ pub fn furnace(params: FurnaceParams) -> Scene {
 }
 
 /// Parameters of the parallel plates.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct PlatesParams {
     /// Edge length of both squares (default: 1).
     pub side: Real,
