@@ -111,6 +111,12 @@ pub enum SceneErrorKind {
         /// How many vertices the file defines up to that face.
         count: usize,
     },
+    /// The OBJ reader (tobj) refused the file after the pre-scan passed it.
+    #[error("the OBJ reader failed: {reason}")]
+    Load {
+        /// tobj's reason.
+        reason: String,
+    },
     /// The file has no faces at all.
     #[error("the scene has no faces; a radiosity scene needs polygons (`f` lines)")]
     NoFaces,
@@ -286,7 +292,8 @@ pub enum SceneWarningKind {
     },
     /// A face whose material is not defined; the default material is used.
     #[error(
-        "face {face} (surface `{surface}`) uses material `{material}`, which is not defined; using the default `{}` (ρ = 0.5, no emission); define it in the MTL file",
+        "face {face} (surface `{surface}`) {}; using the default material `{}` (ρ = 0.5, no emission); define it in the MTL file",
+        asked(material),
         super::validate::DEFAULT_MATERIAL
     )]
     MissingMaterial {
@@ -300,6 +307,14 @@ pub enum SceneWarningKind {
     /// Nothing emits: every solution is black.
     #[error("no material emits light (every Ke is 0); the solution will be black everywhere")]
     NoEmitter,
+}
+
+fn asked(material: &str) -> String {
+    if material.is_empty() {
+        "has no material (no `usemtl` before it)".to_string()
+    } else {
+        format!("uses material `{material}`, which no MTL file defines")
+    }
 }
 
 fn join(v: &[usize]) -> String {

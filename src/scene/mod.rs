@@ -14,6 +14,7 @@ mod cornell_data;
 pub mod error;
 pub mod model;
 pub mod obj;
+pub mod polygonize;
 pub mod presets;
 pub mod spec;
 pub mod summary;
