@@ -82,7 +82,11 @@ impl SceneArgs {
     /// `warning: …`.
     pub fn load(&self) -> anyhow::Result<Scene> {
         let spec = self.spec()?;
-        let loaded = scene::load(&spec).with_context(|| format!("cannot load scene `{spec}`"))?;
+        let loaded = match &spec {
+            // The error names the file already.
+            SceneSpec::Obj { .. } => scene::load(&spec)?,
+            _ => scene::load(&spec).with_context(|| format!("cannot build the {spec} preset"))?,
+        };
         for w in &loaded.warnings {
             eprintln!("warning: {w}");
         }

@@ -262,14 +262,15 @@ pub enum SceneWarningKind {
     },
     /// A non-planar quad, split into two triangles along its v0–v2 diagonal.
     #[error(
-        "face {face} (surface `{surface}`) is a non-planar quad (a vertex lies {deviation:.3e} off the plane of the others, tolerance {tolerance:.3e}); split into two triangles along its first diagonal"
+        "face {face} (surface `{surface}`) is a non-planar quad (its vertices lie up to {deviation:.3e} from their mean plane, tolerance {tolerance:.3e}); split into two triangles along its first diagonal"
     )]
     NonPlanarQuad {
         /// The 1-based face number.
         face: usize,
         /// The face's surface.
         surface: String,
-        /// The largest vertex distance from the face's mean plane, in scene units.
+        /// The largest vertex distance from the face's mean plane (through the
+        /// vertex centroid, normal by Newell's method), in scene units.
         deviation: f64,
         /// The tolerance applied, in scene units.
         tolerance: f64,

@@ -1,0 +1,590 @@
+//! Scenes in: the Cornell preset against the published data, OBJ + MTL loading,
+//! every bad input's typed error or warning, and the generated office.
+
+use radiosity::geometry::Polygon;
+use radiosity::math::{PI, Real, Rgb, Vec3};
+use radiosity::scene::presets::{self, OfficeParams};
+use radiosity::scene::summary::summarize;
+use radiosity::scene::{
+    self, LoadedScene, Scene, SceneError, SceneErrorKind, SceneSpec, SceneWarningKind,
+};
+use std::path::{Path, PathBuf};
+
+fn data(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/data")
+        .join(name)
+}
+
+/// `../shared/data/cornell_box.obj` beside the crate (CI clones the crate with
+/// shared/ as a sibling); from a nested git worktree, the nearest ancestor's.
+fn cornell_obj() -> PathBuf {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let sibling = root.join("../shared/data/cornell_box.obj");
+    root.ancestors()
+        .skip(1)
+        .map(|a| a.join("shared/data/cornell_box.obj"))
+        .find(|p| p.exists())
+        .unwrap_or(sibling)
+}
+
+fn load(path: &Path) -> Result<LoadedScene, SceneError> {
+    scene::load(&SceneSpec::Obj {
+        path: path.to_path_buf(),
+    })
+}
+
+/// The 1-based line of `file` that starts with `text`.
+fn line_of(file: &Path, text: &str) -> usize {
+    let body = std::fs::read_to_string(file).unwrap();
+    body.lines()
+        .position(|l| l.trim_start().starts_with(text))
+        .unwrap_or_else(|| panic!("{text:?} not in {}", file.display()))
+        + 1
+}
+
+fn expect_error(name: &str) -> SceneError {
+    match load(&data(name)) {
+        Err(e) => e,
+        Ok(l) => panic!("{name} loaded with {} patches", l.scene.patches.len()),
+    }
+}
+
+/// Asserts that the message starts with `file:line:`.
+fn assert_names_line(e: &impl std::fmt::Display, file: &Path, line: usize) {
+    let msg = e.to_string();
+    let prefix = format!("{}:{line}: ", file.display());
+    assert!(msg.starts_with(&prefix), "{msg:?} lacks {prefix:?}");
+}
+
+// ---------------------------------------------------------------- Cornell box
+
+/// The published Cornell box (Cornell Program of Computer Graphics, in mm) as
+/// `shared/data/cornell_box.obj` gives it: surface, then faces as vertex lists.
+#[rustfmt::skip]
+const PUBLISHED: &[(&str, &[&[[f64; 3]]])] = &[
+    ("floor", &[&[[552.8, 0.0, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, 559.2], [549.6, 0.0, 559.2]]]),
+    ("ceiling", &[&[[0.0, 548.8, 0.0], [213.0, 548.8, 0.0], [213.0, 548.8, 559.2], [0.0, 548.8, 559.2]], &[[343.0, 548.8, 0.0], [556.0, 548.8, 0.0], [556.0, 548.8, 559.2], [343.0, 548.8, 559.2]], &[[213.0, 548.8, 0.0], [343.0, 548.8, 0.0], [343.0, 548.8, 227.0], [213.0, 548.8, 227.0]], &[[213.0, 548.8, 332.0], [343.0, 548.8, 332.0], [343.0, 548.8, 559.2], [213.0, 548.8, 559.2]]]),
+    ("light", &[&[[213.0, 548.8, 227.0], [343.0, 548.8, 227.0], [343.0, 548.8, 332.0], [213.0, 548.8, 332.0]]]),
+    ("back_wall", &[&[[549.6, 0.0, 559.2], [0.0, 0.0, 559.2], [0.0, 548.8, 559.2], [556.0, 548.8, 559.2]]]),
+    ("right_wall", &[&[[0.0, 0.0, 559.2], [0.0, 0.0, 0.0], [0.0, 548.8, 0.0], [0.0, 548.8, 559.2]]]),
+    ("left_wall", &[&[[552.8, 0.0, 0.0], [549.6, 0.0, 559.2], [556.0, 548.8, 559.2]], &[[552.8, 0.0, 0.0], [556.0, 548.8, 559.2], [556.0, 548.8, 0.0]]]),
+    ("short_block_top", &[&[[130.0, 165.0, 65.0], [82.0, 165.0, 225.0], [240.0, 165.0, 272.0], [290.0, 165.0, 114.0]]]),
+    ("short_block_right", &[&[[130.0, 0.0, 65.0], [82.0, 0.0, 225.0], [82.0, 165.0, 225.0], [130.0, 165.0, 65.0]]]),
+    ("short_block_back", &[&[[82.0, 0.0, 225.0], [240.0, 0.0, 272.0], [240.0, 165.0, 272.0], [82.0, 165.0, 225.0]]]),
+    ("short_block_left", &[&[[240.0, 0.0, 272.0], [290.0, 0.0, 114.0], [290.0, 165.0, 114.0], [240.0, 165.0, 272.0]]]),
+    ("short_block_front", &[&[[290.0, 0.0, 114.0], [130.0, 0.0, 65.0], [130.0, 165.0, 65.0], [290.0, 165.0, 114.0]]]),
+    ("tall_block_top", &[&[[423.0, 330.0, 247.0], [265.0, 330.0, 296.0], [314.0, 330.0, 456.0], [472.0, 330.0, 406.0]]]),
+    ("tall_block_front", &[&[[423.0, 0.0, 247.0], [265.0, 0.0, 296.0], [265.0, 330.0, 296.0], [423.0, 330.0, 247.0]]]),
+    ("tall_block_right", &[&[[265.0, 0.0, 296.0], [314.0, 0.0, 456.0], [314.0, 330.0, 456.0], [265.0, 330.0, 296.0]]]),
+    ("tall_block_back", &[&[[314.0, 0.0, 456.0], [472.0, 0.0, 406.0], [472.0, 330.0, 406.0], [314.0, 330.0, 456.0]]]),
+    ("tall_block_left", &[&[[472.0, 0.0, 406.0], [423.0, 0.0, 247.0], [423.0, 330.0, 247.0], [472.0, 330.0, 406.0]]]),
+];
+
+/// Area of a planar convex polygon by its triangle fan, with plain arrays
+/// (independent of `Polygon::area`): Σ ½ |(v_i − v_0) × (v_{i+1} − v_0)|.
+fn fan_area(v: &[[f64; 3]]) -> f64 {
+    let sub = |a: [f64; 3], b: [f64; 3]| [a[0] - b[0], a[1] - b[1], a[2] - b[2]];
+    (1..v.len() - 1)
+        .map(|i| {
+            let (a, b) = (sub(v[i], v[0]), sub(v[i + 1], v[0]));
+            let c = [
+                a[1] * b[2] - a[2] * b[1],
+                a[2] * b[0] - a[0] * b[2],
+                a[0] * b[1] - a[1] * b[0],
+            ];
+            0.5 * (c[0] * c[0] + c[1] * c[1] + c[2] * c[2]).sqrt()
+        })
+        .sum()
+}
+
+/// Relative closeness with a reason: areas of ~10⁵ mm² computed in two ways
+/// (Newell vs triangle fan) agree to rounding, ~10⁻¹⁵ relative; 10⁻¹² leaves margin.
+fn close(a: Real, b: Real) -> bool {
+    (a - b).abs() <= 1e-12 * a.abs().max(b.abs())
+}
+
+#[test]
+fn cornell_surface_areas_match_the_published_coordinates() {
+    for scene in [
+        presets::cornell(),
+        load(&cornell_obj()).expect("cornell_box.obj loads").scene,
+    ] {
+        let areas = scene.surface_areas();
+        let mut total = 0.0;
+        for (name, faces) in PUBLISHED {
+            let expected: f64 = faces.iter().map(|f| fan_area(f)).sum();
+            total += expected;
+            let i = scene
+                .surface_index(name)
+                .unwrap_or_else(|| panic!("no {name}")) as usize;
+            assert!(
+                close(areas[i], expected),
+                "{}: {name} area {} vs published {expected}",
+                scene.name,
+                areas[i]
+            );
+        }
+        assert!(
+            close(scene.total_area(), total),
+            "{}: total {} vs {total}",
+            scene.name,
+            scene.total_area()
+        );
+    }
+    // Closed forms from the coordinates, by hand: the light is 130 × 105 mm; the
+    // floor a trapezoid with parallel sides 552.8 and 549.6, 559.2 apart; the
+    // ceiling two 213 × 559.2 strips and two 130-wide pieces, 227 and 227.2 deep.
+    let s = presets::cornell();
+    let areas = s.surface_areas();
+    let at = |n: &str| areas[s.surface_index(n).unwrap() as usize];
+    assert!(close(at("light"), 130.0 * 105.0), "{}", at("light"));
+    assert!(
+        close(at("floor"), 0.5 * (552.8 + 549.6) * 559.2),
+        "{}",
+        at("floor")
+    );
+    assert!(
+        close(
+            at("ceiling"),
+            2.0 * 213.0 * 559.2 + 130.0 * 227.0 + 130.0 * 227.2
+        ),
+        "{}",
+        at("ceiling")
+    );
+}
+
+/// The patches of a scene as (surface name, material, vertices sorted), sorted.
+fn canonical(s: &Scene) -> Vec<(String, String, Vec<[f64; 3]>)> {
+    let mut out: Vec<_> = s
+        .patches
+        .iter()
+        .map(|p| {
+            let mut v: Vec<[f64; 3]> = p.polygon.vertices().iter().map(|v| v.to_array()).collect();
+            v.sort_by(|a, b| a.partial_cmp(b).unwrap());
+            (
+                s.surfaces[p.surface as usize].name.clone(),
+                s.materials[p.material as usize].name.clone(),
+                v,
+            )
+        })
+        .collect();
+    out.sort_by(|a, b| a.partial_cmp(b).unwrap());
+    out
+}
+
+#[test]
+fn cornell_preset_is_the_published_obj() {
+    let loaded = load(&cornell_obj()).expect("cornell_box.obj loads");
+    assert!(
+        loaded.warnings.is_empty(),
+        "cornell_box.obj warnings: {:?}",
+        loaded.warnings
+    );
+    let (file, preset) = (loaded.scene, presets::cornell());
+    let names = |s: &Scene| {
+        s.surfaces
+            .iter()
+            .map(|x| x.name.clone())
+            .collect::<Vec<_>>()
+    };
+    assert_eq!(names(&file), names(&preset));
+    assert_eq!(file.materials, preset.materials);
+    assert_eq!(file.camera, preset.camera);
+    let (a, b) = (canonical(&file), canonical(&preset));
+    assert_eq!(a.len(), b.len());
+    for (x, y) in a.iter().zip(&b) {
+        assert_eq!((&x.0, &x.1), (&y.0, &y.1));
+        assert_eq!(x.2.len(), y.2.len(), "{x:?} vs {y:?}");
+        for (p, q) in x.2.iter().zip(&y.2) {
+            // Both parse the same 4-decimal text into f64, so they agree to
+            // rounding; 1e-9 mm is the bound.
+            let d = (0..3).map(|k| (p[k] - q[k]).abs()).fold(0.0, f64::max);
+            assert!(d <= 1e-9, "{x:?} vs {y:?}");
+        }
+    }
+    // Same winding too: every patch's normal agrees with the preset's.
+    for (p, q) in file.patches.iter().zip(&preset.patches) {
+        assert!((p.polygon.normal() - q.polygon.normal()).length() < 1e-12);
+    }
+}
+
+#[test]
+fn cornell_emitted_power_is_pi_le_a() {
+    let s = summarize(&presets::cornell());
+    // E = π·Le on the 130 × 105 mm light; Le = (17, 12, 4).
+    let a = 130.0 * 105.0;
+    for (c, le) in [17.0, 12.0, 4.0].into_iter().enumerate() {
+        let expected = PI * le * a;
+        assert!(
+            (s.emitted_power[c] - expected).abs() <= 1e-12 * expected,
+            "channel {c}: {} vs {expected}",
+            s.emitted_power[c]
+        );
+    }
+    assert_eq!((s.polygons, s.triangles, s.quads), (20, 2, 18));
+    assert_eq!(s.emitters.len(), 1);
+    assert_eq!(s.emitters[0].surface, "light");
+    assert_eq!(s.bbox.min, [0.0, 0.0, 0.0]);
+    assert_eq!(s.bbox.max, [556.0, 548.8, 559.2]);
+}
+
+// ---------------------------------------------------------------- OBJ loading
+
+#[test]
+fn obj_polygons_quads_stay_others_are_triangulated() {
+    let l = load(&data("polygons.obj")).expect("polygons.obj loads");
+    assert!(l.warnings.is_empty(), "{:?}", l.warnings);
+    let s = &l.scene;
+    let by = |name: &str| -> Vec<Polygon> {
+        let i = s.surface_index(name).unwrap();
+        s.patches
+            .iter()
+            .filter(|p| p.surface == i)
+            .map(|p| p.polygon)
+            .collect()
+    };
+    // Areas by the shoelace formula of each planar outline.
+    for (name, n, quads, area) in [
+        ("quad", 1, 1, 2.0),
+        ("pentagon", 3, 0, 5.0),
+        ("dart", 2, 0, 1.5),
+        ("ell", 4, 0, 3.0),
+    ] {
+        let ps = by(name);
+        assert_eq!(ps.len(), n, "{name}: {ps:?}");
+        assert_eq!(ps.iter().filter(|p| p.is_quad()).count(), quads, "{name}");
+        let a: Real = ps.iter().map(|p| p.area()).sum();
+        assert!((a - area).abs() < 1e-12, "{name}: area {a} vs {area}");
+        for p in &ps {
+            // Triangulation keeps the winding: every piece faces +z.
+            assert!((p.normal() - Vec3::Z).length() < 1e-12, "{name}: {p:?}");
+        }
+    }
+    assert_eq!(s.material_of(0).name, "lamp");
+    assert_eq!(s.materials[0].name, "grey");
+    assert_eq!(s.materials[0].reflectance, Rgb::splat(0.5));
+    assert_eq!(s.camera, None);
+}
+
+#[test]
+fn non_planar_quad_is_split_with_a_warning_naming_it() {
+    let file = data("twisted.obj");
+    let l = load(&file).expect("twisted.obj loads");
+    assert_eq!(l.warnings.len(), 1, "{:?}", l.warnings);
+    let w = &l.warnings[0];
+    assert!(
+        matches!(&w.kind, SceneWarningKind::NonPlanarQuad { face: 2, surface, .. } if surface == "twisted"),
+        "{w:?}"
+    );
+    assert_names_line(w, &file, line_of(&file, "f 5 6 7 8"));
+    assert!(w.to_string().contains("face 2"), "{w}");
+    let s = &l.scene;
+    let t = s.surface_index("twisted").unwrap();
+    let tris: Vec<_> = s.patches.iter().filter(|p| p.surface == t).collect();
+    assert_eq!(tris.len(), 2);
+    assert!(tris.iter().all(|p| p.polygon.is_triangle()));
+}
+
+#[test]
+fn zero_area_face_is_dropped_with_a_warning() {
+    let file = data("zero_area.obj");
+    let l = load(&file).expect("zero_area.obj loads");
+    assert_eq!(l.scene.patches.len(), 1);
+    assert_eq!(l.warnings.len(), 1, "{:?}", l.warnings);
+    let w = &l.warnings[0];
+    assert!(
+        matches!(&w.kind, SceneWarningKind::ZeroArea { face: 2, vertices, .. } if vertices == &[3, 3, 7]),
+        "{w:?}"
+    );
+    assert_names_line(w, &file, line_of(&file, "f 3 3 7"));
+    assert!(w.to_string().contains("vertices 3, 3, 7"), "{w}");
+}
+
+#[test]
+fn only_zero_area_faces_is_an_error() {
+    let e = expect_error("all_zero_area.obj");
+    assert!(
+        matches!(e.kind, SceneErrorKind::NothingLeft { dropped: 2 }),
+        "{e:?}"
+    );
+    assert!(e.to_string().contains("all_zero_area.obj"), "{e}");
+}
+
+#[test]
+fn missing_files_are_errors() {
+    let e = expect_error("does_not_exist.obj");
+    assert!(matches!(e.kind, SceneErrorKind::MissingObj { .. }), "{e:?}");
+    assert!(e.to_string().contains("does_not_exist.obj"), "{e}");
+
+    let file = data("missing_mtl.obj");
+    let e = expect_error("missing_mtl.obj");
+    assert!(
+        matches!(&e.kind, SceneErrorKind::MissingMtl { mtl, .. } if mtl.ends_with("nowhere.mtl")),
+        "{e:?}"
+    );
+    assert_names_line(&e, &file, line_of(&file, "mtllib"));
+}
+
+#[test]
+fn parse_errors_name_the_line() {
+    for (name, text) in [("bad_number.obj", "v 1 abc 0"), ("short_kd.mtl", "Kd 0.5")] {
+        let obj = data(&name.replace(".mtl", ".obj"));
+        let e = match load(&obj) {
+            Err(e) => e,
+            Ok(_) => panic!("{name} loaded"),
+        };
+        assert!(matches!(e.kind, SceneErrorKind::Parse { .. }), "{e:?}");
+        let file = data(name);
+        assert_names_line(&e, &file, line_of(&file, text));
+    }
+}
+
+#[test]
+fn bad_index_names_face_and_line() {
+    let file = data("bad_index.obj");
+    let e = expect_error("bad_index.obj");
+    assert!(
+        matches!(
+            e.kind,
+            SceneErrorKind::BadIndex {
+                face: 2,
+                index: 9,
+                count: 4
+            }
+        ),
+        "{e:?}"
+    );
+    assert_names_line(&e, &file, line_of(&file, "f 1 3 9"));
+    assert!(e.to_string().contains("face 2"), "{e}");
+}
+
+#[test]
+fn no_faces_is_an_error() {
+    let e = expect_error("no_faces.obj");
+    assert_eq!(e.kind, SceneErrorKind::NoFaces);
+    assert!(e.to_string().contains("no_faces.obj"), "{e}");
+}
+
+#[test]
+fn non_finite_coordinates_are_errors() {
+    for (name, text, vertex) in [
+        ("nan_vertex.obj", "v nan", "vertex 2"),
+        ("inf_vertex.obj", "v 1 inf", "vertex 3"),
+    ] {
+        let file = data(name);
+        let e = expect_error(name);
+        assert!(
+            matches!(&e.kind, SceneErrorKind::NonFinite { what, .. } if what == vertex),
+            "{e:?}"
+        );
+        assert_names_line(&e, &file, line_of(&file, text));
+    }
+}
+
+#[test]
+fn reflectance_of_one_is_an_error_naming_the_mtl_line() {
+    let mtl = data("bright.mtl");
+    let e = expect_error("bright.obj");
+    assert!(
+        matches!(&e.kind, SceneErrorKind::Reflectance { material, channel: 0, value }
+            if material == "white" && *value == 1.0),
+        "{e:?}"
+    );
+    assert_names_line(&e, &mtl, line_of(&mtl, "Kd"));
+    assert!(e.to_string().contains("diverges"), "{e}");
+}
+
+#[test]
+fn negative_emission_is_an_error_naming_the_mtl_line() {
+    let mtl = data("negative_le.mtl");
+    let e = expect_error("negative_le.obj");
+    assert!(
+        matches!(&e.kind, SceneErrorKind::Emission { channel: 2, value, .. } if *value == -2.0),
+        "{e:?}"
+    );
+    assert_names_line(&e, &mtl, line_of(&mtl, "Ke"));
+}
+
+#[test]
+fn missing_material_uses_the_default_with_a_warning() {
+    let file = data("missing_material.obj");
+    let l = load(&file).expect("missing_material.obj loads");
+    assert_eq!(l.warnings.len(), 1, "{:?}", l.warnings);
+    let w = &l.warnings[0];
+    assert!(
+        matches!(&w.kind, SceneWarningKind::MissingMaterial { face: 2, material, .. } if material == "nosuch"),
+        "{w:?}"
+    );
+    assert_names_line(w, &file, line_of(&file, "f 4 5 6"));
+    let s = &l.scene;
+    let wall = s
+        .patches
+        .iter()
+        .find(|p| s.surfaces[p.surface as usize].name == "wall");
+    let m = &s.materials[wall.unwrap().material as usize];
+    assert_eq!(m, &scene::validate::default_material());
+    assert_eq!(m.reflectance, Rgb::splat(0.5));
+}
+
+#[test]
+fn no_emitter_is_a_warning() {
+    let l = load(&data("no_emitter.obj")).expect("no_emitter.obj loads");
+    assert_eq!(l.warnings.len(), 1, "{:?}", l.warnings);
+    assert_eq!(l.warnings[0].kind, SceneWarningKind::NoEmitter);
+}
+
+#[test]
+fn self_intersecting_face_is_an_error() {
+    let file = data("self_intersecting.obj");
+    let e = expect_error("self_intersecting.obj");
+    assert!(
+        matches!(e.kind, SceneErrorKind::SelfIntersecting { face: 1, .. }),
+        "{e:?}"
+    );
+    assert_names_line(&e, &file, line_of(&file, "f 1 2 3 4"));
+}
+
+// ---------------------------------------------------------------- presets
+
+#[test]
+fn presets_pass_through_validation() {
+    let e = scene::load(&SceneSpec::Furnace(presets::FurnaceParams {
+        reflectance: 1.0,
+        ..Default::default()
+    }))
+    .unwrap_err();
+    assert!(
+        matches!(e.kind, SceneErrorKind::Reflectance { .. }),
+        "{e:?}"
+    );
+    let e = scene::load(&SceneSpec::Plates(presets::PlatesParams {
+        distance: 0.0,
+        ..Default::default()
+    }))
+    .unwrap_err();
+    assert!(
+        matches!(
+            e.kind,
+            SceneErrorKind::BadParameter {
+                name: "distance",
+                ..
+            }
+        ),
+        "{e:?}"
+    );
+    let e = scene::load(&SceneSpec::Office(OfficeParams {
+        polygons: 10,
+        seed: 0,
+    }))
+    .unwrap_err();
+    assert!(
+        matches!(
+            e.kind,
+            SceneErrorKind::BadParameter {
+                name: "polygons",
+                ..
+            }
+        ),
+        "{e:?}"
+    );
+    for word in SceneSpec::PRESETS {
+        let l = scene::load(&word.parse().unwrap()).unwrap();
+        assert!(l.warnings.is_empty(), "{word}: {:?}", l.warnings);
+        assert_eq!(l.scene.name, word);
+    }
+}
+
+#[test]
+fn office_polygon_count_is_within_ten_percent() {
+    for target in [100, 1000, 10_000] {
+        let s = presets::office(OfficeParams {
+            polygons: target,
+            seed: 0,
+        });
+        let n = s.patches.len();
+        assert!(
+            n.abs_diff(target) as f64 <= 0.1 * target as f64,
+            "requested {target}, got {n}"
+        );
+    }
+}
+
+#[test]
+fn office_is_a_closed_valid_room() {
+    let params = OfficeParams {
+        polygons: 1000,
+        seed: 7,
+    };
+    let l = scene::load(&SceneSpec::Office(params)).expect("office loads");
+    assert!(l.warnings.is_empty(), "{:?}", l.warnings);
+    let s = &l.scene;
+    let bb = s.bbox();
+    let (w, h, d) = (bb.max.x, bb.max.y, bb.max.z);
+    assert_eq!(bb.min, Vec3::ZERO);
+    let room: Vec<_> = ["floor", "ceiling", "lights", "walls"]
+        .iter()
+        .map(|n| s.surface_index(n).unwrap())
+        .collect();
+    let center = bb.center();
+    let mut room_area = 0.0;
+    for p in &s.patches {
+        let poly = &p.polygon;
+        // Every polygon is a planar convex quad, as the generator promises.
+        assert!(poly.is_quad() && poly.is_convex(), "{poly:?}");
+        assert!(poly.planarity_error() <= 1e-12, "{poly:?}");
+        if room.contains(&p.surface) {
+            room_area += poly.area();
+            // The shell lies on the bounding box and faces inward.
+            let c = poly.centroid();
+            let on_face = [c.x, c.y, c.z]
+                .iter()
+                .zip([w, h, d])
+                .any(|(&x, m)| x.abs() < 1e-9 || (x - m).abs() < 1e-9);
+            assert!(on_face, "{poly:?}");
+            assert!(poly.normal().dot(center - c) > 0.0, "{poly:?}");
+        }
+    }
+    // The shell covers the box exactly: 2(WD + WH + DH). Tiles are summed,
+    // so rounding of ~10³ terms of ~1 m² each: 1e-9 relative is ample.
+    let shell = 2.0 * (w * d + w * h + d * h);
+    assert!(
+        (room_area - shell).abs() <= 1e-9 * shell,
+        "shell area {room_area} vs {shell}"
+    );
+    // Closed surfaces have zero total vector area: the room, every desk top,
+    // seat and back (six faces) and every leg (four sides, opposite pairs).
+    let vector_area: Vec3 = s
+        .patches
+        .iter()
+        .map(|p| p.polygon.normal() * p.polygon.area())
+        .sum();
+    assert!(
+        vector_area.length() <= 1e-9 * s.total_area(),
+        "Σ n·A = {vector_area} over area {}",
+        s.total_area()
+    );
+    // Every material is physical and some of the ceiling emits.
+    assert!(
+        s.materials
+            .iter()
+            .all(|m| m.reflectance.max_channel() < 1.0)
+    );
+    assert!(s.emitters().count() > 0);
+    assert!(s.emitted_power().min_channel() > 0.0);
+    for name in ["floor", "walls", "ceiling", "desks", "chairs", "lights"] {
+        assert!(s.surface_index(name).is_some(), "no surface {name}");
+    }
+}
+
+#[test]
+fn office_is_deterministic_for_a_seed() {
+    let p = OfficeParams {
+        polygons: 2000,
+        seed: 1,
+    };
+    assert_eq!(presets::office(p), presets::office(p));
+    let q = presets::office(OfficeParams { seed: 2, ..p });
+    assert_eq!(q.patches.len(), presets::office(p).patches.len());
+    assert_ne!(q, presets::office(p));
+}
