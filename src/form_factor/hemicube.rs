@@ -1,0 +1,481 @@
+//! The hemicube (Cohen & Greenberg 1985): what fraction of a point's hemisphere
+//! does each polygon of the scene fill, nearest surface first? Every polygon is
+//! clipped to the view frustum of each of the five faces (near plane and
+//! horizon included), scan-converted at pixel centres into an item buffer with
+//! a z-buffer, and each pixel adds its delta form factor to the polygon it shows.
+//!
+//! The delta form factors are Nusselt's: a pixel's share of the projected
+//! hemisphere. Cohen & Greenberg evaluate them at pixel centres
+//! (ΔF = ΔA / π(x² + y² + 1)² on the top face, z·ΔA / π(y² + z² + 1)² on the
+//! sides); here each pixel's delta is the exact form factor of the pixel's
+//! square from the cube's centre (the contour integral of [`super::analytic`]),
+//! of which the classical formula is the midpoint rule, so that the deltas sum
+//! to 1 to rounding and the only error left is the pixel aliasing.
+
+use super::{Cost, analytic, quadrature};
+use crate::geometry::Polygon;
+use crate::math::{Real, Vec3};
+
+/// `skip` value for [`Hemicube::row`] that skips no polygon.
+pub const NO_SKIP: u32 = u32::MAX;
+
+/// Item-buffer value of a pixel that shows nothing.
+const EMPTY: u32 = u32::MAX;
+/// Item-buffer value of a pixel that shows the back of a polygon (an occluder
+/// that receives nothing from the front).
+const BACK: u32 = u32::MAX - 1;
+
+/// The most vertices a triangle or quad has after clipping by five planes.
+const MAX_CLIPPED: usize = 12;
+
+/// A hemicube of a given resolution with its delta form factors, computed once
+/// and shared (it is `Sync`); per-thread buffers live in [`HemicubeScratch`].
+#[derive(Clone, Debug)]
+pub struct Hemicube {
+    resolution: usize,
+    /// Top face, `resolution²` deltas, row-major (row = second face coordinate).
+    top: Vec<Real>,
+    /// One side face, `resolution × resolution/2` deltas, row 0 at the horizon;
+    /// the four sides share it by symmetry.
+    side: Vec<Real>,
+}
+
+/// Reusable buffers for [`Hemicube::row_into`]: the item and depth buffers and
+/// the polygons in the hemicube's frame. One per thread; they grow to fit and
+/// are kept between rows.
+#[derive(Clone, Debug, Default)]
+pub struct HemicubeScratch {
+    item: Vec<u32>,
+    depth: Vec<Real>,
+    prepared: Vec<Prepared>,
+    row: Vec<Real>,
+}
+
+/// A polygon in the hemicube's frame (t, b, n) relative to the point.
+#[derive(Clone, Copy, Debug, Default)]
+struct Prepared {
+    verts: [Vec3; 4],
+    len: u8,
+    /// Item written to the buffer: the polygon's index, or [`BACK`].
+    item: u32,
+    /// The polygon's plane in the frame: normal · p = d.
+    normal: Vec3,
+    d: Real,
+    /// Near-plane distance for this polygon (a tiny fraction of its distance).
+    near: Real,
+}
+
+impl Hemicube {
+    /// A hemicube whose top face has `resolution × resolution` pixels and whose
+    /// four side faces have `resolution × resolution/2` (resolution rounded up to
+    /// an even number ≥ 2), with its delta form factors.
+    pub fn new(resolution: usize) -> Hemicube {
+        let res = (resolution.max(2) + 1) & !1;
+        let half = res / 2;
+        let px = 2.0 / res as Real;
+        // The exact form factor of a square [a0, a1] × [b0, b1] on the plane w = 1
+        // seen from the origin with normal ẑ (top), or on x = 1 with b the height (side).
+        let top_delta = |i: usize, j: usize| {
+            let (a0, b0) = (i as Real * px - 1.0, j as Real * px - 1.0);
+            let (a1, b1) = (a0 + px, b0 + px);
+            let q = Polygon::quad(
+                Vec3::new(a0, b0, 1.0),
+                Vec3::new(a0, b1, 1.0),
+                Vec3::new(a1, b1, 1.0),
+                Vec3::new(a1, b0, 1.0),
+            );
+            analytic::point_to_polygon(Vec3::ZERO, Vec3::Z, &q)
+        };
+        let side_delta = |i: usize, j: usize| {
+            let (a0, b0) = (i as Real * px - 1.0, j as Real * px);
+            let (a1, b1) = (a0 + px, b0 + px);
+            let q = Polygon::quad(
+                Vec3::new(1.0, a0, b0),
+                Vec3::new(1.0, a0, b1),
+                Vec3::new(1.0, a1, b1),
+                Vec3::new(1.0, a1, b0),
+            );
+            analytic::point_to_polygon(Vec3::ZERO, Vec3::Z, &q)
+        };
+        // Compute one quadrant of the top and one half of a side; mirror the rest.
+        let mut top = vec![0.0; res * res];
+        for j in 0..half {
+            for i in 0..half {
+                let v = top_delta(i, j);
+                let (mi, mj) = (res - 1 - i, res - 1 - j);
+                top[j * res + i] = v;
+                top[j * res + mi] = v;
+                top[mj * res + i] = v;
+                top[mj * res + mi] = v;
+            }
+        }
+        let mut side = vec![0.0; res * half];
+        for j in 0..half {
+            for i in 0..half {
+                let v = side_delta(i, j);
+                side[j * res + i] = v;
+                side[j * res + res - 1 - i] = v;
+            }
+        }
+        Hemicube {
+            resolution: res,
+            top,
+            side,
+        }
+    }
+
+    /// Pixels along the top face's side (even).
+    pub fn resolution(&self) -> usize {
+        self.resolution
+    }
+
+    /// The top face's delta form factors, `resolution²`, row-major.
+    pub fn top_deltas(&self) -> &[Real] {
+        &self.top
+    }
+
+    /// One side face's delta form factors, `resolution × resolution/2`, row 0
+    /// at the horizon (all four sides are the same by symmetry).
+    pub fn side_deltas(&self) -> &[Real] {
+        &self.side
+    }
+
+    /// The sum of all delta form factors of the five faces (1 to rounding).
+    pub fn delta_sum(&self) -> Real {
+        self.top.iter().sum::<Real>() + 4.0 * self.side.iter().sum::<Real>()
+    }
+
+    /// F(x → polygon j) for every j, visibility included: the hemicube at the
+    /// point `x` with unit normal `n`, polygon `skip` left out (the one `x` lies
+    /// on; [`NO_SKIP`] for none). Allocates its buffers; [`Hemicube::row_into`]
+    /// reuses them.
+    pub fn row(
+        &self,
+        polygons: &[Polygon],
+        x: Vec3,
+        n: Vec3,
+        skip: u32,
+        cost: &mut Cost,
+    ) -> Vec<Real> {
+        let mut out = vec![0.0; polygons.len()];
+        self.row_into(
+            polygons,
+            x,
+            n,
+            skip,
+            &mut HemicubeScratch::default(),
+            &mut out,
+            cost,
+        );
+        out
+    }
+
+    /// [`Hemicube::row`] into `out` (`out.len() == polygons.len()`, overwritten),
+    /// with the caller's buffers.
+    ///
+    /// A polygon behind the point, seen from its back or edge-on receives 0;
+    /// one seen from its back still hides what lies behind it. Neutral value:
+    /// all zeros for a zero normal. Cost: one evaluation (one row).
+    #[allow(clippy::too_many_arguments)]
+    pub fn row_into(
+        &self,
+        polygons: &[Polygon],
+        x: Vec3,
+        n: Vec3,
+        skip: u32,
+        scratch: &mut HemicubeScratch,
+        out: &mut [Real],
+        cost: &mut Cost,
+    ) {
+        assert_eq!(out.len(), polygons.len(), "one output per polygon");
+        out.fill(0.0);
+        cost.form_factor_evals += 1;
+        let n = n.normalize_or_zero();
+        if n == Vec3::ZERO || !x.is_finite() {
+            return;
+        }
+        let (t, b) = orthonormal_basis(n);
+        // Bring every polygon into the frame (t, b, n) at x, once for all faces.
+        scratch.prepared.clear();
+        for (j, poly) in polygons.iter().enumerate() {
+            if j as u32 == skip {
+                continue;
+            }
+            let mut p = Prepared {
+                len: poly.len() as u8,
+                ..Default::default()
+            };
+            let mut scale: Real = 0.0;
+            for (k, &v) in poly.vertices().iter().enumerate() {
+                let d = v - x;
+                p.verts[k] = Vec3::new(d.dot(t), d.dot(b), d.dot(n));
+                scale = scale.max(p.verts[k].abs().max_element());
+            }
+            let pn = poly.normal();
+            p.normal = Vec3::new(pn.dot(t), pn.dot(b), pn.dot(n));
+            p.d = p.normal.dot(p.verts[0]);
+            // Edge-on (x in the polygon's plane) or degenerate: no projected area.
+            if p.d.abs() <= 1e-12 * scale || !p.d.is_finite() || p.normal == Vec3::ZERO {
+                continue;
+            }
+            // Entirely below the horizon: invisible on every face.
+            if p.verts[..p.len as usize].iter().all(|v| v.z <= 0.0) {
+                continue;
+            }
+            p.item = if p.d < 0.0 { j as u32 } else { BACK };
+            p.near = 1e-9 * scale;
+            scratch.prepared.push(p);
+        }
+        let res = self.resolution;
+        let size = res * res;
+        if scratch.item.len() < size {
+            scratch.item.resize(size, EMPTY);
+            scratch.depth.resize(size, 0.0);
+        }
+        for face in 0..5 {
+            let rows = if face == 0 { res } else { res / 2 };
+            let pixels = rows * res;
+            let item = &mut scratch.item[..pixels];
+            let depth = &mut scratch.depth[..pixels];
+            item.fill(EMPTY);
+            depth.fill(0.0);
+            for p in &scratch.prepared {
+                rasterise(p, face, res, rows, item, depth);
+            }
+            // Each pixel adds its delta form factor to the polygon it shows.
+            let deltas = if face == 0 { &self.top } else { &self.side };
+            for (&it, &df) in item.iter().zip(deltas.iter()) {
+                if (it as usize) < out.len() {
+                    out[it as usize] += df;
+                }
+            }
+        }
+    }
+
+    /// F_{i→j} for every j, visibility included, averaged over the polygon
+    /// `polygons[from]`: one hemicube at each of its order × order Gauss–Legendre
+    /// points, weighted by area (order 1 is the classical hemicube at the
+    /// centre of a parallelogram). `out.len() == polygons.len()`; `out[from]` is 0.
+    /// Cost: order² rows. Neutral value: all zeros for a zero-area polygon.
+    pub fn polygon_row_into(
+        &self,
+        polygons: &[Polygon],
+        from: usize,
+        order: usize,
+        scratch: &mut HemicubeScratch,
+        out: &mut [Real],
+        cost: &mut Cost,
+    ) {
+        assert_eq!(out.len(), polygons.len(), "one output per polygon");
+        out.fill(0.0);
+        let poly = polygons[from];
+        let area = poly.area();
+        if area <= 0.0 || !area.is_finite() {
+            return;
+        }
+        let n = poly.normal();
+        let rule = quadrature::rule(order);
+        let mut row = std::mem::take(&mut scratch.row);
+        row.resize(polygons.len(), 0.0);
+        for (&v, &wv) in rule.nodes.iter().zip(&rule.weights) {
+            for (&u, &wu) in rule.nodes.iter().zip(&rule.weights) {
+                let x = poly.point_at(u, v);
+                let w = wu * wv * poly.jacobian_at(u, v) / area;
+                self.row_into(polygons, x, n, from as u32, scratch, &mut row, cost);
+                for (o, r) in out.iter_mut().zip(&row) {
+                    *o += w * r;
+                }
+            }
+        }
+        scratch.row = row;
+    }
+}
+
+/// An orthonormal basis (t, b) perpendicular to the unit vector n, with
+/// (t, b, n) right-handed (Duff et al. 2017).
+fn orthonormal_basis(n: Vec3) -> (Vec3, Vec3) {
+    let sign = 1.0_f64.copysign(n.z);
+    let a = -1.0 / (sign + n.z);
+    let bb = n.x * n.y * a;
+    (
+        Vec3::new(1.0 + sign * n.x * n.x * a, sign * bb, -sign * n.x),
+        Vec3::new(bb, sign + n.y * n.y * a, -n.y),
+    )
+}
+
+/// A point of the frame (t, b, n) in the coordinates (a, b, w) of `face`:
+/// w along the face's axis, a across it, b up (the top face's b is the frame's b).
+#[inline]
+fn to_face(p: Vec3, face: usize) -> Vec3 {
+    match face {
+        0 => p,
+        1 => Vec3::new(p.y, p.z, p.x),
+        2 => Vec3::new(-p.y, p.z, -p.x),
+        3 => Vec3::new(-p.x, p.z, p.y),
+        _ => Vec3::new(p.x, p.z, -p.y),
+    }
+}
+
+/// Clips, projects and scan-converts one polygon onto one face's buffers.
+fn rasterise(
+    p: &Prepared,
+    face: usize,
+    res: usize,
+    rows: usize,
+    item: &mut [u32],
+    depth: &mut [Real],
+) {
+    // The frustum as half-spaces c · (a, b, w) + c0 ≥ 0: the four sides of the
+    // face's pyramid (the sides' lower one is the horizon b ≥ 0) and the near plane.
+    let planes: [(Vec3, Real); 5] = [
+        (Vec3::new(-1.0, 0.0, 1.0), 0.0),
+        (Vec3::new(1.0, 0.0, 1.0), 0.0),
+        (Vec3::new(0.0, -1.0, 1.0), 0.0),
+        if face == 0 {
+            (Vec3::new(0.0, 1.0, 1.0), 0.0)
+        } else {
+            (Vec3::new(0.0, 1.0, 0.0), 0.0)
+        },
+        (Vec3::new(0.0, 0.0, 1.0), -p.near),
+    ];
+    let mut buf_a = [Vec3::ZERO; MAX_CLIPPED];
+    let mut buf_b = [Vec3::ZERO; MAX_CLIPPED];
+    let mut count = p.len as usize;
+    for (dst, &v) in buf_a.iter_mut().zip(&p.verts[..count]) {
+        *dst = to_face(v, face);
+    }
+    // Clip against each plane (Sutherland–Hodgman), skipping planes all vertices pass.
+    for &(c, c0) in &planes {
+        let (mut inside, mut outside) = (0, 0);
+        for v in &buf_a[..count] {
+            if c.dot(*v) + c0 >= 0.0 {
+                inside += 1;
+            } else {
+                outside += 1;
+            }
+        }
+        if inside == 0 {
+            return;
+        }
+        if outside == 0 {
+            continue;
+        }
+        let mut m = 0;
+        let mut prev = buf_a[count - 1];
+        let mut prev_f = c.dot(prev) + c0;
+        for &cur in &buf_a[..count] {
+            let cur_f = c.dot(cur) + c0;
+            if (prev_f >= 0.0) != (cur_f >= 0.0) {
+                let t = prev_f / (prev_f - cur_f);
+                buf_b[m] = prev + t * (cur - prev);
+                m += 1;
+            }
+            if cur_f >= 0.0 {
+                buf_b[m] = cur;
+                m += 1;
+            }
+            prev = cur;
+            prev_f = cur_f;
+        }
+        count = m;
+        std::mem::swap(&mut buf_a, &mut buf_b);
+        if count < 3 {
+            return;
+        }
+    }
+    // Project to pixel coordinates: sa = a/w ∈ [-1, 1] → [0, res]; sb = b/w ∈
+    // [-1, 1] (top) or [0, 1] (sides) → [0, rows].
+    let half = res as Real * 0.5;
+    let off = if face == 0 { 1.0 } else { 0.0 };
+    let mut pts = [(0.0, 0.0); MAX_CLIPPED];
+    let (mut ymin, mut ymax) = (Real::INFINITY, Real::NEG_INFINITY);
+    for k in 0..count {
+        let v = buf_a[k];
+        let inv_w = 1.0 / v.z;
+        let px = (v.x * inv_w + 1.0) * half;
+        let py = (v.y * inv_w + off) * half;
+        pts[k] = (px, py);
+        ymin = ymin.min(py);
+        ymax = ymax.max(py);
+    }
+    // Inverse depth along the face axis is affine in the screen coordinates:
+    // 1/w = (N · (sa, sb, 1))/d, with sa = (i + ½)/half − 1, sb = (j + ½)/half − off.
+    let nf = to_face(p.normal, face);
+    let inv_d = 1.0 / p.d;
+    let alpha = nf.x * inv_d / half;
+    let beta = nf.y * inv_d / half;
+    let gamma = (nf.x * (0.5 / half - 1.0) + nf.y * (0.5 / half - off) + nf.z) * inv_d;
+    let j0 = ((ymin - 0.5).ceil().max(0.0)) as usize;
+    let j1 = ((ymax - 0.5).ceil().min(rows as Real)).max(0.0) as usize;
+    let pts = &pts[..count];
+    for j in j0..j1 {
+        let yc = j as Real + 0.5;
+        // The span of this row: where the convex outline crosses the line y = yc.
+        let (mut xl, mut xr) = (Real::INFINITY, Real::NEG_INFINITY);
+        let mut prev = pts[count - 1];
+        for &cur in pts {
+            if (prev.1 <= yc) != (cur.1 <= yc) {
+                let x = prev.0 + (yc - prev.1) * (cur.0 - prev.0) / (cur.1 - prev.1);
+                xl = xl.min(x);
+                xr = xr.max(x);
+            }
+            prev = cur;
+        }
+        if xl >= xr {
+            continue;
+        }
+        let i0 = ((xl - 0.5).ceil().max(0.0)) as usize;
+        let i1 = ((xr - 0.5).ceil().min(res as Real)).max(0.0) as usize;
+        if i0 >= i1 {
+            continue;
+        }
+        let base = j * res;
+        let mut inv = alpha * i0 as Real + beta * j as Real + gamma;
+        for i in i0..i1 {
+            let idx = base + i;
+            // Nearest surface wins: larger inverse depth is closer.
+            if inv > depth[idx] {
+                depth[idx] = inv;
+                item[idx] = p.item;
+            }
+            inv += alpha;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn deltas_sum_to_one_and_match_nusselt_midpoint() {
+        let cube = Hemicube::new(64);
+        assert!(
+            (cube.delta_sum() - 1.0).abs() < 1e-12,
+            "{}",
+            cube.delta_sum()
+        );
+        // The centre pixel of the top face: ΔF ≈ ΔA/π at the pole.
+        let px: Real = 2.0 / 64.0;
+        let c = cube.top_deltas()[32 * 64 + 32];
+        let mid = {
+            let (x, y) = (0.5 * px, 0.5 * px);
+            px * px / (crate::math::PI * (x * x + y * y + 1.0).powi(2))
+        };
+        assert!((c - mid).abs() < 1e-3 * mid, "{c} vs {mid}");
+    }
+
+    #[test]
+    fn basis_is_orthonormal() {
+        for n in [
+            Vec3::Z,
+            -Vec3::Z,
+            Vec3::new(0.3, -0.5, 0.8).normalize(),
+            Vec3::X,
+        ] {
+            let (t, b) = orthonormal_basis(n);
+            assert!(t.dot(b).abs() < 1e-14 && t.dot(n).abs() < 1e-14);
+            assert!((t.cross(b) - n).length() < 1e-14);
+        }
+    }
+}

@@ -1,0 +1,162 @@
+//! Polygon to polygon by quadrature: the exact inner kernel (Lambert's contour
+//! integral, [`super::analytic`]) at Gauss–Legendre points on the source of the
+//! energy, F_{i→j} = (1/A_i) ∫_{A_i} F(dA → A_j) dA (Cohen & Wallace 1993, §4.6).
+//!
+//! The inner kernel is exact, so only the outer area integral is approximated.
+//! For separated polygons the integrand is analytic and the error falls
+//! exponentially with the order; for polygons that share an edge it has an
+//! `s·log s` term at the edge, Gauss points never touch the edge, and the error
+//! falls algebraically (about order⁻³; 1e-6 relative for perpendicular unit
+//! squares sharing an edge needs order ≈ 40, see `tests/form_factor.rs`).
+
+use super::analytic;
+use crate::geometry::Polygon;
+use crate::math::{PI, Real};
+use std::borrow::Cow;
+use std::sync::OnceLock;
+
+/// A Gauss–Legendre rule on [0, 1]: `nodes[i]` with `weights[i]` (the weights sum to 1).
+#[derive(Clone, Debug, PartialEq)]
+pub struct GaussLegendre {
+    /// The nodes in (0, 1), increasing.
+    pub nodes: Vec<Real>,
+    /// The weights, positive, summing to 1.
+    pub weights: Vec<Real>,
+}
+
+impl GaussLegendre {
+    /// The `order`-point rule (order 0 is taken as 1), computed by Newton's
+    /// iteration on the Legendre recurrence; exact for polynomials of degree
+    /// 2·order − 1.
+    pub fn new(order: usize) -> GaussLegendre {
+        let n = order.max(1);
+        let mut nodes = vec![0.0; n];
+        let mut weights = vec![0.0; n];
+        for i in 0..n.div_ceil(2) {
+            // Start from Tricomi's estimate of the i-th root, largest first.
+            let mut x = (PI * (i as Real + 0.75) / (n as Real + 0.5)).cos();
+            let mut dp = 1.0;
+            for _ in 0..100 {
+                let (p, d) = legendre(n, x);
+                dp = d;
+                let dx = p / d;
+                x -= dx;
+                if dx.abs() <= 1e-16 {
+                    break;
+                }
+            }
+            let (_, d) = legendre(n, x);
+            dp = if d.is_finite() { d } else { dp };
+            // Map [-1, 1] to [0, 1]: nodes (1 ± x)/2, weights halved.
+            let w = 1.0 / ((1.0 - x * x) * dp * dp);
+            nodes[i] = 0.5 * (1.0 - x);
+            nodes[n - 1 - i] = 0.5 * (1.0 + x);
+            weights[i] = w;
+            weights[n - 1 - i] = w;
+        }
+        if n % 2 == 1 {
+            nodes[n / 2] = 0.5;
+        }
+        GaussLegendre { nodes, weights }
+    }
+
+    /// The number of points.
+    pub fn order(&self) -> usize {
+        self.nodes.len()
+    }
+}
+
+/// P_n(x) and P_n'(x) by the three-term recurrence.
+fn legendre(n: usize, x: Real) -> (Real, Real) {
+    let (mut p0, mut p1) = (1.0, x);
+    for k in 2..=n {
+        let k = k as Real;
+        let p2 = ((2.0 * k - 1.0) * x * p1 - (k - 1.0) * p0) / k;
+        p0 = p1;
+        p1 = p2;
+    }
+    if n == 0 {
+        return (1.0, 0.0);
+    }
+    let d = n as Real * (x * p1 - p0) / (x * x - 1.0);
+    (p1, d)
+}
+
+/// Orders up to this are computed once and kept for the life of the program.
+const CACHED_ORDERS: usize = 256;
+
+/// The Gauss–Legendre rule of `order` on [0, 1] (order 0 is taken as 1):
+/// borrowed from a process-wide cache for orders up to 256, computed afresh above.
+pub fn rule(order: usize) -> Cow<'static, GaussLegendre> {
+    static CACHE: [OnceLock<GaussLegendre>; CACHED_ORDERS + 1] =
+        [const { OnceLock::new() }; CACHED_ORDERS + 1];
+    let order = order.max(1);
+    match CACHE.get(order) {
+        Some(cell) => Cow::Borrowed(cell.get_or_init(|| GaussLegendre::new(order))),
+        None => Cow::Owned(GaussLegendre::new(order)),
+    }
+}
+
+/// F_{from→to} = (1/A_from) ∫_from F(dA → A_to) dA, unoccluded: the exact
+/// point-to-polygon kernel at order × order Gauss–Legendre points of
+/// `from`'s (u, v) map ([`Polygon::point_at`], weighted by
+/// [`Polygon::jacobian_at`]).
+///
+/// Cost: order² point-to-polygon evaluations (`Kernel::cost`). Neutral value: 0
+/// when `from` has zero area or `to` is behind, edge-on or coplanar.
+pub fn polygon_to_polygon(from: &Polygon, to: &Polygon, order: usize) -> Real {
+    polygon_to_polygon_with(from, to, &rule(order))
+}
+
+/// [`polygon_to_polygon`] with a rule the caller already holds.
+pub fn polygon_to_polygon_with(from: &Polygon, to: &Polygon, rule: &GaussLegendre) -> Real {
+    let area = from.area();
+    if area <= 0.0 || !area.is_finite() {
+        return 0.0;
+    }
+    let n = from.normal();
+    let mut sum = 0.0;
+    for (&v, &wv) in rule.nodes.iter().zip(&rule.weights) {
+        let mut inner = 0.0;
+        for (&u, &wu) in rule.nodes.iter().zip(&rule.weights) {
+            let x = from.point_at(u, v);
+            let j = from.jacobian_at(u, v);
+            inner += wu * j * analytic::point_to_polygon(x, n, to);
+        }
+        sum += wv * inner;
+    }
+    (sum / area).max(0.0)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rules_integrate_polynomials_exactly() {
+        for order in [1, 2, 3, 4, 7, 16, 40, 101] {
+            let r = GaussLegendre::new(order);
+            let total: Real = r.weights.iter().sum();
+            assert!((total - 1.0).abs() < 1e-13, "order {order}: Σw = {total}");
+            // ∫₀¹ x^d dx = 1/(d+1) for d ≤ 2·order − 1.
+            let d = (2 * order - 1) as i32;
+            let q: Real = r
+                .nodes
+                .iter()
+                .zip(&r.weights)
+                .map(|(x, w)| w * x.powi(d))
+                .sum();
+            let exact = 1.0 / (d as Real + 1.0);
+            assert!((q - exact).abs() < 1e-13, "order {order}: {q} vs {exact}");
+            assert!(r.nodes.windows(2).all(|w| w[0] < w[1]));
+            assert!(r.nodes.iter().all(|&x| x > 0.0 && x < 1.0));
+        }
+    }
+
+    #[test]
+    fn cached_rule_matches_fresh() {
+        assert_eq!(*rule(5), GaussLegendre::new(5));
+        assert_eq!(rule(0).order(), 1);
+        assert_eq!(rule(300).order(), 300);
+    }
+}
