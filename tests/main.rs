@@ -1,2 +1,3 @@
 //! Integration tests, one binary (one link); a module per stage.
+mod geometry;
 mod scene;
