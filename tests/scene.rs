@@ -588,3 +588,113 @@ fn office_is_deterministic_for_a_seed() {
     assert_eq!(q.patches.len(), presets::office(p).patches.len());
     assert_ne!(q, presets::office(p));
 }
+
+// ---------------------------------------------------------------- radiosity info
+
+fn radiosity(args: &[&str]) -> std::process::Output {
+    std::process::Command::new(env!("CARGO_BIN_EXE_radiosity"))
+        .args(args)
+        .output()
+        .expect("the radiosity binary runs")
+}
+
+#[test]
+fn info_json_reports_counts_area_and_power() {
+    let out = radiosity(&["info", "--json"]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("one JSON object");
+    assert_eq!(v["scene"], "cornell");
+    assert_eq!(v["polygons"], 20);
+    assert_eq!(v["triangles"], 2);
+    assert_eq!(v["quads"], 18);
+    assert_eq!(v["surfaces"].as_array().unwrap().len(), 16);
+    assert_eq!(v["surfaces"][2]["name"], "light");
+    assert_eq!(v["surfaces"][2]["materials"][0], "light");
+    assert_eq!(v["bbox"]["max"][0], 556.0);
+    let total: f64 = PUBLISHED
+        .iter()
+        .flat_map(|(_, f)| f.iter())
+        .map(|f| fan_area(f))
+        .sum();
+    assert!(close(v["total_area"].as_f64().unwrap(), total), "{v}");
+    let power = v["emitted_power"][0].as_f64().unwrap();
+    let expected = PI * 17.0 * 130.0 * 105.0;
+    assert!(
+        (power - expected).abs() <= 1e-12 * expected,
+        "{power} vs {expected}"
+    );
+    assert_eq!(v["emitters"][0]["surface"], "light");
+}
+
+#[test]
+fn info_prints_warnings_and_refuses_bad_input() {
+    let zero = data("zero_area.obj");
+    let out = radiosity(&["info", zero.to_str().unwrap()]);
+    assert!(out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    let line = line_of(&zero, "f 3 3 7");
+    assert!(
+        err.starts_with(&format!("warning: {}:{line}: ", zero.display())),
+        "{err}"
+    );
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        text.contains("polygons   1 (0 triangles, 1 quads)"),
+        "{text}"
+    );
+
+    for (args, needle) in [
+        (&["info", "furnace", "--rho", "1"][..], "diverges"),
+        (
+            &["info", "cornell", "--polygons", "500"][..],
+            "--polygons applies to the office preset only",
+        ),
+        (&["info", "kitchen"][..], "unknown scene `kitchen`"),
+        (
+            &["info", "office", "--polygons", "5"][..],
+            "polygons = 5 is out of range",
+        ),
+    ] {
+        let out = radiosity(args);
+        assert!(!out.status.success(), "{args:?} succeeded");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains(needle), "{args:?}: {err}");
+    }
+}
+
+#[test]
+fn info_applies_preset_parameters() {
+    let out = radiosity(&[
+        "info", "furnace", "--side", "2", "--rho", "0.3", "--le", "2", "--json",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    // Six faces of 2 × 2 emitting Le = 2: power π·2·24.
+    assert!(
+        (v["total_area"].as_f64().unwrap() - 24.0).abs() < 1e-12,
+        "{v}"
+    );
+    let p = v["emitted_power"][1].as_f64().unwrap();
+    assert!((p - PI * 2.0 * 24.0).abs() < 1e-12 * p, "{p}");
+    assert_eq!(v["materials"][0]["reflectance"][2], 0.3);
+    let out = radiosity(&[
+        "info",
+        "office",
+        "--polygons",
+        "300",
+        "--scene-seed",
+        "4",
+        "--json",
+    ]);
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let n = v["polygons"].as_u64().unwrap();
+    assert!(n.abs_diff(300) <= 30, "{n}");
+}
