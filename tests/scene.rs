@@ -698,3 +698,24 @@ fn info_applies_preset_parameters() {
     let n = v["polygons"].as_u64().unwrap();
     assert!(n.abs_diff(300) <= 30, "{n}");
 }
+
+#[test]
+fn planarity_tolerance_splits_the_published_red_wall_only() {
+    let file = data("red_wall.obj");
+    let l = load(&file).expect("red_wall.obj loads");
+    assert_eq!(l.warnings.len(), 1, "{:?}", l.warnings);
+    let w = &l.warnings[0];
+    // The published quad is 1.6 mm off the plane through its first vertex on a
+    // 559 mm edge (2.9·10⁻³ relative, tolerance 10⁻⁴).
+    assert!(
+        matches!(&w.kind, SceneWarningKind::NonPlanarQuad { face: 1, deviation, tolerance, .. }
+            if (deviation / tolerance - 28.6).abs() < 0.1),
+        "{w:?}"
+    );
+    assert_names_line(w, &file, line_of(&file, "f 1 2 3 4"));
+    let s = &l.scene;
+    let flat = s.surface_index("nearly_flat").unwrap();
+    let kept: Vec<_> = s.patches.iter().filter(|p| p.surface == flat).collect();
+    assert_eq!(kept.len(), 1);
+    assert!(kept[0].polygon.is_quad());
+}

@@ -262,22 +262,22 @@ pub enum SceneWarningKind {
     },
     /// A non-planar quad, split into two triangles along its v0–v2 diagonal.
     #[error(
-        "face {face} (surface `{surface}`) is a non-planar quad (its vertices lie up to {deviation:.3e} from their mean plane, tolerance {tolerance:.3e}); split into two triangles along its first diagonal"
+        "face {face} (surface `{surface}`) is a non-planar quad (a vertex lies {deviation:.3e} off the plane through its first vertex, tolerance {tolerance:.3e}); split into two triangles along its first diagonal"
     )]
     NonPlanarQuad {
         /// The 1-based face number.
         face: usize,
         /// The face's surface.
         surface: String,
-        /// The largest vertex distance from the face's mean plane (through the
-        /// vertex centroid, normal by Newell's method), in scene units.
+        /// The largest vertex distance from the plane through the first vertex
+        /// with Newell's normal, in scene units.
         deviation: f64,
         /// The tolerance applied, in scene units.
         tolerance: f64,
     },
     /// A non-planar polygon with more than four vertices, triangulated.
     #[error(
-        "face {face} (surface `{surface}`) is a non-planar polygon of {vertices} vertices (deviation {deviation:.3e}, tolerance {tolerance:.3e}); triangulated in its mean plane"
+        "face {face} (surface `{surface}`) is a non-planar polygon of {vertices} vertices (a vertex lies {deviation:.3e} off the plane through its first vertex, tolerance {tolerance:.3e}); triangulated"
     )]
     NonPlanarPolygon {
         /// The 1-based face number.
@@ -286,7 +286,7 @@ pub enum SceneWarningKind {
         surface: String,
         /// Its vertex count.
         vertices: usize,
-        /// The largest vertex distance from the mean plane, in scene units.
+        /// The largest vertex distance from the plane through the first vertex, in scene units.
         deviation: f64,
         /// The tolerance applied, in scene units.
         tolerance: f64,

@@ -48,12 +48,13 @@ pub fn polygonize(v: &[Vec3]) -> Polygonized {
             nonplanar: None,
         };
     }
-    // Deviation: the largest distance of a vertex from the plane through the
-    // centroid with Newell's normal.
-    let c: Vec3 = v.iter().copied().sum::<Vec3>() / n as Real;
+    // Deviation: the largest distance of a vertex from the plane through v0
+    // with Newell's normal, as `Polygon::planarity_error` measures it (for a
+    // quad, Newell's normal is (v2 − v0) × (v3 − v1), the same vector), so that
+    // a quad kept here passes `validate`.
     let deviation = v
         .iter()
-        .map(|p| (*p - c).dot(normal).abs())
+        .map(|p| (*p - v[0]).dot(normal).abs())
         .fold(0.0, Real::max);
     let tolerance = PLANARITY_TOLERANCE * size;
     let nonplanar = (deviation > tolerance).then_some((deviation, tolerance));
@@ -71,6 +72,7 @@ pub fn polygonize(v: &[Vec3]) -> Polygonized {
     }
     // Project into the plane: (u, w) with u × w = normal, so the polygon winds
     // counter-clockwise (positive area) in 2D.
+    let c: Vec3 = v.iter().copied().sum::<Vec3>() / n as Real;
     let u_axis = normal.any_orthonormal_vector();
     let w_axis = normal.cross(u_axis);
     let p2: Vec<[Real; 2]> = v

@@ -25,9 +25,11 @@ pub fn default_material() -> Material {
 /// meaningful geometry and near the rounding of the coordinates).
 pub const ZERO_AREA_TOLERANCE: Real = 1e-10;
 
-/// A quad is planar when every vertex lies within this fraction of its longest
-/// edge from the plane through the others (10⁻⁴: 0.1 mm on a 1 m quad; the
-/// published Cornell red wall, 3.2 mm off on 560 mm, is 5.7·10⁻³).
+/// A quad (or larger polygon) is planar when every vertex lies within this
+/// fraction of its longest edge from the plane through its first vertex with
+/// Newell's normal ([`Polygon::planarity_error`]): 10⁻⁴, i.e. 0.1 mm on a 1 m
+/// quad. The published Cornell red wall (3.2 mm off-plane) measures 1.6 mm on
+/// a 559 mm edge, 2.9·10⁻³, and is split.
 pub const PLANARITY_TOLERANCE: Real = 1e-4;
 
 /// True when `poly` has zero area within [`ZERO_AREA_TOLERANCE`].
