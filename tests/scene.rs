@@ -719,3 +719,100 @@ fn planarity_tolerance_splits_the_published_red_wall_only() {
     assert_eq!(kept.len(), 1);
     assert!(kept[0].polygon.is_quad());
 }
+
+#[test]
+fn malformed_files_give_errors_never_panics() {
+    // Seeded random OBJ and MTL texts: mostly valid vertices, faces and
+    // materials with broken lines mixed in. Every load must return (a scene
+    // or a typed error naming the file), never panic.
+    use radiosity::geometry::Rng;
+    let dir = tempfile::tempdir().unwrap();
+    let mut rng = Rng::new(11);
+    let mut pick = |n: usize| rng.below(n as u32) as usize;
+    let coords = ["0", "1", "2", "0.5", "-1", "1e-12"];
+    let broken = [
+        "v 1 abc 0",
+        "v nan 0 0",
+        "v 1 2",
+        "v 1 2 3 0",
+        "f 1",
+        "f 1 2 99",
+        "f 0 1 2",
+        "f 1/1/1/1 2 3",
+        "vt 1",
+        "vn 0 1",
+        "usemtl",
+        "mtllib",
+        " usemtl m",
+        "f -1 -2 -3",
+        "o",
+        "g  spaced name ",
+        "l 1 2",
+        "p 1",
+        "s off",
+        "f 1 1 1",
+        "f 1 2 3 4 5 6 7",
+    ];
+    let values = ["0", "0.5", "0.99", "1", "-1", "nan", "2", "0.2"];
+    let mut ok = 0;
+    for case in 0..200 {
+        let mut obj = String::new();
+        if pick(5) > 0 {
+            obj.push_str("mtllib m.mtl\n");
+        }
+        let nv = 3 + pick(6);
+        for _ in 0..nv {
+            obj.push_str(&format!(
+                "v {} {} {}\n",
+                coords[pick(6)],
+                coords[pick(6)],
+                coords[pick(6)]
+            ));
+        }
+        for _ in 0..1 + pick(8) {
+            match pick(10) {
+                0 => obj.push_str(broken[pick(broken.len())]),
+                1 => obj.push_str(["usemtl m", "usemtl other", "o a", "g b"][pick(4)]),
+                _ => {
+                    obj.push('f');
+                    for _ in 0..3 + pick(4) {
+                        obj.push_str(&format!(" {}", 1 + pick(nv)));
+                    }
+                }
+            }
+            obj.push('\n');
+        }
+        let mut mtl = String::from("newmtl m\n");
+        for key in ["Kd", "Ke"] {
+            match pick(8) {
+                0 => mtl.push_str(&format!("{key} 0.5\n")),
+                1 => {}
+                _ => mtl.push_str(&format!(
+                    "{key} {} {} {}\n",
+                    values[pick(8)],
+                    values[pick(8)],
+                    values[pick(8)]
+                )),
+            }
+        }
+        if pick(6) == 0 {
+            mtl.push_str(["illum x\n", "Ns\n", "map_Kd\n", "newmtl\n", "d 0.5\n"][pick(5)]);
+        }
+        let path = dir.path().join(format!("case{case}.obj"));
+        std::fs::write(&path, &obj).unwrap();
+        std::fs::write(dir.path().join("m.mtl"), &mtl).unwrap();
+        let result = std::panic::catch_unwind(|| load(&path));
+        let Ok(result) = result else {
+            panic!("panicked on\n{obj}\n--- m.mtl\n{mtl}");
+        };
+        match result {
+            Ok(l) => {
+                ok += 1;
+                assert!(!l.scene.patches.is_empty());
+            }
+            Err(e) => assert!(e.path.is_some(), "{e}"),
+        }
+    }
+    // The mix must exercise both outcomes (seeded, so this is fixed).
+    assert!(ok > 10 && ok < 190, "{ok} of 200 loaded");
+}

@@ -101,7 +101,7 @@ pub enum SceneErrorKind {
     },
     /// A face refers to a vertex that does not exist.
     #[error(
-        "face {face} refers to vertex {index}, but only {count} vertices are defined before it; fix the index"
+        "face {face} refers to vertex {index}, but only {count} vertices are defined before it; fix the index (indices start at 1; negative ones count back from the last vertex)"
     )]
     BadIndex {
         /// The 1-based face number in the file.

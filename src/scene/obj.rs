@@ -228,12 +228,31 @@ fn scan_obj(path: &Path, text: &str) -> Result<ObjScan, SceneError> {
                         "`usemtl` needs a material name",
                     ));
                 }
+                if !raw.trim_start()["usemtl".len()..].starts_with(' ') {
+                    // tobj splits at the first space only.
+                    return Err(parse_error(
+                        path,
+                        line,
+                        raw,
+                        "separate `usemtl` from the name with a space",
+                    ));
+                }
                 material = Some(name);
             }
             "mtllib" => {
-                let name = raw.split_once(' ').map(|(_, r)| r.trim()).unwrap_or("");
+                // tobj takes the rest after the first space as one file name.
+                let name = raw
+                    .trim_start()
+                    .split_once(' ')
+                    .map(|(_, r)| r.trim())
+                    .unwrap_or("");
                 if name.is_empty() {
-                    return Err(parse_error(path, line, raw, "`mtllib` needs a file name"));
+                    return Err(parse_error(
+                        path,
+                        line,
+                        raw,
+                        "`mtllib` needs a file name after a space",
+                    ));
                 }
                 scan.mtllibs.push((line, name.to_string()));
             }
@@ -434,8 +453,11 @@ pub fn load(path: &Path) -> Result<LoadedScene, SceneError> {
             },
         )
     };
+    // tobj takes names from fixed offsets of the raw line, so leading blanks
+    // would end up in them: hand it the lines left-trimmed (same line count).
+    let clean: String = text.lines().flat_map(|l| [l.trim_start(), "\n"]).collect();
     let (models, materials) = tobj::load_obj_buf(
-        &mut Cursor::new(text.as_bytes()),
+        &mut Cursor::new(clean.as_bytes()),
         &options,
         |p| match mtl_texts.get(p) {
             Some(body) => tobj::load_mtl_buf(&mut Cursor::new(body.as_bytes())),
