@@ -1,0 +1,508 @@
+//! The textbook method (Goral, Torrance, Greenberg & Battaile 1984; Cohen &
+//! Greenberg 1985; Cohen, Chen, Wallace & Greenberg 1988): uniform elements, a
+//! dense n × n form-factor matrix assembled in parallel rows, and a solve of
+//! (I − ρF) B = E by Jacobi, Gauss-Seidel, SOR or LU, or progressive refinement
+//! with form factors computed on the fly.
+//!
+//! ```
+//! use radiosity::classic::{self, ClassicConfig, DenseMethod};
+//! use radiosity::scene::presets::{furnace, FurnaceParams};
+//! let scene = furnace(FurnaceParams::default());
+//! let config = ClassicConfig { max_edge: Some(0.5), method: DenseMethod::Direct, ..Default::default() };
+//! let run = classic::run(&scene, &config).unwrap();
+//! assert_eq!(run.solution.elements.len(), 24);
+//! ```
+
+pub mod elements;
+pub mod matrix;
+
+use crate::geometry::Bvh;
+use crate::math::{PI, Real, Rgb};
+use crate::scene::Scene;
+use crate::solution::{Solution, SolvedElement, SurfaceRadiance, surface_error};
+use crate::solve::{
+    self, DenseSystem, ProgressiveOptions, ProgressiveProblem, SolveError, SolveOptions,
+    SolveReport, StopRule,
+};
+use elements::Elements;
+use matrix::FormFactors;
+use std::time::Instant;
+
+/// The form-factor kernel of the classical method.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ClassicKernel {
+    /// The exact point-to-polygon contour integral from the receiving element's
+    /// centre to the source element, times visibility.
+    Exact,
+}
+
+impl ClassicKernel {
+    /// The kernel's name on the command line and in JSON.
+    pub fn name(&self) -> &'static str {
+        match self {
+            ClassicKernel::Exact => "exact",
+        }
+    }
+}
+
+/// How the system is solved.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum DenseMethod {
+    /// Jacobi iteration (parallel sweeps).
+    Jacobi,
+    /// Gauss-Seidel iteration (SOR with ω = 1, the same code path).
+    GaussSeidel,
+    /// Successive over-relaxation with factor ω ∈ (0, 2).
+    Sor {
+        /// The over-relaxation factor ω.
+        omega: Real,
+    },
+    /// LU factorisation (nalgebra): the reference for small systems.
+    Direct,
+    /// Progressive refinement with form factors computed on the fly (no matrix).
+    Progressive(ProgressiveOptions),
+}
+
+impl DenseMethod {
+    /// The method's name on the command line and in JSON.
+    pub fn name(&self) -> &'static str {
+        match self {
+            DenseMethod::Jacobi => "jacobi",
+            DenseMethod::GaussSeidel => "gauss-seidel",
+            DenseMethod::Sor { .. } => "sor",
+            DenseMethod::Direct => "direct",
+            DenseMethod::Progressive(_) => "progressive",
+        }
+    }
+
+    /// True for the methods that store the n × n matrix.
+    pub fn needs_matrix(&self) -> bool {
+        !matches!(self, DenseMethod::Progressive(_))
+    }
+}
+
+/// Everything a classical run is told.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ClassicConfig {
+    /// Maximum element edge in scene units (default: `None`, the scene's
+    /// bounding-box diagonal / [`DEFAULT_EDGE_DIVISOR`]).
+    pub max_edge: Option<Real>,
+    /// The form-factor kernel (default: [`ClassicKernel::Exact`]).
+    pub kernel: ClassicKernel,
+    /// The solver (default: [`DenseMethod::GaussSeidel`]).
+    pub method: DenseMethod,
+    /// When to stop (default: [`StopRule::default`]; for progressive refinement
+    /// the tolerance applies to the unshot power fraction and the iteration cap
+    /// counts shots).
+    pub stop: StopRule,
+    /// Visibility: k × k segment pairs per element pair (default: 1, centre to
+    /// centre; 0 skips the occlusion test, right only for convex scenes).
+    pub visibility_samples: usize,
+    /// Seed of every random choice (default: 0).
+    pub seed: u64,
+    /// Largest matrix to allocate, in MB of 2²⁰ bytes (default: 4096).
+    pub max_matrix_mb: Real,
+    /// Per-surface reference radiance L (indexed like `scene.surfaces`): each
+    /// history record's `error` is then [`surface_error`] against it (default: none).
+    pub reference: Option<Vec<Rgb>>,
+}
+
+/// The default maximum element edge is the scene's bounding-box diagonal over this (16).
+pub const DEFAULT_EDGE_DIVISOR: Real = 16.0;
+
+impl Default for ClassicConfig {
+    fn default() -> Self {
+        ClassicConfig {
+            max_edge: None,
+            kernel: ClassicKernel::Exact,
+            method: DenseMethod::GaussSeidel,
+            stop: StopRule::default(),
+            visibility_samples: 1,
+            seed: 0,
+            max_matrix_mb: 4096.0,
+            reference: None,
+        }
+    }
+}
+
+impl ClassicConfig {
+    /// The method's name (`jacobi`, `gauss-seidel`, `sor`, `direct`, `progressive`).
+    pub fn method_name(&self) -> &'static str {
+        self.method.name()
+    }
+
+    /// The maximum element edge this config uses on `scene`.
+    pub fn resolved_max_edge(&self, scene: &Scene) -> Real {
+        self.max_edge
+            .unwrap_or_else(|| scene.bbox().diagonal() / DEFAULT_EDGE_DIVISOR)
+    }
+
+    /// The parameters as a JSON object (the run record's `params`). `max_edge`
+    /// is `null` when it is the scene-relative default; [`ClassicRun::max_edge`]
+    /// has the value used.
+    pub fn params_json(&self) -> serde_json::Map<String, serde_json::Value> {
+        use serde_json::json;
+        let mut m = serde_json::Map::new();
+        m.insert("max_edge".into(), json!(self.max_edge));
+        m.insert("kernel".into(), json!(self.kernel.name()));
+        m.insert("visibility_samples".into(), json!(self.visibility_samples));
+        m.insert("seed".into(), json!(self.seed));
+        m.insert("max_matrix_mb".into(), json!(self.max_matrix_mb));
+        m.insert("tolerance".into(), json!(self.stop.tolerance));
+        m.insert("max_iterations".into(), json!(self.stop.max_iterations));
+        m.insert("time_budget".into(), json!(self.stop.time_budget));
+        match self.method {
+            DenseMethod::Sor { omega } => {
+                m.insert("omega".into(), json!(omega));
+            }
+            DenseMethod::Progressive(p) => {
+                m.insert("snapshot_every".into(), json!(p.snapshot_every));
+                m.insert("ambient".into(), json!(p.ambient));
+            }
+            _ => {}
+        }
+        m
+    }
+
+    /// Checks every parameter that does not need the scene.
+    pub fn validate(&self) -> Result<(), ClassicError> {
+        if let Some(e) = self.max_edge {
+            if !(e > 0.0 && e.is_finite()) {
+                return Err(ClassicError::MaxEdge(e));
+            }
+        }
+        if self.max_matrix_mb.is_nan() || self.max_matrix_mb <= 0.0 {
+            return Err(ClassicError::MaxMatrixMb(self.max_matrix_mb));
+        }
+        if self.visibility_samples > MAX_VISIBILITY_SAMPLES {
+            return Err(ClassicError::VisibilitySamples(self.visibility_samples));
+        }
+        self.stop.validate()?;
+        if let DenseMethod::Sor { omega } = self.method {
+            solve::validate_omega(omega)?;
+        }
+        Ok(())
+    }
+}
+
+/// The largest k of k × k visibility samples accepted (64, i.e. 4096 rays per pair).
+pub const MAX_VISIBILITY_SAMPLES: usize = 64;
+
+/// Why a classical run was refused.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum ClassicError {
+    /// The maximum element edge is not a positive finite length.
+    #[error(
+        "maximum element edge {0} is invalid: give a positive length in scene units (e.g. --max-edge 50)"
+    )]
+    MaxEdge(Real),
+    /// The matrix limit is not positive.
+    #[error("matrix limit {0} MB is invalid: give a positive --max-matrix-mb (default 4096)")]
+    MaxMatrixMb(Real),
+    /// Too many visibility samples.
+    #[error(
+        "{0} × {0} visibility samples per element pair is too many: give at most {MAX_VISIBILITY_SAMPLES}"
+    )]
+    VisibilitySamples(usize),
+    /// The scene has no patches.
+    #[error("the scene has no patches to solve")]
+    EmptyScene,
+    /// The reference has the wrong number of surfaces.
+    #[error("the reference gives {given} surface radiances, the scene has {surfaces} surfaces")]
+    Reference {
+        /// Radiances given.
+        given: usize,
+        /// Surfaces of the scene.
+        surfaces: usize,
+    },
+    /// The n × n matrix would exceed the memory limit.
+    #[error("{}", too_large_message(*.elements, *.at_least, *.megabytes, *.limit_mb, *.suggestion))]
+    MatrixTooLarge {
+        /// Elements of the mesh.
+        elements: usize,
+        /// True when `elements` is a lower bound (the count was cut short).
+        at_least: bool,
+        /// Megabytes the matrix would need (a lower bound likewise).
+        megabytes: Real,
+        /// The limit, --max-matrix-mb.
+        limit_mb: Real,
+        /// A maximum element edge that fits, when one was found.
+        suggestion: Option<Real>,
+    },
+    /// The solver refused its input.
+    #[error(transparent)]
+    Solve(#[from] SolveError),
+}
+
+fn too_large_message(
+    n: usize,
+    at_least: bool,
+    mb: Real,
+    limit: Real,
+    suggestion: Option<Real>,
+) -> String {
+    let more = if at_least { "at least " } else { "" };
+    let mut s = format!(
+        "{more}{n} elements: the n × n form-factor matrix would need {more}{mb:.0} MB (8 bytes per entry), above the limit of {limit:.0} MB; coarsen the mesh with a larger --max-edge"
+    );
+    if let Some(e) = suggestion {
+        s += &format!(" (--max-edge {e:.4} fits)");
+    }
+    s += ", raise --max-matrix-mb, or use --method progressive, which stores no matrix";
+    s
+}
+
+/// A classical run's result.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ClassicRun {
+    /// The solved elements (physical B, no ambient term).
+    pub solution: Solution,
+    /// History and statistics: `elements` = `leaves` = n; `links` = non-zero
+    /// matrix entries (0 for progressive refinement, which stores none);
+    /// `link_bytes` = 8 per entry; `seconds.setup` = meshing and assembly.
+    pub report: SolveReport,
+    /// Progressive refinement's snapshots (shot, solution with the ambient term
+    /// when asked), every `snapshot_every` shots; empty otherwise.
+    pub snapshots: Vec<(usize, Solution)>,
+    /// The maximum element edge used.
+    pub max_edge: Real,
+    /// Things the caller should tell the user (e.g. the solve did not converge).
+    pub warnings: Vec<String>,
+}
+
+/// Per-surface mean radiance of per-element radiosity `b` over `elements`.
+pub fn surface_radiance(scene: &Scene, elements: &Elements, b: &[Rgb]) -> Vec<SurfaceRadiance> {
+    let mut power = vec![Rgb::ZERO; scene.surfaces.len()];
+    let mut area = vec![0.0; scene.surfaces.len()];
+    for (e, b) in elements.elements.iter().zip(b) {
+        power[e.surface as usize] += *b * e.area;
+        area[e.surface as usize] += e.area;
+    }
+    scene
+        .surfaces
+        .iter()
+        .enumerate()
+        .map(|(i, s)| SurfaceRadiance {
+            name: s.name.clone(),
+            area: area[i],
+            radiance: if area[i] > 0.0 {
+                power[i] / (area[i] * PI)
+            } else {
+                Rgb::ZERO
+            },
+        })
+        .collect()
+}
+
+fn to_solution(elements: &Elements, b: &[Rgb]) -> Solution {
+    Solution {
+        elements: elements
+            .elements
+            .iter()
+            .zip(b)
+            .map(|(e, b)| SolvedElement {
+                polygon: e.polygon,
+                patch: e.patch,
+                radiosity: *b,
+            })
+            .collect(),
+    }
+}
+
+/// Meshes `scene` into uniform elements, computes form factors with the
+/// config's kernel, solves with its method and returns the solution and report.
+pub fn run(scene: &Scene, config: &ClassicConfig) -> Result<ClassicRun, ClassicError> {
+    let start = Instant::now();
+    config.validate()?;
+    if scene.patches.is_empty() {
+        return Err(ClassicError::EmptyScene);
+    }
+    if let Some(r) = &config.reference {
+        if r.len() != scene.surfaces.len() {
+            return Err(ClassicError::Reference {
+                given: r.len(),
+                surfaces: scene.surfaces.len(),
+            });
+        }
+    }
+    let max_edge = config.resolved_max_edge(scene);
+    if !(max_edge > 0.0 && max_edge.is_finite()) {
+        return Err(ClassicError::MaxEdge(max_edge));
+    }
+
+    // Size the mesh before making it: refuse a matrix above the limit, and
+    // suggest a coarser edge that fits.
+    match config.method {
+        DenseMethod::Progressive(_) => {}
+        DenseMethod::Direct => check_size(scene, max_edge, config.max_matrix_mb, 2)?,
+        _ => check_size(scene, max_edge, config.max_matrix_mb, 1)?,
+    }
+    let elements = elements::uniform(scene, max_edge);
+    let bvh = Bvh::build(&scene.polygons());
+    let form_factors = FormFactors {
+        elements: &elements,
+        bvh: &bvh,
+        kernel: config.kernel,
+        visibility_samples: config.visibility_samples,
+        seed: config.seed,
+    };
+
+    // The error against the reference, per surface.
+    let reference: Option<Vec<SurfaceRadiance>> = config.reference.as_ref().map(|r| {
+        let areas = scene.surface_areas();
+        scene
+            .surfaces
+            .iter()
+            .zip(r)
+            .zip(areas)
+            .map(|((s, l), a)| SurfaceRadiance {
+                name: s.name.clone(),
+                area: a,
+                radiance: *l,
+            })
+            .collect()
+    });
+    let error_fn = |b: &[Rgb]| -> Real {
+        let est = surface_radiance(scene, &elements, b);
+        surface_error(&est, reference.as_deref().unwrap_or(&[]))
+    };
+    let opts = SolveOptions {
+        stop: config.stop,
+        error: if reference.is_some() {
+            Some(&error_fn)
+        } else {
+            None
+        },
+    };
+
+    let n = elements.len() as u64;
+    let (b, mut report, snapshots, setup) = match config.method {
+        DenseMethod::Progressive(prog) => {
+            let (reflectance, emission) = matrix::element_materials(scene, &elements);
+            let area: Vec<Real> = elements.elements.iter().map(|e| e.area).collect();
+            let problem = ProgressiveProblem {
+                reflectance: &reflectance,
+                emission: &emission,
+                area: &area,
+            };
+            let setup = start.elapsed().as_secs_f64();
+            let out = solve::progressive(&problem, &form_factors, &opts, &prog)?;
+            let snapshots = out
+                .snapshots
+                .iter()
+                .map(|(k, b)| (*k, to_solution(&elements, b)))
+                .collect();
+            (out.radiosity, out.report, snapshots, setup)
+        }
+        method => {
+            let (system, cost) = matrix::assemble(scene, &form_factors, config.max_matrix_mb)?;
+            let setup = start.elapsed().as_secs_f64();
+            let out = solve_dense(&system, method, &opts)?;
+            let mut report = out.report;
+            report.stats.form_factor_evals = cost.form_factor_evals;
+            report.stats.rays = cost.rays;
+            report.stats.links = system.nonzeros() as u64;
+            report.stats.link_bytes = matrix::ENTRY_BYTES as u64;
+            (out.radiosity, report, Vec::new(), setup)
+        }
+    };
+    report.stats.elements = n;
+    report.stats.leaves = n;
+    report.stats.seconds.setup = setup;
+    report.stats.seconds.total = start.elapsed().as_secs_f64();
+    let mut warnings = Vec::new();
+    if !report.converged {
+        warnings.push(format!(
+            "{} stopped after {} iterations without reaching tolerance {:e} (last {} {:.3e})",
+            config.method_name(),
+            report.stats.iterations,
+            config.stop.tolerance,
+            if config.method.needs_matrix() {
+                "residual"
+            } else {
+                "unshot fraction"
+            },
+            report
+                .history
+                .last()
+                .map(|r| r.unshot.unwrap_or(r.residual))
+                .unwrap_or(Real::NAN),
+        ));
+    }
+    Ok(ClassicRun {
+        solution: to_solution(&elements, &b),
+        report,
+        snapshots,
+        max_edge,
+        warnings,
+    })
+}
+
+/// Solves a dense system with one of the matrix methods (progressive refinement
+/// runs over the stored columns).
+pub fn solve_dense(
+    system: &DenseSystem,
+    method: DenseMethod,
+    opts: &SolveOptions,
+) -> Result<solve::DenseSolution, SolveError> {
+    match method {
+        DenseMethod::Jacobi => solve::jacobi(system, opts),
+        DenseMethod::GaussSeidel => solve::gauss_seidel(system, opts),
+        DenseMethod::Sor { omega } => solve::sor(system, omega, opts),
+        DenseMethod::Direct => solve::direct(system, opts),
+        DenseMethod::Progressive(prog) => {
+            let out = solve::progressive_dense(system, opts, &prog)?;
+            Ok(solve::DenseSolution {
+                radiosity: out.radiosity,
+                report: out.report,
+            })
+        }
+    }
+}
+
+/// Refuses a mesh whose `matrices` n × n matrices of `f64` (1 for the
+/// iterative methods; 2 for the direct one, whose LU factors are a second
+/// copy) would exceed `limit_mb`, counting elements without making them and
+/// suggesting a maximum edge that fits.
+pub fn check_size(
+    scene: &Scene,
+    max_edge: Real,
+    limit_mb: Real,
+    matrices: usize,
+) -> Result<(), ClassicError> {
+    let per_matrix = limit_mb / matrices.max(1) as Real;
+    let cap = max_elements(per_matrix);
+    if elements::count(scene, max_edge, cap).is_some() {
+        return Ok(());
+    }
+    // Say how large it would be (counting up to 64 × the cap, a lower bound
+    // beyond that), and double the edge (about a quarter of the elements each
+    // time) until it fits.
+    let far = cap.saturating_mul(64).max(1);
+    let (elements, at_least) = match elements::count(scene, max_edge, far) {
+        Some(n) => (n, false),
+        None => (far + 1, true),
+    };
+    let mut edge = max_edge;
+    let mut suggestion = None;
+    for _ in 0..64 {
+        edge *= 2.0;
+        if elements::count(scene, edge, cap).is_some() {
+            suggestion = Some(edge);
+            break;
+        }
+    }
+    Err(ClassicError::MatrixTooLarge {
+        elements,
+        at_least,
+        megabytes: matrix::matrix_megabytes(elements) * matrices.max(1) as Real,
+        limit_mb,
+        suggestion,
+    })
+}
+
+/// The most elements whose n × n `f64` matrix fits in `limit_mb`.
+pub fn max_elements(limit_mb: Real) -> usize {
+    let bytes = limit_mb.max(0.0) * 1024.0 * 1024.0;
+    (bytes / matrix::ENTRY_BYTES as Real).sqrt().floor() as usize
+}
