@@ -1,0 +1,588 @@
+//! Classical radiosity: closed forms (the furnace), agreement of every
+//! iterative method with the direct solve, energy balance, progressive
+//! refinement, thread-count determinism and refusals of bad input.
+
+use radiosity::classic::{
+    self, ClassicConfig, ClassicError, ClassicKernel, DenseMethod, elements, matrix::FormFactors,
+};
+use radiosity::form_factor::Cost;
+use radiosity::geometry::Bvh;
+use radiosity::math::{PI, Real, Rgb};
+use radiosity::scene::{Scene, presets};
+use radiosity::solve::{
+    self, ColumnSource, DenseSystem, ProgressiveOptions, ProgressiveProblem, SolveError,
+    SolveOptions, StopRule,
+};
+
+/// The Cornell box at max edge 120 mm: 548 elements, "a few hundred".
+const CORNELL_EDGE: Real = 120.0;
+
+/// A good SOR factor for the Cornell system at [`CORNELL_EDGE`], found by
+/// `sor_omega_sweep` (ignored test; run it with `--ignored --nocapture`).
+const GOOD_OMEGA: Real = 1.15;
+
+fn system_for(scene: &Scene, max_edge: Real, visibility_samples: usize) -> DenseSystem {
+    let els = elements::uniform(scene, max_edge);
+    let bvh = Bvh::build(&scene.polygons());
+    let ff = FormFactors {
+        elements: &els,
+        bvh: &bvh,
+        kernel: ClassicKernel::Exact,
+        visibility_samples,
+        seed: 0,
+    };
+    classic::matrix::assemble(scene, &ff, 4096.0).unwrap().0
+}
+
+fn opts(tolerance: Real, max_iterations: usize) -> SolveOptions<'static> {
+    SolveOptions {
+        stop: StopRule {
+            tolerance,
+            max_iterations,
+            time_budget: None,
+        },
+        error: None,
+    }
+}
+
+/// The largest per-element, per-channel relative difference, with an absolute
+/// floor of `floor` (so that black elements compare absolutely).
+fn max_rel(a: &[Rgb], b: &[Rgb], floor: Real) -> (Real, usize) {
+    let mut worst = (0.0, 0);
+    for (i, (x, y)) in a.iter().zip(b).enumerate() {
+        for c in 0..3 {
+            let d = (x[c] - y[c]).abs() / y[c].abs().max(floor);
+            if d > worst.0 {
+                worst = (d, i);
+            }
+        }
+    }
+    worst
+}
+
+fn max_b(b: &[Rgb]) -> Real {
+    b.iter().map(|x| x.max_channel()).fold(0.0, Real::max)
+}
+
+/// Columns of an on-the-fly source, each entry F_ji divided by row j's sum:
+/// closure (Σ_j F_ij = 1) without storing the matrix.
+struct NormalisedColumns<'a> {
+    inner: &'a FormFactors<'a>,
+    row_sums: Vec<Real>,
+}
+
+impl ColumnSource for NormalisedColumns<'_> {
+    fn column(&self, shooter: usize, out: &mut [Real]) -> Cost {
+        let cost = self.inner.column(shooter, out);
+        for (o, s) in out.iter_mut().zip(&self.row_sums) {
+            if *s > 0.0 {
+                *o /= s;
+            }
+        }
+        cost
+    }
+}
+
+#[test]
+fn uniform_elements_tile_patches_within_max_edge() {
+    let scene = presets::cornell();
+    for edge in [300.0, CORNELL_EDGE, 77.0] {
+        let els = elements::uniform(&scene, edge);
+        assert_eq!(Some(els.len()), elements::count(&scene, edge, usize::MAX));
+        let mut area = vec![0.0; scene.patches.len()];
+        for e in &els.elements {
+            assert!(
+                e.polygon.max_edge_length() <= edge * (1.0 + 1e-12),
+                "edge {} > {edge}",
+                e.polygon.max_edge_length()
+            );
+            let patch = &scene.patches[e.patch as usize];
+            assert_eq!(e.surface, patch.surface);
+            assert!((e.normal - patch.polygon.normal()).length() < 1e-9);
+            area[e.patch as usize] += e.area;
+        }
+        for (p, a) in scene.patches.iter().zip(&area) {
+            // Children tile their parent: areas add up to rounding (1e-12 relative).
+            let want = p.polygon.area();
+            assert!((a - want).abs() <= 1e-12 * want, "patch area {a} vs {want}");
+        }
+    }
+    // A count cut short by its cap says so.
+    assert_eq!(elements::count(&scene, 1.0, 1000), None);
+}
+
+#[test]
+fn furnace_every_method_gives_e_over_one_minus_rho() {
+    // The closed cube: with rows normalised by closure (Σ_j F_ij = 1, which the
+    // centre-point kernel misses by a little on a coarse mesh) B = E/(1 − ρ)
+    // solves B = E + ρFB exactly, so every method must reach it. The test
+    // normalises the stored rows for the dense methods and divides each
+    // on-the-fly column entry F_ji by row j's sum for progressive refinement.
+    for rho in [0.5, 0.9] {
+        let scene = presets::furnace(presets::FurnaceParams {
+            reflectance: rho,
+            ..Default::default()
+        });
+        let els = elements::uniform(&scene, 0.25);
+        assert_eq!(els.len(), 96);
+        let bvh = Bvh::build(&scene.polygons());
+        // The cube is convex: no occlusion test needed (visibility_samples 0).
+        let ff = FormFactors {
+            elements: &els,
+            bvh: &bvh,
+            kernel: ClassicKernel::Exact,
+            visibility_samples: 0,
+            seed: 0,
+        };
+        let (mut system, _) = classic::matrix::assemble(&scene, &ff, 4096.0).unwrap();
+        system.normalise_rows();
+        let exact = PI / (1.0 - rho);
+        // Residual 1e-12 bounds the error by 1e-12/(1 − ρ) ≤ 1e-11, far inside 1e-6.
+        let o = opts(1e-12, 10_000);
+        let mut results: Vec<(&str, Vec<Rgb>)> = vec![
+            ("jacobi", solve::jacobi(&system, &o).unwrap().radiosity),
+            (
+                "gauss-seidel",
+                solve::gauss_seidel(&system, &o).unwrap().radiosity,
+            ),
+            ("sor 1.2", solve::sor(&system, 1.2, &o).unwrap().radiosity),
+            ("direct", solve::direct(&system, &o).unwrap().radiosity),
+        ];
+        // Progressive: unshot fraction 1e-10 leaves at most 1e-10/(1 − ρ) of
+        // the power to come, far inside 1e-6.
+        let po = opts(1e-10, 1_000_000);
+        let prog = ProgressiveOptions::default();
+        results.push((
+            "progressive (stored)",
+            solve::progressive_dense(&system, &po, &prog)
+                .unwrap()
+                .radiosity,
+        ));
+        let mut row = vec![0.0; els.len()];
+        let row_sums = (0..els.len())
+            .map(|i| {
+                ff.row(i, &mut row);
+                row.iter().sum()
+            })
+            .collect();
+        let columns = NormalisedColumns {
+            inner: &ff,
+            row_sums,
+        };
+        let problem = ProgressiveProblem {
+            reflectance: &system.reflectance,
+            emission: &system.emission,
+            area: &system.area,
+        };
+        results.push((
+            "progressive (on the fly)",
+            solve::progressive(&problem, &columns, &po, &prog)
+                .unwrap()
+                .radiosity,
+        ));
+        for (name, b) in &results {
+            for (i, bi) in b.iter().enumerate() {
+                for c in 0..3 {
+                    let rel = (bi[c] - exact).abs() / exact;
+                    // The bound: 1e-6 relative on every element.
+                    assert!(
+                        rel < 1e-6,
+                        "{name}, ρ = {rho}: element {i} channel {c}: B = {} vs E/(1-ρ) = {exact}",
+                        bi[c]
+                    );
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn iterative_methods_converge_to_direct_on_cornell() {
+    let scene = presets::cornell();
+    let system = system_for(&scene, CORNELL_EDGE, 1);
+    assert!(
+        (200..1000).contains(&system.n),
+        "a few hundred elements: {}",
+        system.n
+    );
+    let reference = solve::direct(&system, &opts(0.0, 1)).unwrap().radiosity;
+    let floor = 1e-3 * max_b(&reference);
+    // Residual 1e-14: ‖(I − ρF)⁻¹‖ ≲ 1/(1 − 0.78) ≈ 5, so the error is ≲ 5e-14·‖E‖,
+    // below 1e-8 of the 1e-3·max B floor.
+    let o = opts(1e-14, 10_000);
+    let runs = [
+        ("jacobi", solve::jacobi(&system, &o).unwrap()),
+        ("gauss-seidel", solve::gauss_seidel(&system, &o).unwrap()),
+        ("sor", solve::sor(&system, GOOD_OMEGA, &o).unwrap()),
+    ];
+    for (name, run) in &runs {
+        assert!(run.report.converged, "{name} did not converge");
+        let (d, i) = max_rel(&run.radiosity, &reference, floor);
+        // The bound: 1e-8 relative.
+        assert!(
+            d < 1e-8,
+            "{name}: element {i}: {:?} vs direct {:?} (relative {d:e})",
+            run.radiosity[i],
+            reference[i]
+        );
+    }
+}
+
+#[test]
+fn gauss_seidel_beats_jacobi_and_sor_beats_gauss_seidel() {
+    let scene = presets::cornell();
+    let system = system_for(&scene, CORNELL_EDGE, 1);
+    let o = opts(1e-10, 10_000);
+    let j = solve::jacobi(&system, &o).unwrap().report.stats.iterations;
+    let g = solve::gauss_seidel(&system, &o)
+        .unwrap()
+        .report
+        .stats
+        .iterations;
+    let s = solve::sor(&system, GOOD_OMEGA, &o)
+        .unwrap()
+        .report
+        .stats
+        .iterations;
+    assert!(g < j, "Gauss-Seidel {g} iterations, Jacobi {j}");
+    assert!(
+        s < g,
+        "SOR ω = {GOOD_OMEGA}: {s} iterations, Gauss-Seidel {g}"
+    );
+}
+
+#[test]
+#[ignore = "a sweep for the report: cargo test --release sor_omega_sweep -- --ignored --nocapture"]
+fn sor_omega_sweep() {
+    let scene = presets::cornell();
+    let system = system_for(&scene, CORNELL_EDGE, 1);
+    let o = opts(1e-10, 10_000);
+    println!("n = {}", system.n);
+    println!(
+        "jacobi {}",
+        solve::jacobi(&system, &o).unwrap().report.stats.iterations
+    );
+    for k in 0..=18 {
+        let omega = 0.9 + 0.05 * k as Real;
+        let it = solve::sor(&system, omega, &o)
+            .unwrap()
+            .report
+            .stats
+            .iterations;
+        println!("omega {omega:.2} iterations {it}");
+    }
+}
+
+#[test]
+fn sor_at_omega_one_is_gauss_seidel_to_the_bit() {
+    let scene = presets::cornell();
+    let system = system_for(&scene, 300.0, 1);
+    let o = opts(1e-9, 100);
+    let g = solve::gauss_seidel(&system, &o).unwrap();
+    let s = solve::sor(&system, 1.0, &o).unwrap();
+    assert_eq!(g.radiosity, s.radiosity);
+    assert_eq!(g.report.stats.iterations, s.report.stats.iterations);
+}
+
+#[test]
+fn energy_balance_holds_at_the_solution() {
+    // Σ A_i B_i = Σ A_i E_i + Σ A_i ρ_i H_i with H = F·B, per channel.
+    let scene = presets::cornell();
+    let system = system_for(&scene, CORNELL_EDGE, 1);
+    let runs = [
+        ("direct", solve::direct(&system, &opts(0.0, 1)).unwrap()),
+        // Residual 1e-13 relative puts the imbalance far below 1e-9.
+        (
+            "gauss-seidel",
+            solve::gauss_seidel(&system, &opts(1e-13, 10_000)).unwrap(),
+        ),
+    ];
+    for (name, run) in &runs {
+        let (out, inp) = system.energy_balance(&run.radiosity);
+        for c in 0..3 {
+            let rel = (out[c] - inp[c]).abs() / out[c].abs();
+            // The bound: 1e-9 relative.
+            assert!(
+                rel < 1e-9,
+                "{name} channel {c}: ΣAB = {} vs ΣAE + ΣAρH = {} ({rel:e})",
+                out[c],
+                inp[c]
+            );
+        }
+    }
+}
+
+#[test]
+fn progressive_unshot_decreases_and_matches_direct() {
+    let scene = presets::cornell();
+    let els = elements::uniform(&scene, CORNELL_EDGE);
+    let bvh = Bvh::build(&scene.polygons());
+    let ff = FormFactors {
+        elements: &els,
+        bvh: &bvh,
+        kernel: ClassicKernel::Exact,
+        visibility_samples: 1,
+        seed: 0,
+    };
+    let (system, _) = classic::matrix::assemble(&scene, &ff, 4096.0).unwrap();
+    let reference = solve::direct(&system, &opts(0.0, 1)).unwrap().radiosity;
+    let floor = 1e-3 * max_b(&reference);
+    // Unshot fraction 1e-10: what is left to distribute is ≤ 1e-10/(1 − 0.78)
+    // of the emitted power, far inside the 1e-6.
+    let o = opts(1e-10, 1_000_000);
+    let prog = ProgressiveOptions {
+        snapshot_every: 100,
+        ambient: true,
+    };
+    let stored = solve::progressive_dense(&system, &o, &prog).unwrap();
+    // On the fly: the same kernel, one column per shot, no matrix.
+    let problem = ProgressiveProblem {
+        reflectance: &system.reflectance,
+        emission: &system.emission,
+        area: &system.area,
+    };
+    let fly = solve::progressive(&problem, &ff, &o, &prog).unwrap();
+    for (name, run) in [("stored", &stored), ("on the fly", &fly)] {
+        assert!(run.report.converged, "{name}: not converged");
+        let h = &run.report.history;
+        for w in h.windows(2) {
+            let (a, b) = (w[0].unshot.unwrap(), w[1].unshot.unwrap());
+            assert!(
+                b <= a,
+                "{name}: unshot rose from {a} to {b} at shot {}",
+                w[1].iteration
+            );
+        }
+        let (d, i) = max_rel(&run.radiosity, &reference, floor);
+        assert!(
+            d < 1e-6,
+            "{name}: element {i}: {:?} vs direct {:?} ({d:e})",
+            run.radiosity[i],
+            reference[i]
+        );
+        let shots = run.report.stats.iterations as usize;
+        assert_eq!(run.snapshots.len(), shots / 100);
+    }
+    // The column source computes the same numbers as the stored matrix.
+    assert_eq!(stored.radiosity, fly.radiosity);
+    assert!(fly.cost.form_factor_evals > 0);
+    // Early on, the ambient term is positive and the display brighter.
+    let early = solve::progressive(&problem, &ff, &opts(0.0, 10), &prog).unwrap();
+    assert!(early.ambient.min_channel() > 0.0);
+    let display = early.display(&system.reflectance);
+    assert!(
+        display
+            .iter()
+            .zip(&early.radiosity)
+            .all(|(d, b)| d.sum() >= b.sum())
+    );
+}
+
+#[test]
+fn runs_are_bitwise_identical_on_1_2_and_4_threads() {
+    let scene = presets::cornell();
+    let methods = [
+        DenseMethod::Jacobi,
+        DenseMethod::GaussSeidel,
+        DenseMethod::Progressive(ProgressiveOptions::default()),
+    ];
+    for method in methods {
+        let config = ClassicConfig {
+            max_edge: Some(200.0),
+            method,
+            visibility_samples: 2,
+            stop: StopRule {
+                tolerance: 1e-8,
+                max_iterations: 5000,
+                time_budget: None,
+            },
+            ..Default::default()
+        };
+        let runs: Vec<Vec<[u64; 3]>> = [1, 2, 4]
+            .iter()
+            .map(|&t| {
+                let pool = rayon::ThreadPoolBuilder::new()
+                    .num_threads(t)
+                    .build()
+                    .unwrap();
+                let run = pool.install(|| classic::run(&scene, &config)).unwrap();
+                run.solution
+                    .elements
+                    .iter()
+                    .map(|e| e.radiosity.0.map(Real::to_bits))
+                    .collect()
+            })
+            .collect();
+        assert!(!runs[0].is_empty());
+        assert_eq!(runs[0], runs[1], "{method:?}: 1 vs 2 threads");
+        assert_eq!(runs[0], runs[2], "{method:?}: 1 vs 4 threads");
+    }
+}
+
+#[test]
+fn run_reports_stats_and_reference_error() {
+    let scene = presets::cornell();
+    let base = ClassicConfig {
+        max_edge: Some(200.0),
+        method: DenseMethod::Direct,
+        ..Default::default()
+    };
+    let direct = classic::run(&scene, &base).unwrap();
+    let reference: Vec<Rgb> = direct
+        .solution
+        .surface_radiance(&scene)
+        .iter()
+        .map(|s| s.radiance)
+        .collect();
+    let config = ClassicConfig {
+        method: DenseMethod::GaussSeidel,
+        reference: Some(reference),
+        stop: StopRule {
+            tolerance: 1e-12,
+            ..Default::default()
+        },
+        ..base
+    };
+    let run = classic::run(&scene, &config).unwrap();
+    let st = run.report.stats;
+    assert_eq!(st.elements as usize, run.solution.elements.len());
+    assert!(st.links > 0 && st.links <= st.elements * st.elements);
+    assert!(st.form_factor_evals > 0 && st.rays > 0);
+    assert!(st.seconds.total >= st.seconds.setup);
+    assert!(run.warnings.is_empty(), "{:?}", run.warnings);
+    let h = &run.report.history;
+    assert_eq!(h[0].iteration, 0);
+    // The error against the direct answer falls to ~ the residual (≤ 1e-9 here).
+    let last = h.last().unwrap().error.unwrap();
+    assert!(last < 1e-9, "final error {last}");
+    assert!(h[0].error.unwrap() > last);
+    // Every patch is covered by its elements.
+    let areas = scene.surface_areas();
+    for (s, a) in run.solution.surface_radiance(&scene).iter().zip(areas) {
+        assert!(
+            (s.area - a).abs() <= 1e-9 * a,
+            "{}: {} vs {a}",
+            s.name,
+            s.area
+        );
+    }
+}
+
+#[test]
+fn bad_input_is_refused_with_clear_errors() {
+    let scene = presets::cornell();
+    let refuse = |config: ClassicConfig| classic::run(&scene, &config).unwrap_err();
+
+    // Oversized: 548 elements need 2.3 MB; a 1 MB limit refuses before allocating.
+    let err = refuse(ClassicConfig {
+        max_edge: Some(CORNELL_EDGE),
+        max_matrix_mb: 1.0,
+        ..Default::default()
+    });
+    let msg = err.to_string();
+    assert!(
+        matches!(
+            err,
+            ClassicError::MatrixTooLarge {
+                elements: 548,
+                suggestion: Some(_),
+                ..
+            }
+        ),
+        "{msg}"
+    );
+    assert!(msg.contains("MB") && msg.contains("--max-edge"), "{msg}");
+    // Absurdly fine meshes are refused without being made.
+    let err = refuse(ClassicConfig {
+        max_edge: Some(1e-3),
+        ..Default::default()
+    });
+    assert!(
+        matches!(err, ClassicError::MatrixTooLarge { at_least: true, .. }),
+        "{err}"
+    );
+
+    for omega in [0.0, 2.0, 2.5, -1.0, Real::NAN] {
+        let err = refuse(ClassicConfig {
+            method: DenseMethod::Sor { omega },
+            ..Default::default()
+        });
+        assert!(
+            matches!(err, ClassicError::Solve(SolveError::Omega(_))),
+            "ω = {omega}: {err}"
+        );
+        assert!(err.to_string().contains("(0, 2)"));
+    }
+    let err = refuse(ClassicConfig {
+        stop: StopRule {
+            tolerance: -1e-6,
+            ..Default::default()
+        },
+        ..Default::default()
+    });
+    assert!(
+        matches!(err, ClassicError::Solve(SolveError::Tolerance(_))),
+        "{err}"
+    );
+    for edge in [0.0, -5.0, Real::NAN, Real::INFINITY] {
+        let err = refuse(ClassicConfig {
+            max_edge: Some(edge),
+            ..Default::default()
+        });
+        assert!(matches!(err, ClassicError::MaxEdge(_)), "{edge}: {err}");
+    }
+    let err = refuse(ClassicConfig {
+        reference: Some(vec![Rgb::ZERO; 3]),
+        ..Default::default()
+    });
+    assert!(
+        matches!(
+            err,
+            ClassicError::Reference {
+                given: 3,
+                surfaces: 16
+            }
+        ),
+        "{err}"
+    );
+
+    // Unknown method names are refused by the one parser, naming the known ones.
+    let err = DenseMethod::from_name("newton", None).unwrap_err();
+    assert!(err.to_string().contains("gauss-seidel"), "{err}");
+    assert!(DenseMethod::from_name("sor", Some(3.0)).is_err());
+    assert_eq!(
+        DenseMethod::from_name("sor", Some(1.5)).unwrap(),
+        DenseMethod::Sor { omega: 1.5 }
+    );
+
+    // The solvers refuse too, on a synthetic system.
+    let system = DenseSystem {
+        n: 2,
+        f: vec![0.0, 0.5, 0.5, 0.0],
+        reflectance: vec![Rgb::splat(0.5); 2],
+        emission: vec![Rgb::ONE, Rgb::ZERO],
+        area: vec![1.0; 2],
+    };
+    assert!(matches!(
+        solve::sor(&system, 2.0, &SolveOptions::default()),
+        Err(SolveError::Omega(_))
+    ));
+    let bad = DenseSystem {
+        f: vec![0.0; 3],
+        ..system.clone()
+    };
+    assert!(matches!(
+        solve::jacobi(&bad, &SolveOptions::default()),
+        Err(SolveError::Shape(_))
+    ));
+    // A reflectance of 1 in a closed two-element system is singular.
+    let singular = DenseSystem {
+        f: vec![0.0, 1.0, 1.0, 0.0],
+        reflectance: vec![Rgb::ONE; 2],
+        ..system
+    };
+    assert!(matches!(
+        solve::direct(&singular, &SolveOptions::default()),
+        Err(SolveError::Singular { .. })
+    ));
+}
