@@ -586,3 +586,65 @@ fn bad_input_is_refused_with_clear_errors() {
         Err(SolveError::Singular { .. })
     ));
 }
+
+#[test]
+fn cli_solve_writes_the_run_record() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("run.json");
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_radiosity"))
+        .args([
+            "solve",
+            "furnace",
+            "--method",
+            "direct",
+            "--max-edge",
+            "0.5",
+        ])
+        .arg("--json")
+        .arg(&path)
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{stdout}\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(
+        stdout.contains("x_min") && stdout.contains("elements 24"),
+        "{stdout}"
+    );
+    let record: radiosity::output::RunRecord =
+        serde_json::from_slice(&std::fs::read(&path).unwrap()).unwrap();
+    assert_eq!(record.scene, "furnace");
+    assert_eq!(record.method, "direct");
+    assert_eq!(record.params["max_edge"], serde_json::json!(0.5));
+    assert_eq!(record.surfaces.len(), 6);
+    assert_eq!(record.stats.elements, 24);
+    // Without closure normalisation the centre-point rows of a 2 × 2 mesh per
+    // face miss a little of the sphere, so L is close to, and below,
+    // Le/(1 − ρ) = 2 (within 5%).
+    for s in &record.surfaces {
+        for c in 0..3 {
+            let l = s.radiance[c];
+            assert!(l < 2.0 + 1e-9 && l > 1.9, "{}: L = {l}", s.name);
+        }
+    }
+    // Unknown methods and bad parameters fail with a message, not a panic.
+    for bad in [
+        &["solve", "furnace", "--method", "newton"][..],
+        &["solve", "furnace", "--method", "sor", "--omega", "2"],
+        &["solve", "furnace", "--tolerance", "-1"],
+        &["solve", "furnace", "--max-edge", "0"],
+        &["solve", "nowhere"],
+    ] {
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_radiosity"))
+            .args(bad)
+            .output()
+            .unwrap();
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success(), "{bad:?} succeeded");
+        assert!(stderr.starts_with("error: "), "{bad:?}: {stderr}");
+        assert!(!stderr.contains("panicked"), "{bad:?}: {stderr}");
+    }
+}

@@ -289,7 +289,10 @@ fn too_large_message(
         "{more}{n} elements: the n × n form-factor matrix would need {more}{mb:.0} MB (8 bytes per entry), above the limit of {limit:.0} MB; coarsen the mesh with a larger --max-edge"
     );
     if let Some(e) = suggestion {
-        s += &format!(" (--max-edge {e:.4} fits)");
+        // Three decimals, trailing zeros trimmed: "--max-edge 120.093", "--max-edge 32".
+        let e = format!("{e:.3}");
+        let e = e.trim_end_matches('0').trim_end_matches('.');
+        s += &format!(" (--max-edge {e} fits)");
     }
     s += ", raise --max-matrix-mb, or use --method progressive, which stores no matrix";
     s

@@ -1,5 +1,7 @@
 //! Subcommands, one file each; every one parses its options and calls the library.
 
+pub mod solve;
+
 use clap::{Parser, Subcommand};
 
 /// Hierarchical radiosity: solve diffuse global illumination, render it, compare methods.
@@ -13,11 +15,15 @@ pub struct Cli {
 
 /// The subcommands.
 #[derive(Debug, Subcommand)]
-pub enum Command {}
+pub enum Command {
+    /// Solve a scene with one method and print per-surface radiance and statistics.
+    Solve(solve::SolveArgs),
+}
 
 /// Runs the parsed command line.
 pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
         None => Ok(()),
+        Some(Command::Solve(args)) => solve::run(args),
     }
 }

@@ -66,7 +66,7 @@ pub enum SolveError {
     TimeBudget(Real),
     /// ω outside (0, 2), where SOR diverges.
     #[error(
-        "over-relaxation factor ω = {0} is outside (0, 2), where SOR cannot converge: give e.g. --omega 1.5"
+        "over-relaxation factor ω = {0} is outside (0, 2), where SOR cannot converge: give e.g. --omega 1.15"
     )]
     Omega(Real),
     /// The system's parts disagree in size.

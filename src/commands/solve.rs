@@ -1,0 +1,218 @@
+//! `radiosity solve`: solve a scene with one method, print the per-surface mean
+//! radiance and the run's statistics, and optionally write the JSON run record
+//! of DESIGN.md.
+
+use anyhow::{Context, bail};
+use clap::Args;
+use radiosity::classic::{self, ClassicConfig, ClassicKernel, DenseMethod};
+use radiosity::math::Real;
+use radiosity::output::{RunRecord, write_atomic};
+use radiosity::scene::{Scene, presets};
+use radiosity::solution::Solution;
+use radiosity::solve::{ProgressiveOptions, SolveReport, StopRule};
+use std::path::PathBuf;
+
+/// Options of `radiosity solve`.
+#[derive(Debug, Args)]
+pub struct SolveArgs {
+    /// The scene: a preset name, `cornell`, `furnace` or `plates` (default: cornell).
+    pub scene: Option<String>,
+    /// The method: jacobi, gauss-seidel, sor, direct or progressive (default: gauss-seidel).
+    #[arg(long, default_value = "gauss-seidel")]
+    pub method: String,
+    /// SOR's over-relaxation factor ω in (0, 2) (default: 1.15; only with --method sor).
+    #[arg(long, allow_hyphen_values = true)]
+    pub omega: Option<Real>,
+    /// Maximum element edge in scene units (default: the bounding-box diagonal / 16).
+    #[arg(long, allow_hyphen_values = true)]
+    pub max_edge: Option<Real>,
+    /// Form-factor kernel: exact (default).
+    #[arg(long, default_value = "exact")]
+    pub kernel: String,
+    /// Stop at this relative residual (unshot power fraction for progressive) (default: 1e-6).
+    #[arg(long, allow_hyphen_values = true)]
+    pub tolerance: Option<Real>,
+    /// Stop after this many iterations (default: 1000; progressive: 50 shots per element).
+    #[arg(long)]
+    pub max_iterations: Option<usize>,
+    /// Stop after this many seconds of solving (default: none).
+    #[arg(long, allow_hyphen_values = true)]
+    pub time_budget: Option<Real>,
+    /// Visibility: k × k segment pairs per element pair, 0 for none (default: 1).
+    #[arg(long, default_value_t = 1)]
+    pub visibility_samples: usize,
+    /// Seed of every random choice (default: 0).
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Refuse a form-factor matrix larger than this many MB (default: 4096).
+    #[arg(long, default_value_t = 4096.0, allow_hyphen_values = true)]
+    pub max_matrix_mb: Real,
+    /// Write the run record (DESIGN.md's JSON schema) to this file.
+    #[arg(long)]
+    pub json: Option<PathBuf>,
+}
+
+/// What any method's run hands to the printing and JSON code.
+#[derive(Debug)]
+pub struct Outcome {
+    /// The method's name as the JSON gives it.
+    pub method: String,
+    /// The method's parameters.
+    pub params: serde_json::Map<String, serde_json::Value>,
+    /// The solved elements.
+    pub solution: Solution,
+    /// History and statistics.
+    pub report: SolveReport,
+    /// Warnings to print.
+    pub warnings: Vec<String>,
+}
+
+/// Progressive refinement's default shot cap, per element.
+const PROGRESSIVE_SHOTS_PER_ELEMENT: usize = 50;
+
+/// The scene named on the command line.
+fn load_scene(name: Option<&str>) -> anyhow::Result<Scene> {
+    Ok(match name.unwrap_or("cornell") {
+        "cornell" => presets::cornell(),
+        "furnace" => presets::furnace(presets::FurnaceParams::default()),
+        "plates" => presets::plates(presets::PlatesParams::default()),
+        other => bail!("unknown scene `{other}`: use one of the presets cornell, furnace, plates"),
+    })
+}
+
+/// The classical method's configuration from the command line.
+pub fn classic_config(args: &SolveArgs) -> anyhow::Result<ClassicConfig> {
+    let mut method = DenseMethod::from_name(&args.method, args.omega)?;
+    if let DenseMethod::Progressive(p) = &mut method {
+        *p = ProgressiveOptions::default();
+    }
+    let kernel = match args.kernel.as_str() {
+        "exact" => ClassicKernel::Exact,
+        other => bail!("unknown kernel `{other}`: use exact"),
+    };
+    let defaults = StopRule::default();
+    let config = ClassicConfig {
+        max_edge: args.max_edge,
+        kernel,
+        method,
+        stop: StopRule {
+            tolerance: args.tolerance.unwrap_or(defaults.tolerance),
+            max_iterations: args.max_iterations.unwrap_or(defaults.max_iterations),
+            time_budget: args.time_budget,
+        },
+        visibility_samples: args.visibility_samples,
+        seed: args.seed,
+        max_matrix_mb: args.max_matrix_mb,
+        reference: None,
+    };
+    config.validate()?;
+    Ok(config)
+}
+
+fn solve_classic(scene: &Scene, args: &SolveArgs) -> anyhow::Result<Outcome> {
+    let mut config = classic_config(args)?;
+    let is_progressive = matches!(config.method, DenseMethod::Progressive(_));
+    if is_progressive && args.max_iterations.is_none() {
+        // Shots, not sweeps: enough for every element to shoot many times.
+        let n = classic::elements::count(scene, config.resolved_max_edge(scene), usize::MAX)
+            .unwrap_or(0);
+        config.stop.max_iterations = n.saturating_mul(PROGRESSIVE_SHOTS_PER_ELEMENT).max(1000);
+    }
+    let run = classic::run(scene, &config)?;
+    let mut params = config.params_json();
+    params.insert("max_edge".into(), serde_json::json!(run.max_edge));
+    Ok(Outcome {
+        method: config.method_name().to_string(),
+        params,
+        solution: run.solution,
+        report: run.report,
+        warnings: run.warnings,
+    })
+}
+
+/// The one place where `--method` picks a method family: every classical name
+/// goes to [`classic`] (which refuses unknown names); another family (e.g.
+/// `hierarchical`, with its options in its own flattened `Args` struct) adds
+/// its name here, ahead of the classical fall-through.
+fn solve_with(scene: &Scene, args: &SolveArgs) -> anyhow::Result<Outcome> {
+    solve_classic(scene, args)
+}
+
+/// Runs `radiosity solve`.
+pub fn run(args: SolveArgs) -> anyhow::Result<()> {
+    let scene = load_scene(args.scene.as_deref())?;
+    let outcome = solve_with(&scene, &args)?;
+    for w in &outcome.warnings {
+        eprintln!("warning: {w}");
+    }
+    let surfaces = outcome.solution.surface_radiance(&scene);
+    print_table(&scene, &outcome, &surfaces);
+    if let Some(path) = &args.json {
+        let record = RunRecord {
+            scene: scene.name.clone(),
+            method: outcome.method.clone(),
+            params: outcome.params.clone(),
+            stats: outcome.report.stats,
+            surfaces,
+            history: outcome.report.history.clone(),
+        };
+        let bytes = serde_json::to_vec_pretty(&record)?;
+        write_atomic(path, &bytes).with_context(|| format!("writing {}", path.display()))?;
+        println!("wrote {}", path.display());
+    }
+    Ok(())
+}
+
+fn print_table(
+    scene: &Scene,
+    outcome: &Outcome,
+    surfaces: &[radiosity::solution::SurfaceRadiance],
+) {
+    println!(
+        "{} · {} · mean outgoing radiance L = B/π (W·sr⁻¹·m⁻²)",
+        scene.name, outcome.method
+    );
+    let width = surfaces
+        .iter()
+        .map(|s| s.name.len())
+        .max()
+        .unwrap_or(7)
+        .max(7);
+    println!(
+        "{:width$}  {:>12}  {:>10}  {:>10}  {:>10}",
+        "surface", "area", "L red", "L green", "L blue"
+    );
+    for s in surfaces {
+        println!(
+            "{:width$}  {:>12.6e}  {:>10.6}  {:>10.6}  {:>10.6}",
+            s.name, s.area, s.radiance[0], s.radiance[1], s.radiance[2]
+        );
+    }
+    let st = &outcome.report.stats;
+    let last = outcome.report.history.last();
+    println!(
+        "elements {} · links {} ({} B each) · form factors {} · rays {}",
+        st.elements, st.links, st.link_bytes, st.form_factor_evals, st.rays
+    );
+    let measure = match last {
+        Some(r) => match r.unshot {
+            Some(u) => format!("unshot fraction {u:.3e}, residual {:.3e}", r.residual),
+            None => format!("residual {:.3e}", r.residual),
+        },
+        None => "no iterations".to_string(),
+    };
+    println!(
+        "iterations {} · {} · {}",
+        st.iterations,
+        if outcome.report.converged {
+            "converged"
+        } else {
+            "not converged"
+        },
+        measure
+    );
+    println!(
+        "seconds: setup {:.3} · refine {:.3} · solve {:.3} · total {:.3}",
+        st.seconds.setup, st.seconds.refine, st.seconds.solve, st.seconds.total
+    );
+}
