@@ -113,11 +113,12 @@ fn uniform_elements_tile_patches_within_max_edge() {
 
 #[test]
 fn furnace_every_method_gives_e_over_one_minus_rho() {
-    // The closed cube: with rows normalised by closure (Σ_j F_ij = 1, which the
-    // centre-point kernel misses by a little on a coarse mesh) B = E/(1 − ρ)
-    // solves B = E + ρFB exactly, so every method must reach it. The test
-    // normalises the stored rows for the dense methods and divides each
-    // on-the-fly column entry F_ji by row j's sum for progressive refinement.
+    // The closed cube: with rows normalised by closure (Σ_j F_ij = 1) B = E/(1 − ρ)
+    // solves B = E + ρFB exactly, so every method must reach it. The exact
+    // centre-point kernel already closes to rounding here; the test normalises
+    // anyway, as any kernel needs (quadrature and hemicube miss a little): the
+    // stored rows for the dense methods, and each on-the-fly column entry F_ji
+    // divided by row j's sum for progressive refinement.
     for rho in [0.5, 0.9] {
         let scene = presets::furnace(presets::FurnaceParams {
             reflectance: rho,
@@ -621,13 +622,13 @@ fn cli_solve_writes_the_run_record() {
     assert_eq!(record.params["max_edge"], serde_json::json!(0.5));
     assert_eq!(record.surfaces.len(), 6);
     assert_eq!(record.stats.elements, 24);
-    // Without closure normalisation the centre-point rows of a 2 × 2 mesh per
-    // face miss a little of the sphere, so L is close to, and below,
-    // Le/(1 − ρ) = 2 (within 5%).
+    // The exact kernel at an element centre inside the closed cube sees its
+    // whole hemisphere covered by the other faces, so every row sums to 1 to
+    // rounding even without normalisation: L = Le/(1 − ρ) = 2 (1e-9: rounding).
     for s in &record.surfaces {
         for c in 0..3 {
             let l = s.radiance[c];
-            assert!(l < 2.0 + 1e-9 && l > 1.9, "{}: L = {l}", s.name);
+            assert!((l - 2.0).abs() < 1e-9, "{}: L = {l}", s.name);
         }
     }
     // Unknown methods and bad parameters fail with a message, not a panic.
