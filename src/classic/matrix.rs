@@ -113,16 +113,15 @@ impl FormFactors<'_> {
 /// parallel (each entry computed alone: the same bits on any thread count).
 impl ColumnSource for FormFactors<'_> {
     fn column(&self, shooter: usize, out: &mut [Real]) -> Cost {
-        let costs: Vec<Cost> = out
-            .par_iter_mut()
+        // Costs are integer counts: their sum is exact in any order.
+        out.par_iter_mut()
             .enumerate()
             .map(|(j, o)| {
                 let (f, c) = self.entry(j, shooter);
                 *o = f;
                 c
             })
-            .collect();
-        costs.into_iter().fold(Cost::default(), |a, c| a + c)
+            .reduce(Cost::default, |a, c| a + c)
     }
 }
 
@@ -162,12 +161,12 @@ pub fn assemble(
         });
     }
     let mut f = vec![0.0; n * n];
-    let costs: Vec<Cost> = f
+    // Costs are integer counts: their sum is exact in any order.
+    let cost = f
         .par_chunks_mut(n.max(1))
         .enumerate()
         .map(|(i, row)| form_factors.row(i, row))
-        .collect();
-    let cost = costs.into_iter().fold(Cost::default(), |a, c| a + c);
+        .reduce(Cost::default, |a, c| a + c);
     let (reflectance, emission) = element_materials(scene, elements);
     let area = elements.elements.iter().map(|e| e.area).collect();
     Ok((

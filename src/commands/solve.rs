@@ -5,7 +5,7 @@
 use anyhow::{Context, bail};
 use clap::Args;
 use radiosity::classic::{self, ClassicConfig, ClassicKernel, DenseMethod};
-use radiosity::math::Real;
+use radiosity::math::{Real, Rgb};
 use radiosity::output::{RunRecord, write_atomic};
 use radiosity::scene::{Scene, presets};
 use radiosity::solution::Solution;
@@ -47,6 +47,10 @@ pub struct SolveArgs {
     /// Refuse a form-factor matrix larger than this many MB (default: 4096).
     #[arg(long, default_value_t = 4096.0, allow_hyphen_values = true)]
     pub max_matrix_mb: Real,
+    /// A run record (e.g. of `--method direct --json FILE`) whose per-surface
+    /// radiance is the reference: the history then records the error against it.
+    #[arg(long)]
+    pub reference: Option<PathBuf>,
     /// Write the run record (DESIGN.md's JSON schema) to this file.
     #[arg(long)]
     pub json: Option<PathBuf>,
@@ -109,8 +113,43 @@ pub fn classic_config(args: &SolveArgs) -> anyhow::Result<ClassicConfig> {
     Ok(config)
 }
 
+/// Per-surface reference radiance from a run record, matched to the scene's
+/// surfaces by name.
+fn load_reference(scene: &Scene, path: &std::path::Path) -> anyhow::Result<Vec<Rgb>> {
+    let text =
+        std::fs::read(path).with_context(|| format!("reading reference {}", path.display()))?;
+    let record: RunRecord = serde_json::from_slice(&text).with_context(|| {
+        format!(
+            "{}: not a run record (radiosity solve --json)",
+            path.display()
+        )
+    })?;
+    scene
+        .surfaces
+        .iter()
+        .map(|s| {
+            record
+                .surfaces
+                .iter()
+                .find(|r| r.name == s.name)
+                .map(|r| r.radiance)
+                .with_context(|| {
+                    format!(
+                        "{}: no surface `{}` of scene `{}` in the reference",
+                        path.display(),
+                        s.name,
+                        scene.name
+                    )
+                })
+        })
+        .collect()
+}
+
 fn solve_classic(scene: &Scene, args: &SolveArgs) -> anyhow::Result<Outcome> {
     let mut config = classic_config(args)?;
+    if let Some(path) = &args.reference {
+        config.reference = Some(load_reference(scene, path)?);
+    }
     let is_progressive = matches!(config.method, DenseMethod::Progressive(_));
     if is_progressive && args.max_iterations.is_none() {
         // Shots, not sweeps: enough for every element to shoot many times.
@@ -200,6 +239,10 @@ fn print_table(
             None => format!("residual {:.3e}", r.residual),
         },
         None => "no iterations".to_string(),
+    };
+    let measure = match last.and_then(|r| r.error) {
+        Some(e) => format!("{measure}, error vs reference {e:.3e}"),
+        None => measure,
     };
     println!(
         "iterations {} · {} · {}",
