@@ -1,8 +1,8 @@
 //! How do we reach B? Iterative and direct solvers for the radiosity equation
 //! B = E + ρ·F·B, with stopping rules and a convergence history.
 //!
-//! The dense solvers ([`jacobi`], [`gauss_seidel`], [`sor`], [`direct`]) work on
-//! a [`DenseSystem`]; [`progressive`] (Cohen, Chen, Wallace & Greenberg 1988)
+//! The dense solvers ([`jacobi`], [`gauss_seidel`], [`sor`], [`direct()`]) work on
+//! a [`DenseSystem`]; [`progressive()`] (Cohen, Chen, Wallace & Greenberg 1988)
 //! needs only a [`ColumnSource`] that computes one shooter's form factors on
 //! the fly. Every solver returns its [`SolveReport`] with one
 //! [`IterationRecord`] per iteration.

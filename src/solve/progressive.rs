@@ -97,7 +97,7 @@ impl ProgressiveSolution {
 
 /// Progressive refinement over the stored matrix of `system` (its columns as
 /// the [`ColumnSource`]): the same iteration as [`progressive`], for testing
-/// it against [`direct`](super::direct) on the same form factors.
+/// it against [`direct()`](super::direct()) on the same form factors.
 pub fn progressive_dense(
     system: &DenseSystem,
     opts: &SolveOptions,
