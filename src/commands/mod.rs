@@ -2,6 +2,7 @@
 
 mod info;
 pub(crate) mod scene_args;
+pub mod solve;
 
 use clap::{Parser, Subcommand};
 
@@ -19,6 +20,8 @@ pub struct Cli {
 pub enum Command {
     /// Print a scene's polygon counts, area, bounds, surfaces, materials and emitted power.
     Info(info::InfoArgs),
+    /// Solve a scene with one method and print per-surface radiance and statistics.
+    Solve(solve::SolveArgs),
 }
 
 /// Runs the parsed command line.
@@ -26,5 +29,6 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
         None => Ok(()),
         Some(Command::Info(args)) => info::run(&args),
+        Some(Command::Solve(args)) => solve::run(args),
     }
 }
