@@ -543,6 +543,13 @@ fn office_is_a_closed_valid_room() {
                 .any(|(&x, m)| x.abs() < 1e-9 || (x - m).abs() < 1e-9);
             assert!(on_face, "{poly:?}");
             assert!(poly.normal().dot(center - c) > 0.0, "{poly:?}");
+        } else {
+            // Furniture stands inside the room, on or above the floor, clear of
+            // the walls and the ceiling.
+            for v in poly.vertices() {
+                assert!(v.x > 0.0 && v.x < w && v.z > 0.0 && v.z < d, "{poly:?}");
+                assert!(v.y >= 0.0 && v.y < h, "{poly:?}");
+            }
         }
     }
     // The shell covers the box exactly: 2(WD + WH + DH). Tiles are summed,
