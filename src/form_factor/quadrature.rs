@@ -4,10 +4,16 @@
 //!
 //! The inner kernel is exact, so only the outer area integral is approximated.
 //! For separated polygons the integrand is analytic and the error falls
-//! exponentially with the order; for polygons that share an edge it has an
-//! `s·log s` term at the edge, Gauss points never touch the edge, and the error
-//! falls algebraically (about order⁻³; 1e-6 relative for perpendicular unit
-//! squares sharing an edge needs order ≈ 40, see `tests/form_factor.rs`).
+//! exponentially with the order (unit squares 1 apart: 4e-11 at order 8; 0.1
+//! apart: 4e-6 at order 8, 1e-10 at 24). Where the source touches the
+//! receiver's plane (polygons sharing an edge or a vertex, a wall standing on a
+//! floor) F(x → A) is not smooth at the touching corners. Gauss points never
+//! reach them, so the inner kernel stays finite, and the points are graded
+//! towards them, so that the error falls about as order⁻¹⁰: for Howell's
+//! perpendicular rectangles sharing an edge, 2e-4 at order 8, 1.3e-7 at 16,
+//! 9e-11 at 32 (`tests/form_factor.rs`): 1e-6 needs order 16, 1e-9 order 32.
+//! A receiver touching the source's interior along a line (a block standing on
+//! a floor, seen from the floor) converges only algebraically: subdivide.
 
 use super::analytic;
 use crate::geometry::Polygon;
@@ -115,10 +121,13 @@ pub fn polygon_to_polygon_with(from: &Polygon, to: &Polygon, rule: &GaussLegendr
         return 0.0;
     }
     let n = from.normal();
+    let (grade_u, grade_v) = grading(from, to);
     let mut sum = 0.0;
-    for (&v, &wv) in rule.nodes.iter().zip(&rule.weights) {
+    for (&tv, &wv) in rule.nodes.iter().zip(&rule.weights) {
+        let (v, wv) = grade_v.map(tv, wv);
         let mut inner = 0.0;
-        for (&u, &wu) in rule.nodes.iter().zip(&rule.weights) {
+        for (&tu, &wu) in rule.nodes.iter().zip(&rule.weights) {
+            let (u, wu) = grade_u.map(tu, wu);
             let x = from.point_at(u, v);
             let j = from.jacobian_at(u, v);
             inner += wu * j * analytic::point_to_polygon(x, n, to);
@@ -126,6 +135,77 @@ pub fn polygon_to_polygon_with(from: &Polygon, to: &Polygon, rule: &GaussLegendr
         sum += wv * inner;
     }
     (sum / area).max(0.0)
+}
+
+/// How the Gauss points of one parameter direction are graded. Where the source
+/// touches the receiver's plane (polygons sharing an edge or a vertex, a wall
+/// standing on a floor), F(x → A) is not smooth at the touching corners: it
+/// tends to a limit that depends on the direction of approach. Gauss points
+/// never reach the corner, so the kernel stays finite, but plain Gauss–Legendre
+/// then converges only algebraically and slowly. Clustering the points towards
+/// such ends (s = t³ at one end, the quintic smoothstep at both) restores fast
+/// convergence (see the module's figures).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Grade {
+    /// The integrand is smooth up to both ends.
+    None,
+    /// Cluster towards parameter 0: s = t³, ds = 3t² dt.
+    AtZero,
+    /// Cluster towards parameter 1: s = 1 − (1 − t)³.
+    AtOne,
+    /// Cluster towards both ends: s = t³(10 − 15t + 6t²), ds = 30t²(1 − t)² dt.
+    Both,
+}
+
+impl Grade {
+    /// The graded node and weight for the rule's node `t` with weight `w`.
+    #[inline]
+    fn map(self, t: Real, w: Real) -> (Real, Real) {
+        match self {
+            Grade::None => (t, w),
+            Grade::AtZero => (t * t * t, 3.0 * t * t * w),
+            Grade::AtOne => {
+                let s = 1.0 - t;
+                (1.0 - s * s * s, 3.0 * s * s * w)
+            }
+            Grade::Both => {
+                let st = t * (1.0 - t);
+                (
+                    t * t * t * (10.0 - 15.0 * t + 6.0 * t * t),
+                    30.0 * st * st * w,
+                )
+            }
+        }
+    }
+
+    fn towards(at_zero: bool, at_one: bool) -> Grade {
+        match (at_zero, at_one) {
+            (false, false) => Grade::None,
+            (true, false) => Grade::AtZero,
+            (false, true) => Grade::AtOne,
+            (true, true) => Grade::Both,
+        }
+    }
+}
+
+/// The grading of each parameter direction (u, v) of `from`: towards each end
+/// of that direction with a corner of `from`'s (u, v) square lying in `to`'s
+/// plane (within 1e-9 of the pair's size).
+fn grading(from: &Polygon, to: &Polygon) -> (Grade, Grade) {
+    let nt = to.normal();
+    let origin = to.vertices()[0];
+    let tol = 1e-9 * from.max_edge_length().max(to.max_edge_length());
+    let on_plane = |u: Real, v: Real| (from.point_at(u, v) - origin).dot(nt).abs() <= tol;
+    let (c00, c10, c11, c01) = (
+        on_plane(0.0, 0.0),
+        on_plane(1.0, 0.0),
+        on_plane(1.0, 1.0),
+        on_plane(0.0, 1.0),
+    );
+    (
+        Grade::towards(c00 || c01, c10 || c11),
+        Grade::towards(c00 || c10, c01 || c11),
+    )
 }
 
 #[cfg(test)]

@@ -30,8 +30,8 @@ impl Default for VisibilityOptions {
 /// `b_id` (the input patches `a` and `b` lie on; pass
 /// [`crate::geometry::NO_PRIMITIVE`] for none).
 ///
-/// Segment s joins stratum s of `a` to stratum (s·m + c) mod k² of `b` (m coprime
-/// to k², c random), each point jittered in its stratum; each segment is weighted
+/// Segment s joins stratum s of `a` to stratum π(s) of `b` (π a random
+/// permutation of the k² strata), each point jittered in its stratum; each segment is weighted
 /// by the product of its ends' area weights (1 for triangles and parallelograms).
 /// Deterministic: the jitter comes from `Rng::with_stream(seed, ids)`. Symmetric:
 /// `visibility(a, b) == visibility(b, a)` bit for bit, because the pair is put in
@@ -70,16 +70,13 @@ pub fn visibility(
     let count = k * k;
     let stream = ((p_id as u64) << 32) | q_id as u64;
     let mut rng = Rng::with_stream(opts.seed, stream);
-    // A random bijection of the strata: s ↦ (s·m + c) mod k² with gcd(m, k²) = 1.
-    let mut m = (count as Real * 0.618_033_988_749_895) as usize | 1;
-    while gcd(m, count) != 1 {
-        m += 1;
-    }
-    let c = rng.below(count as u32) as usize;
+    // A random permutation of the strata pairs stratum s of p with stratum
+    // π(s) of q, so that each side is stratified and the pairing is not.
+    let key = rng.next_u32();
     let inv = 1.0 / k as Real;
     let (mut seen, mut total) = (0.0, 0.0);
     for s in 0..count {
-        let t = (s * m + c) % count;
+        let t = permute(s as u32, count as u32, key) as usize;
         let pa = warp_to_polygon(
             p,
             ((s % k) as Real + rng.next_real()) * inv,
@@ -104,9 +101,59 @@ pub fn visibility(
     }
 }
 
-fn gcd(mut a: usize, mut b: usize) -> usize {
-    while b != 0 {
-        (a, b) = (b, a % b);
+/// The image of `i` under a random permutation of [0, len) chosen by `key`,
+/// without storage: an invertible hash on the smallest power-of-two domain
+/// that holds `len`, walked until it lands in range (Kensler 2013, Correlated
+/// Multi-Jittered Sampling, §4).
+fn permute(mut i: u32, len: u32, key: u32) -> u32 {
+    let mut w = len.wrapping_sub(1);
+    w |= w >> 1;
+    w |= w >> 2;
+    w |= w >> 4;
+    w |= w >> 8;
+    w |= w >> 16;
+    loop {
+        // Each step is a bijection on the low bits under `w`.
+        i ^= key;
+        i = i.wrapping_mul(0xe170_893d);
+        i ^= key >> 16;
+        i ^= (i & w) >> 4;
+        i ^= key >> 8;
+        i = i.wrapping_mul(0x0929_eb3f);
+        i ^= key >> 23;
+        i ^= (i & w) >> 1;
+        i = i.wrapping_mul(1 | key >> 27);
+        i = i.wrapping_mul(0x6935_fa69);
+        i ^= (i & w) >> 11;
+        i = i.wrapping_mul(0x74dc_b303);
+        i ^= (i & w) >> 2;
+        i = i.wrapping_mul(0x9e50_1cc3);
+        i ^= (i & w) >> 2;
+        i = i.wrapping_mul(0xc860_a3df);
+        i &= w;
+        i ^= i >> 5;
+        if i < len {
+            break;
+        }
     }
-    a
+    (i.wrapping_add(key)) % len
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn permute_is_a_bijection() {
+        for len in [1, 2, 3, 16, 17, 100, 256, 1000] {
+            for key in [0, 1, 0xdead_beef] {
+                let mut seen = vec![false; len as usize];
+                for i in 0..len {
+                    let j = permute(i, len, key) as usize;
+                    assert!(!seen[j], "len {len} key {key}: {j} twice");
+                    seen[j] = true;
+                }
+            }
+        }
+    }
 }
