@@ -1,2 +1,4 @@
 //! Integration tests, one binary (one link); a module per stage.
+mod classic;
 mod form_factor;
+mod geometry;
