@@ -842,3 +842,99 @@ fn hemicube_handles_behind_back_facing_and_near_polygons() {
             .all(|&f| f == 0.0)
     );
 }
+
+fn cli(args: &[&str]) -> std::process::Output {
+    std::process::Command::new(env!("CARGO_BIN_EXE_radiosity"))
+        .args(args)
+        .output()
+        .expect("run the radiosity binary")
+}
+
+#[test]
+fn cli_formfactor_pair_and_row() {
+    // The plates are Howell's C-11 unit squares: quadrature at order 16 is
+    // converged to 1e-12, the hemicube (4 × 4 placements at 256) to 1%.
+    let out = cli(&[
+        "formfactor",
+        "plates",
+        "--from",
+        "lower",
+        "--to",
+        "upper",
+        "--method",
+        "quadrature,hemicube",
+        "--order",
+        "16",
+        "--json",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("JSON on stdout");
+    assert_eq!(v["from"], "lower");
+    assert_eq!(v["area_to"], 1.0);
+    let howell = catalog().polygon_to_polygon[0].f_ij;
+    let results = v["results"].as_array().unwrap();
+    assert_eq!(results.len(), 2);
+    let q = results[0]["value"].as_f64().unwrap();
+    assert_eq!(results[0]["method"], "quadrature");
+    assert_eq!(results[0]["visibility"], 1.0);
+    assert!(
+        relative_difference(q, howell, 1e-300) < 1e-9,
+        "{q} vs {howell}"
+    );
+    let h = results[1]["value"].as_f64().unwrap();
+    assert!(
+        relative_difference(h, howell, 1e-300) < 1e-2,
+        "{h} vs {howell}"
+    );
+    assert!(results[1]["seconds"].as_f64().unwrap() >= 0.0);
+    // A furnace face's row sums to 1 (closure) by every kernel but the one-point
+    // ones, whose rows are off by the centroid rule's error.
+    let out = cli(&[
+        "formfactor",
+        "furnace",
+        "--row",
+        "x_min",
+        "--method",
+        "quadrature:16,hemicube",
+        "--json",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let results = v["results"].as_array().unwrap();
+    let sum_q = results[0]["sum"].as_f64().unwrap();
+    let sum_h = results[1]["sum"].as_f64().unwrap();
+    assert!((sum_q - 1.0).abs() < 1e-6, "quadrature row sum {sum_q}");
+    assert!((sum_h - 1.0).abs() < 5e-3, "hemicube row sum {sum_h}");
+    assert_eq!(results[0]["row"].as_array().unwrap().len(), 6);
+    // Text output names every method; a bad surface is an error naming the choices.
+    let out = cli(&["formfactor", "cornell", "--from", "light", "--to", "floor"]);
+    assert!(out.status.success());
+    let text = String::from_utf8_lossy(&out.stdout);
+    for m in ["exact", "quadrature:8", "disk", "hemicube:256"] {
+        assert!(text.contains(m), "{text}");
+    }
+    let out = cli(&["formfactor", "cornell", "--from", "lamp", "--to", "floor"]);
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("lamp") && err.contains("light"), "{err}");
+    let out = cli(&[
+        "formfactor",
+        "cornell",
+        "--from",
+        "light",
+        "--to",
+        "floor",
+        "--method",
+        "monte-carlo",
+    ]);
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("expected exact"));
+}

@@ -1,5 +1,6 @@
 //! Subcommands, one file each; every one parses its options and calls the library.
 
+mod formfactor;
 mod info;
 pub(crate) mod scene_args;
 pub mod solve;
@@ -18,6 +19,8 @@ pub struct Cli {
 /// The subcommands.
 #[derive(Debug, Subcommand)]
 pub enum Command {
+    /// The form factor between two surfaces (or a surface's whole row) by each kernel.
+    Formfactor(formfactor::FormfactorArgs),
     /// Print a scene's polygon counts, area, bounds, surfaces, materials and emitted power.
     Info(info::InfoArgs),
     /// Solve a scene with one method and print per-surface radiance and statistics.
@@ -28,6 +31,7 @@ pub enum Command {
 pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
         None => Ok(()),
+        Some(Command::Formfactor(args)) => formfactor::run(&args),
         Some(Command::Info(args)) => info::run(&args),
         Some(Command::Solve(args)) => solve::run(args),
     }

@@ -1,0 +1,488 @@
+//! `radiosity formfactor [SCENE] --from NAME --to NAME` (or `--row NAME`): the
+//! form factor between two named surfaces of a scene, area-weighted over their
+//! polygons, with visibility, by each kernel asked, with its time.
+
+use super::scene_args::SceneArgs;
+use anyhow::{Context, bail};
+use clap::Args;
+use radiosity::form_factor::{
+    Cost, Hemicube, HemicubeScratch, Kernel, VisibilityOptions, estimate, visibility,
+};
+use radiosity::geometry::{Bvh, Polygon};
+use radiosity::math::Real;
+use radiosity::output::write_atomic;
+use radiosity::scene::Scene;
+use rayon::prelude::*;
+use serde::Serialize;
+use std::path::PathBuf;
+use std::time::Instant;
+
+/// Options of `radiosity formfactor`.
+#[derive(Debug, Args)]
+pub struct FormfactorArgs {
+    /// The scene.
+    #[command(flatten)]
+    pub scene: SceneArgs,
+    /// The surface the light leaves (an OBJ object or group, or a preset's part).
+    #[arg(long, value_name = "NAME", required_unless_present = "row")]
+    pub from: Option<String>,
+    /// The surface the light arrives at.
+    #[arg(long, value_name = "NAME", required_unless_present = "row")]
+    pub to: Option<String>,
+    /// Print the whole row of this surface (F to every surface) and its sum
+    /// instead of one pair.
+    #[arg(long, value_name = "NAME", conflicts_with_all = ["from", "to"])]
+    pub row: Option<String>,
+    /// Kernels, comma-separated: exact, quadrature, disk, hemicube or all (default: all).
+    #[arg(long, default_value = "all")]
+    pub method: String,
+    /// Hemicube resolution: pixels along the top face (default: 256).
+    #[arg(long, default_value_t = 256)]
+    pub resolution: usize,
+    /// Visibility: k × k jittered segments per polygon pair, 0 for none (default: 4).
+    #[arg(long, default_value_t = 4)]
+    pub samples: usize,
+    /// Quadrature: Gauss–Legendre points per direction on each source polygon (default: 8).
+    #[arg(long, default_value_t = 8)]
+    pub order: usize,
+    /// Hemicube: one hemicube at each of N × N Gauss points of each source polygon;
+    /// 1 is the classical hemicube at the polygon's centre (default: 4).
+    #[arg(long, default_value_t = 4)]
+    pub hemicube_points: usize,
+    /// Seed of the visibility jitter (default: 0).
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Write JSON instead of text: to FILE, or to standard output without one.
+    #[arg(long, value_name = "FILE", num_args = 0..=1, default_missing_value = "-")]
+    pub json: Option<PathBuf>,
+}
+
+/// One method's answer for a pair of surfaces.
+#[derive(Debug, Clone, Serialize)]
+struct PairResult {
+    method: String,
+    /// F_{from→to}, visibility included.
+    value: Real,
+    /// The F-weighted mean visibility of the polygon pairs (ray-cast), or for the
+    /// hemicube the ratio of its occluded to its unoccluded value; null where
+    /// the unoccluded F is 0 or visibility was not computed.
+    visibility: Option<Real>,
+    seconds: Real,
+    /// The kernel's full name with its parameter (`quadrature:8`).
+    kernel: String,
+    form_factor_evals: u64,
+    rays: u64,
+}
+
+#[derive(Debug, Serialize)]
+struct PairReport {
+    from: String,
+    to: String,
+    area_from: Real,
+    area_to: Real,
+    results: Vec<PairResult>,
+}
+
+#[derive(Debug, Clone, Serialize)]
+struct RowEntry {
+    to: String,
+    area_to: Real,
+    value: Real,
+    visibility: Option<Real>,
+}
+
+#[derive(Debug, Serialize)]
+struct RowResult {
+    method: String,
+    kernel: String,
+    seconds: Real,
+    sum: Real,
+    form_factor_evals: u64,
+    rays: u64,
+    row: Vec<RowEntry>,
+}
+
+#[derive(Debug, Serialize)]
+struct RowReport {
+    from: String,
+    area_from: Real,
+    results: Vec<RowResult>,
+}
+
+/// The kernels that `--method` names, with the other options applied.
+fn kernels(args: &FormfactorArgs) -> anyhow::Result<Vec<Kernel>> {
+    let mut out = Vec::new();
+    for name in args.method.split(',').map(str::trim) {
+        if name.eq_ignore_ascii_case("all") {
+            out.extend([
+                Kernel::Exact,
+                Kernel::Quadrature { order: args.order },
+                Kernel::Disk,
+                Kernel::Hemicube {
+                    resolution: args.resolution,
+                },
+            ]);
+            continue;
+        }
+        let k: Kernel = name.parse()?;
+        // A bare name takes its parameter from --order / --resolution.
+        out.push(match k {
+            Kernel::Quadrature { .. } if !name.contains(':') => {
+                Kernel::Quadrature { order: args.order }
+            }
+            Kernel::Hemicube { .. } if !name.contains(':') => Kernel::Hemicube {
+                resolution: args.resolution,
+            },
+            k => k,
+        });
+    }
+    out.dedup();
+    Ok(out)
+}
+
+/// What the kernels need from the scene: the polygons, the BVH, each polygon's
+/// surface, the surface names and areas.
+struct Setup {
+    polygons: Vec<Polygon>,
+    surface_of: Vec<u32>,
+    names: Vec<String>,
+    areas: Vec<Real>,
+    bvh: Bvh,
+}
+
+impl Setup {
+    fn new(scene: &Scene) -> Setup {
+        let polygons = scene.polygons();
+        let bvh = Bvh::build(&polygons);
+        Setup {
+            surface_of: scene.patches.iter().map(|p| p.surface).collect(),
+            names: scene.surfaces.iter().map(|s| s.name.clone()).collect(),
+            areas: scene.surface_areas(),
+            polygons,
+            bvh,
+        }
+    }
+
+    fn surface(&self, name: &str) -> anyhow::Result<u32> {
+        match self.names.iter().position(|n| n == name) {
+            Some(i) => Ok(i as u32),
+            None => bail!(
+                "no surface named `{name}` in this scene; its surfaces are: {}",
+                self.names.join(", ")
+            ),
+        }
+    }
+
+    fn patches_of(&self, surface: u32) -> Vec<usize> {
+        (0..self.polygons.len())
+            .filter(|&p| self.surface_of[p] == surface)
+            .collect()
+    }
+}
+
+/// Per receiving surface: Σ_p A_p Σ_q F_pq (V_pq) and the same without visibility,
+/// summed over the source polygons `from` (in index order), and the cost.
+struct Sums {
+    occluded: Vec<Real>,
+    free: Vec<Real>,
+    cost: Cost,
+}
+
+/// The area-weighted sums of `kernel` from the polygons `from` to every surface
+/// (or only to the polygons of `only`, when given).
+fn sums(
+    setup: &Setup,
+    from: &[usize],
+    only: Option<u32>,
+    kernel: &Kernel,
+    args: &FormfactorArgs,
+) -> Sums {
+    let surfaces = setup.names.len();
+    let opts = VisibilityOptions {
+        samples: args.samples,
+        seed: args.seed,
+    };
+    let per_source: Vec<Sums> = match *kernel {
+        Kernel::Hemicube { resolution } => {
+            let cube = Hemicube::new(resolution);
+            from.par_iter()
+                .map_init(HemicubeScratch::default, |scratch, &p| {
+                    let mut cost = Cost::default();
+                    let a = setup.polygons[p].area();
+                    let mut out = vec![0.0; setup.polygons.len()];
+                    let mut occluded = vec![0.0; surfaces];
+                    let mut free = vec![0.0; surfaces];
+                    cube.polygon_row_into(
+                        &setup.polygons,
+                        p,
+                        args.hemicube_points,
+                        scratch,
+                        &mut out,
+                        &mut cost,
+                    );
+                    for (q, f) in out.iter().enumerate() {
+                        occluded[setup.surface_of[q] as usize] += a * f;
+                    }
+                    // The unoccluded value: the same hemicubes seeing only the
+                    // receiving surface's polygons (and the source, skipped).
+                    if let Some(to) = only {
+                        let mut ids: Vec<usize> = setup
+                            .surface_of
+                            .iter()
+                            .enumerate()
+                            .filter(|&(q, &s)| s == to && q != p)
+                            .map(|(q, _)| q)
+                            .collect();
+                        ids.insert(0, p);
+                        let subset: Vec<Polygon> = ids.iter().map(|&q| setup.polygons[q]).collect();
+                        let mut sub = vec![0.0; subset.len()];
+                        cube.polygon_row_into(
+                            &subset,
+                            0,
+                            args.hemicube_points,
+                            scratch,
+                            &mut sub,
+                            &mut cost,
+                        );
+                        free[to as usize] += a * sub.iter().sum::<Real>();
+                    }
+                    Sums {
+                        occluded,
+                        free,
+                        cost,
+                    }
+                })
+                .collect()
+        }
+        _ => from
+            .par_iter()
+            .map(|&p| {
+                let mut cost = Cost::default();
+                let a = setup.polygons[p].area();
+                let mut occluded = vec![0.0; surfaces];
+                let mut free = vec![0.0; surfaces];
+                for (q, poly) in setup.polygons.iter().enumerate() {
+                    let s = setup.surface_of[q];
+                    if q == p || only.is_some_and(|o| o != s) {
+                        continue;
+                    }
+                    cost += kernel.cost();
+                    let f = estimate(&setup.polygons[p], poly, kernel);
+                    if f <= 0.0 {
+                        continue;
+                    }
+                    let v = if args.samples == 0 {
+                        1.0
+                    } else {
+                        visibility(
+                            &setup.bvh,
+                            &setup.polygons[p],
+                            p as u32,
+                            poly,
+                            q as u32,
+                            &opts,
+                            &mut cost,
+                        )
+                    };
+                    occluded[s as usize] += a * f * v;
+                    free[s as usize] += a * f;
+                }
+                Sums {
+                    occluded,
+                    free,
+                    cost,
+                }
+            })
+            .collect(),
+    };
+    // Reduce in source order, so the sums do not depend on the thread count.
+    let mut total = Sums {
+        occluded: vec![0.0; surfaces],
+        free: vec![0.0; surfaces],
+        cost: Cost::default(),
+    };
+    for s in per_source {
+        for (t, v) in total.occluded.iter_mut().zip(&s.occluded) {
+            *t += v;
+        }
+        for (t, v) in total.free.iter_mut().zip(&s.free) {
+            *t += v;
+        }
+        total.cost += s.cost;
+    }
+    total
+}
+
+fn ratio(occluded: Real, free: Real) -> Option<Real> {
+    (free > 0.0).then(|| occluded / free)
+}
+
+/// Runs `formfactor`.
+pub fn run(args: &FormfactorArgs) -> anyhow::Result<()> {
+    if args.resolution < 2 {
+        bail!("--resolution must be at least 2 (got {})", args.resolution);
+    }
+    if args.order == 0 || args.hemicube_points == 0 {
+        bail!("--order and --hemicube-points must be at least 1");
+    }
+    let kernels = kernels(args)?;
+    let scene = args.scene.load()?;
+    let setup = Setup::new(&scene);
+    let json = if let Some(name) = &args.row {
+        let from = setup.surface(name)?;
+        let sources = setup.patches_of(from);
+        let area_from = setup.areas[from as usize];
+        let mut results = Vec::new();
+        for kernel in &kernels {
+            let start = Instant::now();
+            let s = sums(&setup, &sources, None, kernel, args);
+            let seconds = start.elapsed().as_secs_f64();
+            let row: Vec<RowEntry> = (0..setup.names.len())
+                .map(|j| RowEntry {
+                    to: setup.names[j].clone(),
+                    area_to: setup.areas[j],
+                    value: s.occluded[j] / area_from,
+                    visibility: match kernel {
+                        Kernel::Hemicube { .. } => None,
+                        _ => ratio(s.occluded[j], s.free[j]),
+                    },
+                })
+                .collect();
+            results.push(RowResult {
+                method: kernel.name().to_string(),
+                kernel: kernel.to_string(),
+                seconds,
+                sum: row.iter().map(|e| e.value).sum(),
+                form_factor_evals: s.cost.form_factor_evals,
+                rays: s.cost.rays,
+                row,
+            });
+        }
+        let report = RowReport {
+            from: name.clone(),
+            area_from,
+            results,
+        };
+        if args.json.is_none() {
+            print!("{}", row_text(&scene.name, &report));
+        }
+        serde_json::to_vec_pretty(&report)?
+    } else {
+        let (from_name, to_name) = (
+            args.from.clone().context("--from NAME is required")?,
+            args.to.clone().context("--to NAME is required")?,
+        );
+        let (from, to) = (setup.surface(&from_name)?, setup.surface(&to_name)?);
+        let sources = setup.patches_of(from);
+        let area_from = setup.areas[from as usize];
+        let mut results = Vec::new();
+        for kernel in &kernels {
+            let start = Instant::now();
+            let s = sums(&setup, &sources, Some(to), kernel, args);
+            let seconds = start.elapsed().as_secs_f64();
+            let (occ, free) = (s.occluded[to as usize], s.free[to as usize]);
+            results.push(PairResult {
+                method: kernel.name().to_string(),
+                value: occ / area_from,
+                visibility: if args.samples == 0 && !matches!(kernel, Kernel::Hemicube { .. }) {
+                    None
+                } else {
+                    ratio(occ, free)
+                },
+                seconds,
+                kernel: kernel.to_string(),
+                form_factor_evals: s.cost.form_factor_evals,
+                rays: s.cost.rays,
+            });
+        }
+        let report = PairReport {
+            from: from_name,
+            to: to_name,
+            area_from,
+            area_to: setup.areas[to as usize],
+            results,
+        };
+        if args.json.is_none() {
+            print!("{}", pair_text(&scene.name, &report));
+        }
+        serde_json::to_vec_pretty(&report)?
+    };
+    match &args.json {
+        None => {}
+        Some(path) if path.as_os_str() == "-" => {
+            println!("{}", String::from_utf8_lossy(&json));
+        }
+        Some(path) => {
+            write_atomic(path, &json).with_context(|| format!("writing {}", path.display()))?;
+            eprintln!("wrote {}", path.display());
+        }
+    }
+    Ok(())
+}
+
+fn opt(v: Option<Real>) -> String {
+    v.map_or_else(|| "-".to_string(), |v| format!("{v:.6}"))
+}
+
+fn pair_text(scene: &str, r: &PairReport) -> String {
+    use std::fmt::Write;
+    let mut o = String::new();
+    let _ = writeln!(
+        o,
+        "{scene}: F({} → {})   area {} → {}",
+        r.from, r.to, r.area_from, r.area_to
+    );
+    let _ = writeln!(
+        o,
+        "{:<16} {:>14} {:>10} {:>10} {:>12} {:>10}",
+        "method", "F", "V", "seconds", "evals", "rays"
+    );
+    for x in &r.results {
+        let _ = writeln!(
+            o,
+            "{:<16} {:>14.9} {:>10} {:>10.4} {:>12} {:>10}",
+            x.kernel,
+            x.value,
+            opt(x.visibility),
+            x.seconds,
+            x.form_factor_evals,
+            x.rays
+        );
+    }
+    o
+}
+
+fn row_text(scene: &str, r: &RowReport) -> String {
+    use std::fmt::Write;
+    let mut o = String::new();
+    let _ = writeln!(o, "{scene}: row of {} (area {})", r.from, r.area_from);
+    let _ = write!(o, "{:<24}", "to");
+    for x in &r.results {
+        let _ = write!(o, " {:>14}", x.kernel);
+    }
+    let _ = writeln!(o);
+    let rows = r.results.first().map_or(0, |x| x.row.len());
+    for j in 0..rows {
+        let _ = write!(o, "{:<24}", r.results[0].row[j].to);
+        for x in &r.results {
+            let _ = write!(o, " {:>14.9}", x.row[j].value);
+        }
+        let _ = writeln!(o);
+    }
+    for (label, f) in [
+        (
+            "sum",
+            &(|x: &RowResult| format!("{:.9}", x.sum)) as &dyn Fn(&RowResult) -> String,
+        ),
+        ("seconds", &|x: &RowResult| format!("{:.4}", x.seconds)),
+        ("evals", &|x: &RowResult| x.form_factor_evals.to_string()),
+        ("rays", &|x: &RowResult| x.rays.to_string()),
+    ] {
+        let _ = write!(o, "{label:<24}");
+        for x in &r.results {
+            let _ = write!(o, " {:>14}", f(x));
+        }
+        let _ = writeln!(o);
+    }
+    o
+}
