@@ -1,4 +1,5 @@
 //! Integration tests, one binary (one link); a module per stage.
 mod classic;
+mod form_factor;
 mod geometry;
 mod scene;
