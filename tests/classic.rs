@@ -24,13 +24,7 @@ const GOOD_OMEGA: Real = 1.15;
 fn system_for(scene: &Scene, max_edge: Real, visibility_samples: usize) -> DenseSystem {
     let els = elements::uniform(scene, max_edge);
     let bvh = Bvh::build(&scene.polygons());
-    let ff = FormFactors {
-        elements: &els,
-        bvh: &bvh,
-        kernel: ClassicKernel::Exact,
-        visibility_samples,
-        seed: 0,
-    };
+    let ff = FormFactors::new(&els, &bvh, ClassicKernel::Exact, visibility_samples, 0);
     classic::matrix::assemble(scene, &ff, 4096.0).unwrap().0
 }
 
@@ -128,13 +122,7 @@ fn furnace_every_method_gives_e_over_one_minus_rho() {
         assert_eq!(els.len(), 96);
         let bvh = Bvh::build(&scene.polygons());
         // The cube is convex: no occlusion test needed (visibility_samples 0).
-        let ff = FormFactors {
-            elements: &els,
-            bvh: &bvh,
-            kernel: ClassicKernel::Exact,
-            visibility_samples: 0,
-            seed: 0,
-        };
+        let ff = FormFactors::new(&els, &bvh, ClassicKernel::Exact, 0, 0);
         let (mut system, _) = classic::matrix::assemble(&scene, &ff, 4096.0).unwrap();
         system.normalise_rows();
         let exact = PI / (1.0 - rho);
@@ -318,13 +306,7 @@ fn progressive_unshot_decreases_and_matches_direct() {
     let scene = presets::cornell();
     let els = elements::uniform(&scene, CORNELL_EDGE);
     let bvh = Bvh::build(&scene.polygons());
-    let ff = FormFactors {
-        elements: &els,
-        bvh: &bvh,
-        kernel: ClassicKernel::Exact,
-        visibility_samples: 1,
-        seed: 0,
-    };
+    let ff = FormFactors::new(&els, &bvh, ClassicKernel::Exact, 1, 0);
     let (system, _) = classic::matrix::assemble(&scene, &ff, 4096.0).unwrap();
     let reference = solve::direct(&system, &opts(0.0, 1)).unwrap().radiosity;
     let floor = 1e-3 * max_b(&reference);
@@ -382,14 +364,27 @@ fn progressive_unshot_decreases_and_matches_direct() {
 #[test]
 fn runs_are_bitwise_identical_on_1_2_and_4_threads() {
     let scene = presets::cornell();
-    let methods = [
-        DenseMethod::Jacobi,
-        DenseMethod::GaussSeidel,
-        DenseMethod::Progressive(ProgressiveOptions::default()),
+    let cases = [
+        (ClassicKernel::Exact, DenseMethod::Jacobi),
+        (ClassicKernel::Exact, DenseMethod::GaussSeidel),
+        (
+            ClassicKernel::Exact,
+            DenseMethod::Progressive(ProgressiveOptions::default()),
+        ),
+        (ClassicKernel::Quadrature { order: 2 }, DenseMethod::Jacobi),
+        (
+            ClassicKernel::Hemicube { resolution: 64 },
+            DenseMethod::GaussSeidel,
+        ),
+        (
+            ClassicKernel::Hemicube { resolution: 64 },
+            DenseMethod::Progressive(ProgressiveOptions::default()),
+        ),
     ];
-    for method in methods {
+    for (kernel, method) in cases {
         let config = ClassicConfig {
             max_edge: Some(200.0),
+            kernel,
             method,
             visibility_samples: 2,
             stop: StopRule {
@@ -415,8 +410,8 @@ fn runs_are_bitwise_identical_on_1_2_and_4_threads() {
             })
             .collect();
         assert!(!runs[0].is_empty());
-        assert_eq!(runs[0], runs[1], "{method:?}: 1 vs 2 threads");
-        assert_eq!(runs[0], runs[2], "{method:?}: 1 vs 4 threads");
+        assert_eq!(runs[0], runs[1], "{kernel:?} {method:?}: 1 vs 2 threads");
+        assert_eq!(runs[0], runs[2], "{kernel:?} {method:?}: 1 vs 4 threads");
     }
 }
 
@@ -634,6 +629,8 @@ fn cli_solve_writes_the_run_record() {
     // Unknown methods and bad parameters fail with a message, not a panic.
     for bad in [
         &["solve", "furnace", "--method", "newton"][..],
+        &["solve", "furnace", "--kernel", "hemicube:0"],
+        &["solve", "furnace", "--kernel", "monte-carlo"],
         &["solve", "furnace", "--method", "sor", "--omega", "2"],
         &["solve", "furnace", "--tolerance", "-1"],
         &["solve", "furnace", "--max-edge", "0"],
@@ -648,4 +645,129 @@ fn cli_solve_writes_the_run_record() {
         assert!(stderr.starts_with("error: "), "{bad:?}: {stderr}");
         assert!(!stderr.contains("panicked"), "{bad:?}: {stderr}");
     }
+}
+
+#[test]
+fn furnace_with_quadrature_and_hemicube_kernels() {
+    // The same closed form with the area kernels: quadrature (order 2) and the
+    // hemicube (resolution 64) close only approximately (the hemicube's pixels,
+    // the quadrature's points next to shared edges), so the rows are normalised
+    // by closure first; then B = E/(1 − ρ) exactly, to the solver's 1e-12.
+    let rho = 0.9;
+    let scene = presets::furnace(presets::FurnaceParams {
+        reflectance: rho,
+        ..Default::default()
+    });
+    let els = elements::uniform(&scene, 0.5);
+    let bvh = Bvh::build(&scene.polygons());
+    for kernel in [
+        ClassicKernel::Quadrature { order: 2 },
+        ClassicKernel::Hemicube { resolution: 64 },
+    ] {
+        let ff = FormFactors::new(&els, &bvh, kernel, 0, 0);
+        let (mut system, cost) = classic::matrix::assemble(&scene, &ff, 4096.0).unwrap();
+        assert!(cost.form_factor_evals > 0);
+        for i in 0..system.n {
+            let sum: Real = system.row(i).iter().sum();
+            // Before normalising, closure within 2% (hemicube at 64, and
+            // order-2 quadrature between edge-sharing elements).
+            assert!(
+                (sum - 1.0).abs() < 0.02,
+                "{kernel:?}: row {i} sums to {sum}"
+            );
+        }
+        system.normalise_rows();
+        let exact = PI / (1.0 - rho);
+        for (name, b) in [
+            (
+                "direct",
+                solve::direct(&system, &opts(0.0, 1)).unwrap().radiosity,
+            ),
+            (
+                "gauss-seidel",
+                solve::gauss_seidel(&system, &opts(1e-12, 10_000))
+                    .unwrap()
+                    .radiosity,
+            ),
+        ] {
+            for (i, bi) in b.iter().enumerate() {
+                let rel = (bi.r() - exact).abs() / exact;
+                // The bound: 1e-6 relative on every element.
+                assert!(
+                    rel < 1e-6,
+                    "{kernel:?} {name}: element {i}: {} vs {exact}",
+                    bi.r()
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn kernels_agree_on_the_cornell_box() {
+    // Exact (centre point), quadrature and hemicube form factors of the same
+    // 548 elements agree on the five big surfaces (floor, ceiling, walls)
+    // within 4% (measured ≤ 3%: the centre-point error next to shared edges)
+    // and on every surface within 15% (measured ≤ 11%, on the dim faces of
+    // the blocks, 2 × 2 elements each, where one visibility ray per pair and
+    // the hemicube's pixels cut the shadows differently). The hemicube's
+    // progressive column (a row at the shooter and reciprocity) converges near
+    // its matrix answer.
+    let scene = presets::cornell();
+    let base = ClassicConfig {
+        max_edge: Some(CORNELL_EDGE),
+        method: DenseMethod::Direct,
+        ..Default::default()
+    };
+    let surfaces = |config: &ClassicConfig| {
+        classic::run(&scene, config)
+            .unwrap()
+            .solution
+            .surface_radiance(&scene)
+    };
+    let exact = surfaces(&base);
+    let floor = 0.01;
+    let mut hemicube_direct = Vec::new();
+    for kernel in [
+        ClassicKernel::Quadrature { order: 2 },
+        ClassicKernel::Hemicube { resolution: 128 },
+    ] {
+        let other = surfaces(&ClassicConfig {
+            kernel,
+            ..base.clone()
+        });
+        let d = radiosity::solution::max_surface_relative_error(&other, &exact, floor);
+        assert!(d < 0.15, "{kernel:?} vs exact: {d}");
+        for (o, e) in other.iter().zip(&exact).filter(|(_, e)| e.area > 1e5) {
+            let d = radiosity::solution::max_surface_relative_error(
+                std::slice::from_ref(o),
+                std::slice::from_ref(e),
+                floor,
+            );
+            assert!(d < 0.04, "{kernel:?} vs exact on {}: {d}", e.name);
+        }
+        if matches!(kernel, ClassicKernel::Hemicube { .. }) {
+            hemicube_direct = other;
+        }
+    }
+    let hemi = ClassicConfig {
+        kernel: ClassicKernel::Hemicube { resolution: 128 },
+        ..base.clone()
+    };
+    let direct = hemicube_direct;
+    let progressive = surfaces(&ClassicConfig {
+        method: DenseMethod::Progressive(ProgressiveOptions::default()),
+        // Unshot fraction 1e-3: what is left changes B by ≲ 1e-3/(1 − 0.78),
+        // well inside the 5% compared.
+        stop: StopRule {
+            tolerance: 1e-3,
+            max_iterations: 100_000,
+            time_budget: None,
+        },
+        ..hemi
+    });
+    let d = radiosity::solution::max_surface_relative_error(&progressive, &direct, floor);
+    // Reciprocity F_ji = F_ij A_i/A_j with the shooter's hemicube instead of
+    // each receiver's own: a few % apart at resolution 128.
+    assert!(d < 0.05, "hemicube progressive vs direct: {d}");
 }

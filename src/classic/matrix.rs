@@ -5,12 +5,16 @@
 
 use super::elements::Elements;
 use super::{ClassicError, ClassicKernel};
-use crate::form_factor::{Cost, analytic};
-use crate::geometry::{Bvh, Rng, stratified_points};
+use crate::form_factor::quadrature::{self, GaussLegendre};
+use crate::form_factor::{
+    Cost, Hemicube, HemicubeScratch, VisibilityOptions, analytic, visibility,
+};
+use crate::geometry::{Bvh, Polygon, Rng};
 use crate::math::{Real, Rgb};
 use crate::scene::Scene;
 use crate::solve::{ColumnSource, DenseSystem};
 use rayon::prelude::*;
+use std::sync::Mutex;
 
 /// Bytes per matrix entry (F is stored as `f64`).
 pub const ENTRY_BYTES: usize = std::mem::size_of::<Real>();
@@ -24,83 +28,156 @@ pub fn matrix_megabytes(n: usize) -> Real {
 /// a matrix row, a matrix column or a single entry is computed from.
 #[derive(Debug)]
 pub struct FormFactors<'a> {
-    /// The elements.
-    pub elements: &'a Elements,
-    /// The BVH over the scene's input patches (primitive ids = patch indices).
-    pub bvh: &'a Bvh,
-    /// The kernel.
-    pub kernel: ClassicKernel,
-    /// Visibility: k × k jittered segment pairs per element pair (0: no occlusion test).
-    pub visibility_samples: usize,
-    /// Seed of the visibility samples.
-    pub seed: u64,
+    elements: &'a Elements,
+    bvh: &'a Bvh,
+    kernel: ClassicKernel,
+    visibility_samples: usize,
+    seed: u64,
+    /// The element polygons (the hemicube projects them all).
+    polygons: Vec<Polygon>,
+    /// The quadrature rule, for [`ClassicKernel::Quadrature`].
+    rule: Option<GaussLegendre>,
+    /// The hemicube and one set of buffers for column (progressive) use.
+    hemicube: Option<(Hemicube, Mutex<HemicubeScratch>)>,
 }
 
-impl FormFactors<'_> {
-    /// F_ij from element `i` to element `j` with visibility, and its cost.
-    /// Zero for i = j (planar elements do not see themselves) and for two
-    /// elements of the same patch.
+impl<'a> FormFactors<'a> {
+    /// Form factors over `elements` with `kernel`; visibility by `bvh` (over the
+    /// scene's input patches: primitive ids = patch indices) with k × k
+    /// jittered segments per element pair (`visibility_samples`, 0: no
+    /// occlusion test; the hemicube has its own visibility and ignores it) and
+    /// `seed`.
+    pub fn new(
+        elements: &'a Elements,
+        bvh: &'a Bvh,
+        kernel: ClassicKernel,
+        visibility_samples: usize,
+        seed: u64,
+    ) -> FormFactors<'a> {
+        FormFactors {
+            elements,
+            bvh,
+            kernel,
+            visibility_samples,
+            seed,
+            polygons: elements.polygons(),
+            rule: match kernel {
+                ClassicKernel::Quadrature { order } => Some(GaussLegendre::new(order)),
+                _ => None,
+            },
+            hemicube: match kernel {
+                ClassicKernel::Hemicube { resolution } => Some((
+                    Hemicube::new(resolution),
+                    Mutex::new(HemicubeScratch::default()),
+                )),
+                _ => None,
+            },
+        }
+    }
+
+    /// The number of elements.
+    pub fn len(&self) -> usize {
+        self.polygons.len()
+    }
+
+    /// True when there are no elements.
+    pub fn is_empty(&self) -> bool {
+        self.polygons.is_empty()
+    }
+
+    /// The kernel.
+    pub fn kernel(&self) -> ClassicKernel {
+        self.kernel
+    }
+
+    /// F_ij from element `i` to element `j` with visibility, and its cost. Zero
+    /// for i = j (planar elements do not see themselves) and for two elements of
+    /// the same patch. For the hemicube this computes i's whole row (slow: use
+    /// [`FormFactors::row`]).
     pub fn entry(&self, i: usize, j: usize) -> (Real, Cost) {
+        if let Some((cube, _)) = &self.hemicube {
+            let mut out = vec![0.0; self.len()];
+            let cost = self.hemicube_row(cube, i, &mut HemicubeScratch::default(), &mut out);
+            return (out[j], cost);
+        }
+        self.pair(i, j)
+    }
+
+    /// A pair kernel (exact or quadrature) times visibility.
+    fn pair(&self, i: usize, j: usize) -> (Real, Cost) {
         let el = &self.elements.elements;
         let (ei, ej) = (&el[i], &el[j]);
+        let mut cost = Cost::default();
         if i == j || ei.patch == ej.patch {
-            return (0.0, Cost::default());
-        }
-        let mut cost = Cost {
-            form_factor_evals: 1,
-            rays: 0,
-        };
-        // The unoccluded kernel first; visibility only where light can pass.
-        let f = match self.kernel {
-            ClassicKernel::Exact => analytic::point_to_polygon(ei.centroid, ei.normal, &ej.polygon),
-        };
-        if f <= 0.0 {
             return (0.0, cost);
         }
-        let v = if self.visibility_samples == 0 {
-            1.0
-        } else {
-            let (v, rays) = self.visibility(i, j);
-            cost.rays += rays;
-            v
+        // The unoccluded kernel first; visibility only where light can pass.
+        let f = match &self.rule {
+            Some(rule) => {
+                cost.form_factor_evals += (rule.order() * rule.order()) as u64;
+                quadrature::polygon_to_polygon_with(&ei.polygon, &ej.polygon, rule)
+            }
+            None => {
+                cost.form_factor_evals += 1;
+                analytic::point_to_polygon(ei.centroid, ei.normal, &ej.polygon)
+            }
         };
+        if f <= 0.0 || self.visibility_samples == 0 {
+            return (f.max(0.0), cost);
+        }
+        // One seed per unordered element pair, so that the element pairs of two
+        // patches do not all share one jitter pattern; symmetric in i and j.
+        let (lo, hi) = if i < j { (i, j) } else { (j, i) };
+        let opts = VisibilityOptions {
+            samples: self.visibility_samples,
+            seed: pair_seed(self.seed, lo, hi),
+        };
+        let v = visibility(
+            self.bvh,
+            &ei.polygon,
+            ei.patch,
+            &ej.polygon,
+            ej.patch,
+            &opts,
+            &mut cost,
+        );
         (f * v, cost)
     }
 
-    /// Visibility V_ij ∈ [0, 1]: the fraction of k × k segment pairs (jittered,
-    /// stratified on both elements; the centres for k = 1) that the BVH finds
-    /// unoccluded, ignoring the two elements' own patches. Symmetric: the pair
-    /// (i, j) and (j, i) cast the same segments.
-    fn visibility(&self, i: usize, j: usize) -> (Real, u64) {
-        let el = &self.elements.elements;
-        let (lo, hi) = if i < j { (i, j) } else { (j, i) };
-        let (a, b) = (&el[lo], &el[hi]);
-        let k = self.visibility_samples;
-        let n = el.len() as u64;
-        let jitter = k > 1;
-        // One stream per end of each unordered pair.
-        let stream = 2 * (lo as u64 * n + hi as u64);
-        let mut rng_a = Rng::with_stream(self.seed, stream);
-        let mut rng_b = Rng::with_stream(self.seed, stream + 1);
-        let ignore = [a.patch, b.patch];
-        let pa = stratified_points(&a.polygon, k, jitter, &mut rng_a);
-        let pb = stratified_points(&b.polygon, k, jitter, &mut rng_b);
-        let mut visible = 0u64;
-        let mut rays = 0u64;
-        for (p, q) in pa.zip(pb) {
-            rays += 1;
-            if !self.bvh.occluded(p.point, q.point, ignore) {
-                visible += 1;
-            }
-        }
-        (visible as Real / rays.max(1) as Real, rays)
+    fn hemicube_row(
+        &self,
+        cube: &Hemicube,
+        i: usize,
+        scratch: &mut HemicubeScratch,
+        out: &mut [Real],
+    ) -> Cost {
+        let e = &self.elements.elements[i];
+        let mut cost = Cost::default();
+        cube.row_into(
+            &self.polygons,
+            e.centroid,
+            e.normal,
+            i as u32,
+            scratch,
+            out,
+            &mut cost,
+        );
+        cost
     }
 
     /// Row i: `out[j] = F_ij` for every element j.
     pub fn row(&self, i: usize, out: &mut [Real]) -> Cost {
+        self.row_with(i, out, &mut HemicubeScratch::default())
+    }
+
+    /// [`FormFactors::row`] with the caller's hemicube buffers (one per thread).
+    pub fn row_with(&self, i: usize, out: &mut [Real], scratch: &mut HemicubeScratch) -> Cost {
+        if let Some((cube, _)) = &self.hemicube {
+            return self.hemicube_row(cube, i, scratch, out);
+        }
         let mut cost = Cost::default();
         for (j, o) in out.iter_mut().enumerate() {
-            let (f, c) = self.entry(i, j);
+            let (f, c) = self.pair(i, j);
             *o = f;
             cost += c;
         }
@@ -108,16 +185,35 @@ impl FormFactors<'_> {
     }
 }
 
-/// The ray-cast column for progressive refinement: for each receiver j, F_ji
-/// from j's centre to the shooter's polygon, times visibility, receivers in
-/// parallel (each entry computed alone: the same bits on any thread count).
+/// A seed for the element pair (lo, hi) derived from the run's seed.
+fn pair_seed(seed: u64, lo: usize, hi: usize) -> u64 {
+    let mut rng = Rng::with_stream(seed, ((lo as u64) << 32) ^ hi as u64);
+    ((rng.next_u32() as u64) << 32) | rng.next_u32() as u64
+}
+
+/// The column for progressive refinement, `out[j] = F_j,shooter`. For the
+/// exact and quadrature kernels a ray-cast column: F_ji from each receiver j
+/// to the shooter's polygon, times visibility, receivers in parallel (each
+/// entry computed alone: the same bits on any thread count), equal to column
+/// `shooter` of the assembled matrix. For the hemicube, one hemicube row at the
+/// shooter and reciprocity, F_ji = F_ij·A_i/A_j.
 impl ColumnSource for FormFactors<'_> {
     fn column(&self, shooter: usize, out: &mut [Real]) -> Cost {
+        if let Some((cube, scratch)) = &self.hemicube {
+            let mut guard = scratch.lock().unwrap_or_else(|p| p.into_inner());
+            let cost = self.hemicube_row(cube, shooter, &mut guard, out);
+            let el = &self.elements.elements;
+            let a_i = el[shooter].area;
+            for (o, e) in out.iter_mut().zip(el) {
+                *o = if e.area > 0.0 { *o * a_i / e.area } else { 0.0 };
+            }
+            return cost;
+        }
         // Costs are integer counts: their sum is exact in any order.
         out.par_iter_mut()
             .enumerate()
             .map(|(j, o)| {
-                let (f, c) = self.entry(j, shooter);
+                let (f, c) = self.pair(j, shooter);
                 *o = f;
                 c
             })
@@ -165,7 +261,9 @@ pub fn assemble(
     let cost = f
         .par_chunks_mut(n.max(1))
         .enumerate()
-        .map(|(i, row)| form_factors.row(i, row))
+        .map_init(HemicubeScratch::default, |scratch, (i, row)| {
+            form_factors.row_with(i, row, scratch)
+        })
         .reduce(Cost::default, |a, c| a + c);
     let (reflectance, emission) = element_materials(scene, elements);
     let area = elements.elements.iter().map(|e| e.area).collect();

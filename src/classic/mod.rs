@@ -16,6 +16,7 @@
 pub mod elements;
 pub mod matrix;
 
+use crate::form_factor;
 use crate::geometry::Bvh;
 use crate::math::{PI, Real, Rgb};
 use crate::scene::Scene;
@@ -31,16 +32,67 @@ use std::time::Instant;
 /// The form-factor kernel of the classical method.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum ClassicKernel {
-    /// The exact point-to-polygon contour integral from the receiving element's
-    /// centre to the source element, times visibility.
+    /// The exact point-to-polygon contour integral from the element's centre
+    /// to the other element ([`form_factor::analytic::point_to_polygon`]), times visibility.
     Exact,
+    /// The exact inner kernel at order × order Gauss–Legendre points on the
+    /// element ([`form_factor::quadrature::polygon_to_polygon`]), times visibility.
+    Quadrature {
+        /// Points per parameter direction, 1 ..= [`MAX_QUADRATURE_ORDER`].
+        order: usize,
+    },
+    /// A hemicube at the element's centre over all elements, visibility
+    /// included ([`form_factor::Hemicube`], Cohen & Greenberg 1985).
+    Hemicube {
+        /// Pixels along the top face's side, 2 ..= [`MAX_HEMICUBE_RESOLUTION`].
+        resolution: usize,
+    },
 }
 
+/// The largest quadrature order accepted (32, i.e. 1024 kernel evaluations per pair).
+pub const MAX_QUADRATURE_ORDER: usize = 32;
+/// The largest hemicube resolution accepted (4096).
+pub const MAX_HEMICUBE_RESOLUTION: usize = 4096;
+
 impl ClassicKernel {
-    /// The kernel's name on the command line and in JSON.
+    /// The kernel's bare name on the command line and in JSON: `exact`,
+    /// `quadrature` or `hemicube`.
     pub fn name(&self) -> &'static str {
         match self {
             ClassicKernel::Exact => "exact",
+            ClassicKernel::Quadrature { .. } => "quadrature",
+            ClassicKernel::Hemicube { .. } => "hemicube",
+        }
+    }
+
+    /// The kernel called `name`: `exact`, `quadrature` (order 4), `quadrature:N`,
+    /// `hemicube` (resolution 256) or `hemicube:N`, as [`form_factor::Kernel`]
+    /// spells them.
+    pub fn from_name(name: &str) -> Result<ClassicKernel, ClassicError> {
+        let kernel = match name.parse::<form_factor::Kernel>() {
+            Ok(form_factor::Kernel::Exact) => ClassicKernel::Exact,
+            Ok(form_factor::Kernel::Quadrature { order }) => ClassicKernel::Quadrature { order },
+            Ok(form_factor::Kernel::Hemicube { resolution }) => {
+                ClassicKernel::Hemicube { resolution }
+            }
+            _ => return Err(ClassicError::Kernel(name.to_string())),
+        };
+        kernel.validate()?;
+        Ok(kernel)
+    }
+
+    /// Checks the kernel's parameter.
+    pub fn validate(&self) -> Result<(), ClassicError> {
+        match *self {
+            ClassicKernel::Quadrature { order } if !(1..=MAX_QUADRATURE_ORDER).contains(&order) => {
+                Err(ClassicError::Kernel(format!("quadrature:{order}")))
+            }
+            ClassicKernel::Hemicube { resolution }
+                if !(2..=MAX_HEMICUBE_RESOLUTION).contains(&resolution) =>
+            {
+                Err(ClassicError::Kernel(format!("hemicube:{resolution}")))
+            }
+            _ => Ok(()),
         }
     }
 }
@@ -123,8 +175,9 @@ pub struct ClassicConfig {
     /// the tolerance applies to the unshot power fraction and the iteration cap
     /// counts shots).
     pub stop: StopRule,
-    /// Visibility: k × k segment pairs per element pair (default: 1, centre to
-    /// centre; 0 skips the occlusion test, right only for convex scenes).
+    /// Visibility: k × k jittered segments per element pair
+    /// ([`form_factor::visibility()`]; default: 1; 0 skips the occlusion test,
+    /// right only for convex scenes; the hemicube has its own and ignores it).
     pub visibility_samples: usize,
     /// Seed of every random choice (default: 0).
     pub seed: u64,
@@ -177,6 +230,15 @@ impl ClassicConfig {
         let mut m = serde_json::Map::new();
         m.insert("max_edge".into(), json!(self.max_edge));
         m.insert("kernel".into(), json!(self.kernel.name()));
+        match self.kernel {
+            ClassicKernel::Quadrature { order } => {
+                m.insert("order".into(), json!(order));
+            }
+            ClassicKernel::Hemicube { resolution } => {
+                m.insert("resolution".into(), json!(resolution));
+            }
+            ClassicKernel::Exact => {}
+        }
         m.insert("visibility_samples".into(), json!(self.visibility_samples));
         m.insert("seed".into(), json!(self.seed));
         m.insert("max_matrix_mb".into(), json!(self.max_matrix_mb));
@@ -209,6 +271,7 @@ impl ClassicConfig {
         if self.visibility_samples > MAX_VISIBILITY_SAMPLES {
             return Err(ClassicError::VisibilitySamples(self.visibility_samples));
         }
+        self.kernel.validate()?;
         self.stop.validate()?;
         if let DenseMethod::Sor { omega } = self.method {
             solve::validate_omega(omega)?;
@@ -236,6 +299,11 @@ pub enum ClassicError {
         "{0} × {0} visibility samples per element pair is too many: give at most {MAX_VISIBILITY_SAMPLES}"
     )]
     VisibilitySamples(usize),
+    /// An unknown kernel, or a kernel parameter out of range.
+    #[error(
+        "kernel `{0}` is unknown or out of range: use exact, quadrature:N (N in 1..={MAX_QUADRATURE_ORDER}) or hemicube:N (N in 2..={MAX_HEMICUBE_RESOLUTION})"
+    )]
+    Kernel(String),
     /// A method name that is not one of [`DenseMethod::NAMES`].
     #[error("unknown method `{0}`: use one of jacobi, gauss-seidel, sor, direct, progressive")]
     UnknownMethod(String),
@@ -385,13 +453,13 @@ pub fn run(scene: &Scene, config: &ClassicConfig) -> Result<ClassicRun, ClassicE
     }
     let elements = elements::uniform(scene, max_edge);
     let bvh = Bvh::build(&scene.polygons());
-    let form_factors = FormFactors {
-        elements: &elements,
-        bvh: &bvh,
-        kernel: config.kernel,
-        visibility_samples: config.visibility_samples,
-        seed: config.seed,
-    };
+    let form_factors = FormFactors::new(
+        &elements,
+        &bvh,
+        config.kernel,
+        config.visibility_samples,
+        config.seed,
+    );
 
     // The error against the reference, per surface.
     let reference: Option<Vec<SurfaceRadiance>> = config.reference.as_ref().map(|r| {

@@ -26,7 +26,8 @@ pub struct SolveArgs {
     /// Maximum element edge in scene units (default: the bounding-box diagonal / 16).
     #[arg(long, allow_hyphen_values = true)]
     pub max_edge: Option<Real>,
-    /// Form-factor kernel: exact (default).
+    /// Form-factor kernel: exact (default), quadrature[:ORDER] (order 4) or
+    /// hemicube[:RESOLUTION] (resolution 256).
     #[arg(long, default_value = "exact")]
     pub kernel: String,
     /// Stop at this relative residual (unshot power fraction for progressive) (default: 1e-6).
@@ -90,10 +91,7 @@ pub fn classic_config(args: &SolveArgs) -> anyhow::Result<ClassicConfig> {
     if let DenseMethod::Progressive(p) = &mut method {
         *p = ProgressiveOptions::default();
     }
-    let kernel = match args.kernel.as_str() {
-        "exact" => ClassicKernel::Exact,
-        other => bail!("unknown kernel `{other}`: use exact"),
-    };
+    let kernel = ClassicKernel::from_name(&args.kernel)?;
     let defaults = StopRule::default();
     let config = ClassicConfig {
         max_edge: args.max_edge,
