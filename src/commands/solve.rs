@@ -2,12 +2,13 @@
 //! radiance and the run's statistics, and optionally write the JSON run record
 //! of DESIGN.md.
 
-use anyhow::{Context, bail};
+use super::scene_args::SceneArgs;
+use anyhow::Context;
 use clap::Args;
 use radiosity::classic::{self, ClassicConfig, ClassicKernel, DenseMethod};
 use radiosity::math::{Real, Rgb};
 use radiosity::output::{RunRecord, write_atomic};
-use radiosity::scene::{Scene, presets};
+use radiosity::scene::Scene;
 use radiosity::solution::Solution;
 use radiosity::solve::{ProgressiveOptions, SolveReport, StopRule};
 use std::path::PathBuf;
@@ -15,8 +16,9 @@ use std::path::PathBuf;
 /// Options of `radiosity solve`.
 #[derive(Debug, Args)]
 pub struct SolveArgs {
-    /// The scene: a preset name, `cornell`, `furnace` or `plates` (default: cornell).
-    pub scene: Option<String>,
+    /// The scene: a preset with its parameters, or an OBJ file.
+    #[command(flatten)]
+    pub scene: SceneArgs,
     /// The method: jacobi, gauss-seidel, sor, direct or progressive (default: gauss-seidel).
     #[arg(long, default_value = "gauss-seidel")]
     pub method: String,
@@ -74,16 +76,6 @@ pub struct Outcome {
 
 /// Progressive refinement's default shot cap, per element.
 const PROGRESSIVE_SHOTS_PER_ELEMENT: usize = 50;
-
-/// The scene named on the command line.
-fn load_scene(name: Option<&str>) -> anyhow::Result<Scene> {
-    Ok(match name.unwrap_or("cornell") {
-        "cornell" => presets::cornell(),
-        "furnace" => presets::furnace(presets::FurnaceParams::default()),
-        "plates" => presets::plates(presets::PlatesParams::default()),
-        other => bail!("unknown scene `{other}`: use one of the presets cornell, furnace, plates"),
-    })
-}
 
 /// The classical method's configuration from the command line.
 pub fn classic_config(args: &SolveArgs) -> anyhow::Result<ClassicConfig> {
@@ -177,7 +169,7 @@ fn solve_with(scene: &Scene, args: &SolveArgs) -> anyhow::Result<Outcome> {
 
 /// Runs `radiosity solve`.
 pub fn run(args: SolveArgs) -> anyhow::Result<()> {
-    let scene = load_scene(args.scene.as_deref())?;
+    let scene = args.scene.load()?;
     let outcome = solve_with(&scene, &args)?;
     for w in &outcome.warnings {
         eprintln!("warning: {w}");
