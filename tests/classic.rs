@@ -498,6 +498,13 @@ fn bad_input_is_refused_with_clear_errors() {
         "{err}"
     );
 
+    let err = refuse(ClassicConfig {
+        max_edge: Some(1e-3),
+        method: DenseMethod::Progressive(ProgressiveOptions::default()),
+        ..Default::default()
+    });
+    assert!(matches!(err, ClassicError::TooManyElements { .. }), "{err}");
+
     for omega in [0.0, 2.0, 2.5, -1.0, Real::NAN] {
         let err = refuse(ClassicConfig {
             method: DenseMethod::Sor { omega },
@@ -770,4 +777,47 @@ fn kernels_agree_on_the_cornell_box() {
     // Reciprocity F_ji = F_ij A_i/A_j with the shooter's hemicube instead of
     // each receiver's own: a few % apart at resolution 128.
     assert!(d < 0.05, "hemicube progressive vs direct: {d}");
+}
+
+#[test]
+fn iteration_cap_and_time_budget_stop_unconverged_with_a_warning() {
+    let scene = presets::cornell();
+    for (method, stop) in [
+        (
+            DenseMethod::Jacobi,
+            StopRule {
+                tolerance: 1e-12,
+                max_iterations: 3,
+                time_budget: None,
+            },
+        ),
+        (
+            DenseMethod::Progressive(ProgressiveOptions::default()),
+            StopRule {
+                tolerance: 1e-12,
+                max_iterations: 1_000_000,
+                time_budget: Some(0.0),
+            },
+        ),
+    ] {
+        let config = ClassicConfig {
+            max_edge: Some(300.0),
+            method,
+            stop,
+            ..Default::default()
+        };
+        let run = classic::run(&scene, &config).unwrap();
+        assert!(!run.report.converged, "{method:?}");
+        assert!(run.report.stats.iterations <= 3, "{method:?}");
+        assert_eq!(
+            run.report.history.len() as u64,
+            run.report.stats.iterations + 1
+        );
+        assert_eq!(run.warnings.len(), 1, "{:?}", run.warnings);
+        assert!(
+            run.warnings[0].contains("without reaching"),
+            "{:?}",
+            run.warnings
+        );
+    }
 }

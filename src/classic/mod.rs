@@ -280,6 +280,10 @@ impl ClassicConfig {
     }
 }
 
+/// The most elements progressive refinement accepts (2·10⁷, a few GB of
+/// elements, radiosities and one column; it stores no matrix).
+pub const MAX_PROGRESSIVE_ELEMENTS: usize = 20_000_000;
+
 /// The largest k of k × k visibility samples accepted (64, i.e. 4096 rays per pair).
 pub const MAX_VISIBILITY_SAMPLES: usize = 64;
 
@@ -340,6 +344,16 @@ pub enum ClassicError {
         /// A maximum element edge that fits, when one was found.
         suggestion: Option<Real>,
     },
+    /// More elements than progressive refinement accepts.
+    #[error(
+        "--max-edge {max_edge} makes more than {limit} elements, more than progressive refinement keeps in memory: give a larger --max-edge"
+    )]
+    TooManyElements {
+        /// The limit, [`MAX_PROGRESSIVE_ELEMENTS`].
+        limit: usize,
+        /// The maximum edge asked for.
+        max_edge: Real,
+    },
     /// The solver refused its input.
     #[error(transparent)]
     Solve(#[from] SolveError),
@@ -373,7 +387,8 @@ pub struct ClassicRun {
     pub solution: Solution,
     /// History and statistics: `elements` = `leaves` = n; `links` = non-zero
     /// matrix entries (0 for progressive refinement, which stores none);
-    /// `link_bytes` = 8 per entry; `seconds.setup` = meshing and assembly.
+    /// `link_bytes` = 8 per entry; `seconds.setup` = meshing and assembly
+    /// (progressive refinement computes its form factors within `solve`).
     pub report: SolveReport,
     /// Progressive refinement's snapshots (shot, solution with the ambient term
     /// when asked), every `snapshot_every` shots; empty otherwise.
@@ -447,7 +462,14 @@ pub fn run(scene: &Scene, config: &ClassicConfig) -> Result<ClassicRun, ClassicE
     // Size the mesh before making it: refuse a matrix above the limit, and
     // suggest a coarser edge that fits.
     match config.method {
-        DenseMethod::Progressive(_) => {}
+        DenseMethod::Progressive(_) => {
+            if elements::count(scene, max_edge, MAX_PROGRESSIVE_ELEMENTS).is_none() {
+                return Err(ClassicError::TooManyElements {
+                    limit: MAX_PROGRESSIVE_ELEMENTS,
+                    max_edge,
+                });
+            }
+        }
         DenseMethod::Direct => check_size(scene, max_edge, config.max_matrix_mb, 2)?,
         _ => check_size(scene, max_edge, config.max_matrix_mb, 1)?,
     }
