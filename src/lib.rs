@@ -20,6 +20,7 @@
 
 pub mod form_factor;
 pub mod geometry;
+pub mod hierarchy;
 pub mod math;
 pub mod output;
 pub mod scene;

@@ -1,0 +1,423 @@
+//! The element quadtree and its links (Hanrahan, Salzman & Aupperle 1991, §3):
+//! one root per input polygon, each split 1 → 4, all nodes in one arena
+//! addressed by [`ElementId`], the four children of a node consecutive; links
+//! in one flat vector grouped by receiver (compressed rows).
+
+use crate::geometry::Polygon;
+use crate::math::{Real, Rgb, Vec3};
+use crate::scene::Scene;
+use crate::solution::{Solution, SolvedElement};
+
+/// The index of an element in [`Hierarchy::elements`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub struct ElementId(pub u32);
+
+impl ElementId {
+    /// "No element": the parent of a root, the first child of a leaf.
+    pub const NONE: ElementId = ElementId(u32::MAX);
+
+    /// The id as an index into the arena.
+    #[inline]
+    pub fn index(self) -> usize {
+        self.0 as usize
+    }
+
+    /// True unless this is [`ElementId::NONE`].
+    #[inline]
+    pub fn is_some(self) -> bool {
+        self.0 != u32::MAX
+    }
+}
+
+/// One node of the quadtree: a part of an input polygon.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Element {
+    /// The element's polygon (same plane and winding as its patch).
+    pub polygon: Polygon,
+    /// The polygon's area centroid.
+    pub centroid: Vec3,
+    /// The polygon's unit normal.
+    pub normal: Vec3,
+    /// The polygon's area in scene units².
+    pub area: Real,
+    /// The input patch it belongs to (also the id of its root).
+    pub patch: u32,
+    /// The parent ([`ElementId::NONE`] for a root).
+    pub parent: ElementId,
+    /// The first of four consecutive children ([`ElementId::NONE`] for a leaf).
+    pub first_child: ElementId,
+    /// Depth below the root (0 for a root).
+    pub level: u32,
+    /// Outgoing radiosity B in W·m⁻² (at an interior node: the area-weighted
+    /// mean of its children's).
+    pub radiosity: Rgb,
+    /// Irradiance gathered along this element's own links, Σ F·B (W·m⁻²),
+    /// before it is pushed down to the leaves.
+    pub irradiance: Rgb,
+    /// Emitted radiosity E = π·Le in W·m⁻².
+    pub emission: Rgb,
+    /// Reflectance ρ.
+    pub reflectance: Rgb,
+}
+
+impl Element {
+    /// True when the element has no children.
+    #[inline]
+    pub fn is_leaf(&self) -> bool {
+        !self.first_child.is_some()
+    }
+
+    fn new(polygon: Polygon, patch: u32, parent: ElementId, level: u32, like: &Element) -> Self {
+        Element {
+            polygon,
+            centroid: polygon.centroid(),
+            normal: like.normal,
+            area: polygon.area(),
+            patch,
+            parent,
+            first_child: ElementId::NONE,
+            level,
+            radiosity: like.radiosity,
+            irradiance: Rgb::ZERO,
+            emission: like.emission,
+            reflectance: like.reflectance,
+        }
+    }
+}
+
+/// A link: the receiver gathers `ff · B_source` into its irradiance.
+///
+/// 20 bytes: two `u32` ids and three `f32`s.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Link {
+    /// The element that gathers.
+    pub receiver: ElementId,
+    /// The element whose radiosity is gathered.
+    pub source: ElementId,
+    /// The transport coefficient F·V: the exact point-to-polygon form factor
+    /// from the receiver's centroid to the source, times the visibility.
+    pub ff: f32,
+    /// The visibility V ∈ [0, 1], the unoccluded fraction of k × k jittered rays.
+    pub vis: f32,
+    /// The oracle's estimate of the unoccluded form factor receiver → source
+    /// (the larger of the disk approximation and the point value).
+    pub ff_estimate: f32,
+}
+
+/// The quadtree arena and its links.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Hierarchy {
+    pub(crate) elements: Vec<Element>,
+    pub(crate) roots: usize,
+    /// Links grouped by receiver: those of element e are
+    /// `links[link_start[e]..link_start[e + 1]]`.
+    pub(crate) links: Vec<Link>,
+    pub(crate) link_start: Vec<u32>,
+    /// The number of initial (patch-to-patch) links each root receives.
+    pub(crate) initial_links: Vec<u32>,
+}
+
+impl Hierarchy {
+    /// One leaf root per patch, no links; B starts at the emission.
+    pub fn roots_of(scene: &Scene) -> Hierarchy {
+        let elements: Vec<Element> = scene
+            .patches
+            .iter()
+            .enumerate()
+            .map(|(i, p)| {
+                let e = scene.emitted_radiosity(i);
+                Element {
+                    polygon: p.polygon,
+                    centroid: p.polygon.centroid(),
+                    normal: p.polygon.normal(),
+                    area: p.polygon.area(),
+                    patch: i as u32,
+                    parent: ElementId::NONE,
+                    first_child: ElementId::NONE,
+                    level: 0,
+                    radiosity: e,
+                    irradiance: Rgb::ZERO,
+                    emission: e,
+                    reflectance: scene.reflectance(i),
+                }
+            })
+            .collect();
+        let n = elements.len();
+        Hierarchy {
+            elements,
+            roots: n,
+            links: Vec::new(),
+            link_start: vec![0; n + 1],
+            initial_links: vec![0; n],
+        }
+    }
+
+    /// All elements, roots first (root i is patch i).
+    pub fn elements(&self) -> &[Element] {
+        &self.elements
+    }
+
+    /// Element `id`.
+    #[inline]
+    pub fn element(&self, id: ElementId) -> &Element {
+        &self.elements[id.index()]
+    }
+
+    /// The number of roots (input patches).
+    pub fn roots(&self) -> usize {
+        self.roots
+    }
+
+    /// All links, grouped by receiver in element order.
+    pub fn links(&self) -> &[Link] {
+        &self.links
+    }
+
+    /// The links that element `id` receives.
+    #[inline]
+    pub fn links_of(&self, id: ElementId) -> &[Link] {
+        let i = id.index();
+        &self.links[self.link_start[i] as usize..self.link_start[i + 1] as usize]
+    }
+
+    /// The four children of `id`, or `None` for a leaf.
+    #[inline]
+    pub fn children(&self, id: ElementId) -> Option<[ElementId; 4]> {
+        let c = self.elements[id.index()].first_child;
+        c.is_some()
+            .then(|| [0, 1, 2, 3].map(|k| ElementId(c.0 + k)))
+    }
+
+    /// The leaves, in element order.
+    pub fn leaves(&self) -> impl Iterator<Item = ElementId> + '_ {
+        self.elements
+            .iter()
+            .enumerate()
+            .filter(|(_, e)| e.is_leaf())
+            .map(|(i, _)| ElementId(i as u32))
+    }
+
+    /// The number of leaves.
+    pub fn leaf_count(&self) -> usize {
+        self.elements.iter().filter(|e| e.is_leaf()).count()
+    }
+
+    /// The bytes one link takes.
+    pub const fn link_bytes() -> usize {
+        std::mem::size_of::<Link>()
+    }
+
+    /// The leaves with their radiosity, the plain result other stages consume.
+    pub fn solution(&self) -> Solution {
+        Solution {
+            elements: self
+                .elements
+                .iter()
+                .filter(|e| e.is_leaf())
+                .map(|e| SolvedElement {
+                    polygon: e.polygon,
+                    patch: e.patch,
+                    radiosity: e.radiosity,
+                })
+                .collect(),
+        }
+    }
+
+    /// Splits leaf `id` into four children appended to the arena; returns the first.
+    /// Children start with the parent's radiosity.
+    pub(crate) fn subdivide(&mut self, id: ElementId) -> ElementId {
+        let parent = self.elements[id.index()];
+        debug_assert!(parent.is_leaf());
+        let first = ElementId(self.elements.len() as u32);
+        for poly in parent.polygon.split4() {
+            self.elements.push(Element::new(
+                poly,
+                parent.patch,
+                id,
+                parent.level + 1,
+                &parent,
+            ));
+        }
+        self.elements[id.index()].first_child = first;
+        first
+    }
+
+    /// Replaces the links by `links`, grouping them by receiver (a stable
+    /// counting sort: within a receiver, the given order is kept).
+    pub(crate) fn set_links(&mut self, links: Vec<Link>) {
+        let n = self.elements.len();
+        let mut start = vec![0u32; n + 1];
+        for l in &links {
+            start[l.receiver.index() + 1] += 1;
+        }
+        for i in 0..n {
+            start[i + 1] += start[i];
+        }
+        let mut next = start.clone();
+        let mut sorted = vec![
+            Link {
+                receiver: ElementId::NONE,
+                source: ElementId::NONE,
+                ff: 0.0,
+                vis: 0.0,
+                ff_estimate: 0.0,
+            };
+            links.len()
+        ];
+        for l in links {
+            let slot = &mut next[l.receiver.index()];
+            sorted[*slot as usize] = l;
+            *slot += 1;
+        }
+        self.links = sorted;
+        self.link_start = start;
+    }
+
+    /// The root-to-leaf order of each tree: `(order, start)` with the elements of
+    /// root r at `order[start[r]..start[r + 1]]`, every parent before its children.
+    pub(crate) fn tree_order(&self) -> (Vec<u32>, Vec<u32>) {
+        let mut order = Vec::with_capacity(self.elements.len());
+        let mut start = Vec::with_capacity(self.roots + 1);
+        for r in 0..self.roots {
+            start.push(order.len() as u32);
+            let head = order.len();
+            order.push(r as u32);
+            let mut i = head;
+            while i < order.len() {
+                let c = self.elements[order[i] as usize].first_child;
+                if c.is_some() {
+                    order.extend(c.0..c.0 + 4);
+                }
+                i += 1;
+            }
+        }
+        start.push(order.len() as u32);
+        (order, start)
+    }
+
+    /// Checks the structure and panics, naming the element or link, when it is broken:
+    /// ids in range; children consecutive, of the same patch, one level down, tiling
+    /// their parent's area; links grouped by receiver with both ends in range; and,
+    /// on every leaf, the sources linked to it or its ancestors tile each input
+    /// patch its root was initially linked to exactly once (same count, same area).
+    pub fn assert_well_formed(&self) {
+        let n = self.elements.len();
+        assert!(self.roots <= n, "{} roots but {n} elements", self.roots);
+        assert_eq!(self.link_start.len(), n + 1, "link_start length");
+        assert_eq!(self.initial_links.len(), self.roots, "initial_links length");
+        // Tolerance for sums of areas: relative round-off of a few additions.
+        let area_tol = 1e-9;
+        for (i, e) in self.elements.iter().enumerate() {
+            assert!(
+                e.area > 0.0 && e.area.is_finite(),
+                "element {i} has area {}",
+                e.area
+            );
+            if i < self.roots {
+                assert!(!e.parent.is_some(), "root {i} has a parent");
+                assert_eq!(e.patch as usize, i, "root {i} belongs to patch {}", e.patch);
+            } else {
+                assert!(e.parent.index() < i, "element {i}: parent {:?}", e.parent);
+                let p = &self.elements[e.parent.index()];
+                let first = p.first_child.index();
+                assert!(
+                    (first..first + 4).contains(&i),
+                    "element {i} is not among its parent's children"
+                );
+            }
+            if let Some(children) = self.children(ElementId(i as u32)) {
+                assert!(
+                    children[3].index() < n && children[0].index() > i,
+                    "element {i}: children {children:?} out of range ({n} elements)"
+                );
+                let mut sum = 0.0;
+                for c in children {
+                    let ce = &self.elements[c.index()];
+                    assert_eq!(ce.parent.index(), i, "child {c:?} of {i}: wrong parent");
+                    assert_eq!(ce.patch, e.patch, "child {c:?} of {i}: wrong patch");
+                    assert_eq!(ce.level, e.level + 1, "child {c:?} of {i}: wrong level");
+                    assert!(
+                        e.polygon
+                            .contains_in_plane(ce.centroid, 1e-9 * e.polygon.max_edge_length()),
+                        "child {c:?} lies outside its parent {i}"
+                    );
+                    sum += ce.area;
+                }
+                assert!(
+                    (sum - e.area).abs() <= area_tol * e.area,
+                    "children of {i} cover {sum}, parent {}",
+                    e.area
+                );
+            }
+        }
+        assert_eq!(
+            self.link_start[n] as usize,
+            self.links.len(),
+            "link_start ends at {} for {} links",
+            self.link_start[n],
+            self.links.len()
+        );
+        for i in 0..n {
+            let (a, b) = (self.link_start[i], self.link_start[i + 1]);
+            assert!(a <= b, "link_start not monotone at {i}");
+            for (k, l) in self.links[a as usize..b as usize].iter().enumerate() {
+                assert_eq!(l.receiver.index(), i, "link {} misfiled", a as usize + k);
+                assert!(
+                    l.source.index() < n,
+                    "link {}: source {:?}",
+                    a as usize + k,
+                    l.source
+                );
+                assert_ne!(
+                    self.elements[l.source.index()].patch,
+                    self.elements[i].patch,
+                    "link {} joins a patch to itself",
+                    a as usize + k
+                );
+                assert!(
+                    l.ff.is_finite() && l.ff >= 0.0 && (0.0..=1.0).contains(&l.vis),
+                    "link {}: ff {} vis {}",
+                    a as usize + k,
+                    l.ff,
+                    l.vis
+                );
+            }
+        }
+        // The gathered sources of every leaf tile each initially linked patch once.
+        let mut per_patch: Vec<(u32, Real)> = Vec::new();
+        for leaf in self.leaves() {
+            per_patch.clear();
+            let mut e = leaf;
+            while e.is_some() {
+                for l in self.links_of(e) {
+                    let s = &self.elements[l.source.index()];
+                    per_patch.push((s.patch, s.area));
+                }
+                e = self.elements[e.index()].parent;
+            }
+            per_patch.sort_by_key(|a| a.0);
+            let mut groups = 0;
+            let mut k = 0;
+            while k < per_patch.len() {
+                let patch = per_patch[k].0;
+                let mut sum = 0.0;
+                while k < per_patch.len() && per_patch[k].0 == patch {
+                    sum += per_patch[k].1;
+                    k += 1;
+                }
+                let want = self.elements[patch as usize].area;
+                assert!(
+                    (sum - want).abs() <= area_tol * want,
+                    "leaf {leaf:?} gathers {sum} of patch {patch}'s area {want}"
+                );
+                groups += 1;
+            }
+            let root = self.elements[leaf.index()].patch as usize;
+            assert_eq!(
+                groups, self.initial_links[root],
+                "leaf {leaf:?} gathers from {groups} patches, its root was linked to {}",
+                self.initial_links[root]
+            );
+        }
+    }
+}

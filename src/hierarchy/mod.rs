@@ -1,0 +1,420 @@
+//! Hierarchical radiosity (Hanrahan, Salzman & Aupperle, "A Rapid Hierarchical
+//! Radiosity Algorithm", SIGGRAPH 1991; Cohen & Wallace 1993, ch. 7): where the
+//! classical method needs n² form factors, link each pair of regions at the
+//! coarsest level the error allows, so the links grow about linearly with the elements.
+//!
+//! [`run`] builds one quadtree root per input polygon, links every pair of
+//! roots that can see each other, refines the links with an [`Oracle`] and
+//! solves by gathering along the links and push-pull, alternating refinement
+//! and solving while the oracle reads the radiosity (`bf`, `bf-vis`).
+//!
+//! ```
+//! use radiosity::hierarchy::{self, HierarchyConfig};
+//! use radiosity::scene::presets;
+//! let run = hierarchy::run(&presets::cornell(), &HierarchyConfig::default()).unwrap();
+//! run.hierarchy.assert_well_formed();
+//! assert!(run.report.converged);
+//! ```
+
+mod element;
+mod oracle;
+mod refine;
+mod solve;
+mod visibility;
+
+pub use element::{Element, ElementId, Hierarchy, Link};
+pub use oracle::{BfOracle, BfVisOracle, FfOracle, Oracle, OracleKind, UnknownOracle};
+
+use crate::geometry::Bvh;
+use crate::math::{Real, Rgb};
+use crate::scene::Scene;
+use crate::solution::{Solution, SurfaceRadiance};
+use crate::solve::{Seconds, SolveReport, Stats, StopRule};
+use refine::{Criterion, LinkKernel};
+use serde_json::{Map, Value, json};
+use solve::SolveState;
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::time::Instant;
+
+/// The smallest element area A_ε: elements are split only while their
+/// children keep at least this area.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum MinArea {
+    /// An area in scene units².
+    Absolute(Real),
+    /// A fraction of the scene's total area.
+    Fraction(Real),
+}
+
+impl MinArea {
+    /// The area in scene units² for `scene`.
+    pub fn resolve(self, scene: &Scene) -> Real {
+        match self {
+            MinArea::Absolute(a) => a,
+            MinArea::Fraction(f) => f * scene.total_area(),
+        }
+    }
+}
+
+/// How the linear system on the links is iterated.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub enum Iteration {
+    /// Every receiver gathers from the previous sweep's B.
+    Jacobi,
+    /// Patch by patch, each tree gathering from the current B (default).
+    #[default]
+    GaussSeidel,
+    /// Gauss-Seidel over-relaxed at the leaves: B ← B + ω (B_gs − B), 0 < ω < 2.
+    Sor {
+        /// The relaxation factor ω.
+        omega: Real,
+    },
+}
+
+impl Iteration {
+    /// The command-line name: `jacobi`, `gauss-seidel` or `sor`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Iteration::Jacobi => "jacobi",
+            Iteration::GaussSeidel => "gauss-seidel",
+            Iteration::Sor { .. } => "sor",
+        }
+    }
+
+    /// The relaxation factor (1 for Jacobi and Gauss-Seidel).
+    pub fn omega(self) -> Real {
+        match self {
+            Iteration::Sor { omega } => omega,
+            _ => 1.0,
+        }
+    }
+}
+
+/// The options of a hierarchical solve.
+#[derive(Clone, Debug, PartialEq)]
+pub struct HierarchyConfig {
+    /// The refinement oracle (default: `bf-vis`).
+    pub oracle: OracleKind,
+    /// The oracle's threshold ε (default: [`HierarchyConfig::default_eps`] of the
+    /// oracle): dimensionless ε_F for `ff`; for `bf` and `bf-vis` ε_BF, the power a
+    /// link may carry as a fraction of the scene's emitted power (largest channel).
+    pub eps: Real,
+    /// The minimum element area A_ε (default: 2·10⁻⁵ of the scene's total area).
+    pub min_area: MinArea,
+    /// The iteration (default: Gauss-Seidel).
+    pub iteration: Iteration,
+    /// When each solve stops (default: [`StopRule::default`], residual 10⁻⁶).
+    pub stop: StopRule,
+    /// k for the k × k jittered visibility rays of each link (default: 4).
+    pub visibility_samples: usize,
+    /// The seed of every jittered ray set (default: 0).
+    pub seed: u64,
+    /// The most links refinement may create (default: 5·10⁷).
+    pub max_links: u64,
+    /// Per-surface reference radiance (in scene surface order); when given, each
+    /// history record carries `solution::surface_error` against it (default: none).
+    pub reference: Option<Vec<Rgb>>,
+    /// Refine every link down to this uniform level instead of asking the oracle,
+    /// giving the dense system on uniform elements (default: none).
+    pub uniform_level: Option<u32>,
+}
+
+impl HierarchyConfig {
+    /// The default ε of each oracle: 2·10⁻³ for `ff`, 2·10⁻⁵ for `bf` and `bf-vis`.
+    pub fn default_eps(oracle: OracleKind) -> Real {
+        match oracle {
+            OracleKind::Ff => 2e-3,
+            OracleKind::Bf | OracleKind::BfVis => 2e-5,
+        }
+    }
+
+    /// The parameters as a JSON object, for `RunRecord::params`.
+    pub fn params_json(&self) -> Map<String, Value> {
+        let mut m = Map::new();
+        m.insert("oracle".into(), json!(self.oracle.name()));
+        m.insert("eps".into(), json!(self.eps));
+        match self.min_area {
+            MinArea::Absolute(a) => m.insert("min_area".into(), json!(a)),
+            MinArea::Fraction(f) => m.insert("min_area_fraction".into(), json!(f)),
+        };
+        m.insert("iteration".into(), json!(self.iteration.name()));
+        m.insert("omega".into(), json!(self.iteration.omega()));
+        m.insert("tolerance".into(), json!(self.stop.tolerance));
+        m.insert("max_iterations".into(), json!(self.stop.max_iterations));
+        if let Some(t) = self.stop.time_budget {
+            m.insert("time_budget".into(), json!(t));
+        }
+        m.insert("visibility_samples".into(), json!(self.visibility_samples));
+        m.insert("seed".into(), json!(self.seed));
+        m.insert("max_links".into(), json!(self.max_links));
+        if let Some(l) = self.uniform_level {
+            m.insert("uniform_level".into(), json!(l));
+        }
+        m
+    }
+
+    fn validate(&self) -> Result<(), HierarchyError> {
+        let bad = |field: &'static str, value: String, fix: &'static str| {
+            Err(HierarchyError::InvalidConfig { field, value, fix })
+        };
+        if !(self.eps.is_finite() && self.eps > 0.0) {
+            return bad("eps", self.eps.to_string(), "give a positive, finite ε");
+        }
+        let a = match self.min_area {
+            MinArea::Absolute(a) | MinArea::Fraction(a) => a,
+        };
+        if !(a.is_finite() && a >= 0.0) {
+            return bad(
+                "min_area",
+                a.to_string(),
+                "give a non-negative, finite area",
+            );
+        }
+        let w = self.iteration.omega();
+        if !(w > 0.0 && w < 2.0) {
+            return bad("omega", w.to_string(), "over-relaxation needs 0 < ω < 2");
+        }
+        if self.visibility_samples == 0 || self.visibility_samples > 64 {
+            return bad(
+                "visibility_samples",
+                self.visibility_samples.to_string(),
+                "use k between 1 and 64 (k × k rays per link)",
+            );
+        }
+        if self.stop.tolerance.is_nan() || self.stop.tolerance < 0.0 {
+            return bad(
+                "tolerance",
+                self.stop.tolerance.to_string(),
+                "give a non-negative tolerance",
+            );
+        }
+        Ok(())
+    }
+}
+
+impl Default for HierarchyConfig {
+    fn default() -> Self {
+        HierarchyConfig {
+            oracle: OracleKind::BfVis,
+            eps: HierarchyConfig::default_eps(OracleKind::BfVis),
+            min_area: MinArea::Fraction(2e-5),
+            iteration: Iteration::GaussSeidel,
+            stop: StopRule::default(),
+            visibility_samples: 4,
+            seed: 0,
+            max_links: 50_000_000,
+            reference: None,
+            uniform_level: None,
+        }
+    }
+}
+
+/// Why a hierarchical solve could not run.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum HierarchyError {
+    /// Refinement would exceed the link budget; nothing was returned or written.
+    #[error(
+        "refinement needs {needed} links, more than the limit of {max} (--max-links); \
+         raise --max-links, or refine less with a larger --eps or --min-area"
+    )]
+    TooManyLinks {
+        /// Links the next refinement pass would have made.
+        needed: u64,
+        /// The limit.
+        max: u64,
+    },
+    /// An option is out of range.
+    #[error("hierarchical option {field} = {value} is invalid: {fix}")]
+    InvalidConfig {
+        /// The option's name.
+        field: &'static str,
+        /// Its value.
+        value: String,
+        /// How to fix it.
+        fix: &'static str,
+    },
+    /// The scene has no patches.
+    #[error("scene `{0}` has no patches to solve")]
+    EmptyScene(String),
+}
+
+/// A finished hierarchical solve.
+#[derive(Clone, Debug)]
+pub struct HierarchyRun {
+    /// The leaves with their radiosity.
+    pub solution: Solution,
+    /// History and statistics.
+    pub report: SolveReport,
+    /// The refined hierarchy with its links and solved radiosity.
+    pub hierarchy: Hierarchy,
+}
+
+/// The largest number of refine ↔ solve rounds (each splits at least one link,
+/// so the minimum area ends the loop long before in practice).
+const MAX_ROUNDS: usize = 64;
+
+/// The residual intermediate rounds of the refine ↔ solve loop solve to: the
+/// oracle only needs B to a few digits; the last round meets the stop rule.
+const ROUND_TOLERANCE: Real = 1e-3;
+
+/// Solves `scene` hierarchically.
+pub fn run(scene: &Scene, config: &HierarchyConfig) -> Result<HierarchyRun, HierarchyError> {
+    run_observed(scene, config, |_| {})
+}
+
+/// [`run`], calling `after_pass` with the hierarchy after every refinement pass
+/// (for invariant sweeps in tests).
+pub fn run_observed(
+    scene: &Scene,
+    config: &HierarchyConfig,
+    mut after_pass: impl FnMut(&Hierarchy),
+) -> Result<HierarchyRun, HierarchyError> {
+    config.validate()?;
+    if scene.patches.is_empty() {
+        return Err(HierarchyError::EmptyScene(scene.name.clone()));
+    }
+    let start = Instant::now();
+    let mut seconds = Seconds::default();
+
+    // Setup: the BVH and the initial links between input polygons.
+    let bvh = Bvh::build(&scene.polygons());
+    let mut h = Hierarchy::roots_of(scene);
+    let occluders = visibility::Occluders::new(
+        &bvh,
+        scene.polygons(),
+        &h.elements.iter().map(|e| e.normal).collect::<Vec<_>>(),
+        &h.elements.iter().map(|e| e.centroid).collect::<Vec<_>>(),
+    );
+    let kernel = LinkKernel {
+        occluders: &occluders,
+        samples: config.visibility_samples,
+        seed: config.seed,
+        evals: AtomicU64::new(0),
+        rays: AtomicU64::new(0),
+    };
+    refine::link_roots(&mut h, &kernel);
+    seconds.setup = start.elapsed().as_secs_f64();
+    after_pass(&h);
+
+    let oracle = config.oracle.build(scene);
+    let criterion = match config.uniform_level {
+        Some(level) => Criterion::Uniform(level),
+        None => Criterion::Oracle {
+            oracle: oracle.as_ref(),
+            eps: config.eps,
+            min_area: config.min_area.resolve(scene),
+        },
+    };
+    let reference: Option<Vec<SurfaceRadiance>> = config.reference.as_ref().map(|r| {
+        let areas = scene.surface_areas();
+        scene
+            .surfaces
+            .iter()
+            .zip(r)
+            .enumerate()
+            .map(|(i, (s, &radiance))| SurfaceRadiance {
+                name: s.name.clone(),
+                area: areas[i],
+                radiance,
+            })
+            .collect()
+    });
+
+    let mut history = Vec::new();
+    let mut iterations = 0usize;
+    let mut converged = false;
+    let rounds = if config.uniform_level.is_none() && config.oracle.uses_radiosity() {
+        MAX_ROUNDS
+    } else {
+        1
+    };
+    for round in 0..rounds {
+        // Refine with the current radiosity.
+        let t = Instant::now();
+        let split = refine::refine(
+            &mut h,
+            &kernel,
+            &criterion,
+            config.max_links,
+            &mut after_pass,
+        )
+        .map_err(|e| HierarchyError::TooManyLinks {
+            needed: e.needed,
+            max: config.max_links,
+        })?;
+        seconds.refine += t.elapsed().as_secs_f64();
+        if round > 0 && split == 0 && converged {
+            break;
+        }
+        // Solve on the refined links, from the current radiosity.
+        let t = Instant::now();
+        let last = split == 0 || round + 1 == rounds;
+        let tolerance = if last {
+            config.stop.tolerance
+        } else {
+            config.stop.tolerance.max(ROUND_TOLERANCE)
+        };
+        let mut state = SolveState::new(&h);
+        let rec = solve::record(
+            &mut state,
+            &h,
+            scene,
+            reference.as_deref(),
+            iterations,
+            start.elapsed().as_secs_f64(),
+        );
+        let mut residual = rec.residual;
+        history.push(rec);
+        while residual > tolerance && iterations < config.stop.max_iterations {
+            if let Some(budget) = config.stop.time_budget {
+                if seconds.solve + t.elapsed().as_secs_f64() >= budget {
+                    break;
+                }
+            }
+            match config.iteration {
+                Iteration::Jacobi => state.jacobi(&h),
+                Iteration::GaussSeidel => state.gauss_seidel(&h, 1.0),
+                Iteration::Sor { omega } => state.gauss_seidel(&h, omega),
+            }
+            iterations += 1;
+            let rec = solve::record(
+                &mut state,
+                &h,
+                scene,
+                reference.as_deref(),
+                iterations,
+                start.elapsed().as_secs_f64(),
+            );
+            residual = rec.residual;
+            history.push(rec);
+        }
+        state.store(&mut h);
+        seconds.solve += t.elapsed().as_secs_f64();
+        converged = residual <= config.stop.tolerance;
+        let out_of_time = config.stop.time_budget.is_some_and(|b| seconds.solve >= b);
+        if last || iterations >= config.stop.max_iterations || out_of_time {
+            break;
+        }
+    }
+    seconds.total = start.elapsed().as_secs_f64();
+
+    let stats = Stats {
+        elements: h.elements.len() as u64,
+        leaves: h.leaf_count() as u64,
+        links: h.links.len() as u64,
+        link_bytes: Hierarchy::link_bytes() as u64,
+        form_factor_evals: kernel.evals.load(Ordering::Relaxed),
+        rays: kernel.rays.load(Ordering::Relaxed),
+        iterations: iterations as u64,
+        seconds,
+    };
+    Ok(HierarchyRun {
+        solution: h.solution(),
+        report: SolveReport {
+            history,
+            stats,
+            converged,
+        },
+        hierarchy: h,
+    })
+}

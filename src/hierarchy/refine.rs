@@ -1,0 +1,337 @@
+//! Initial linking and hierarchical refinement (Hanrahan, Salzman & Aupperle
+//! 1991, §4): every pair of input polygons that can see each other is linked;
+//! a link whose oracle error exceeds ε is replaced by four links to the
+//! children of its larger element, until the error is small or the elements
+//! reach the minimum area.
+//!
+//! Refinement runs in level-synchronous passes: decide every link in parallel,
+//! subdivide the chosen elements in link order, then build the new links in
+//! parallel and regroup them by receiver. Each pass is a pure function of the
+//! previous state, so the result is the same bits on any number of threads.
+
+use super::element::{Element, ElementId, Hierarchy, Link};
+use super::oracle::Oracle;
+use super::visibility::{Occluders, Side};
+use crate::form_factor::analytic;
+use crate::geometry::Rng;
+use crate::math::{PI, Real};
+use rayon::prelude::*;
+use std::sync::atomic::{AtomicU64, Ordering};
+
+/// The shaft side of an element.
+#[inline]
+fn side(e: &Element) -> Side<'_> {
+    Side {
+        polygon: &e.polygon,
+        patch: e.patch,
+        centroid: e.centroid,
+        normal: e.normal,
+    }
+}
+
+/// Shared read-only context for building links.
+pub(crate) struct LinkKernel<'a> {
+    /// Visibility queries over the input polygons.
+    pub occluders: &'a Occluders<'a>,
+    /// k for k × k visibility rays.
+    pub samples: usize,
+    /// The seed of every jittered ray set.
+    pub seed: u64,
+    /// Kernel evaluations so far.
+    pub evals: AtomicU64,
+    /// Rays so far.
+    pub rays: AtomicU64,
+}
+
+/// Heights closer to a plane than this fraction of the element's size count as in it.
+const PLANE_TOL: Real = 1e-9;
+
+/// Signed heights of `poly`'s vertices above the plane of `e`: (min, max).
+#[inline]
+fn height_range(e: &Element, other: &Element) -> (Real, Real) {
+    let mut lo = Real::INFINITY;
+    let mut hi = Real::NEG_INFINITY;
+    for &v in other.polygon.vertices() {
+        let h = (v - e.centroid).dot(e.normal);
+        lo = lo.min(h);
+        hi = hi.max(h);
+    }
+    (lo, hi)
+}
+
+/// The element-level facing test: some part of each lies in front of the other.
+/// Returns (facing, straddling): straddling when either polygon crosses the other's plane.
+#[inline]
+fn facing(r: &Element, s: &Element) -> (bool, bool) {
+    let tol_r = PLANE_TOL * r.polygon.max_edge_length().max(s.polygon.max_edge_length());
+    let (s_lo, s_hi) = height_range(r, s);
+    let (r_lo, r_hi) = height_range(s, r);
+    let facing = s_hi > tol_r && r_hi > tol_r;
+    let straddle = s_lo < -tol_r || r_lo < -tol_r;
+    (facing, straddle)
+}
+
+/// The seed stream of the visibility rays between two elements.
+#[inline]
+fn stream(a: ElementId, b: ElementId) -> u64 {
+    ((a.0 as u64) << 32) | b.0 as u64
+}
+
+impl LinkKernel<'_> {
+    /// The unoccluded coefficients of a link: (F at the receiver's centroid, oracle estimate).
+    #[inline]
+    fn unoccluded(&self, r: &Element, s: &Element) -> (Real, Real, bool) {
+        let (face, straddle) = facing(r, s);
+        if !face {
+            return (0.0, 0.0, false);
+        }
+        // Point-to-polygon at the receiver's centroid, exact and clipped at its horizon.
+        let f_point = analytic::point_to_polygon(r.centroid, r.normal, &s.polygon);
+        // Disk estimate A cosθ_r cosθ_s / (πr² + A) between centroids; when
+        // either polygon crosses the other's plane the cosines at the centroids
+        // say nothing, so take them as 1 (a bound that forces refinement).
+        let d = s.centroid - r.centroid;
+        let r2 = d.length_squared();
+        let inv_r = 1.0 / r2.sqrt();
+        let (cos_r, cos_s) = if straddle {
+            (1.0, 1.0)
+        } else {
+            (
+                (r.normal.dot(d) * inv_r).max(0.0),
+                (-s.normal.dot(d) * inv_r).max(0.0),
+            )
+        };
+        let f_disk = s.area * cos_r * cos_s / (PI * r2 + s.area);
+        self.evals.fetch_add(2, Ordering::Relaxed);
+        (f_point, f_point.max(f_disk), true)
+    }
+
+    /// The link receiver ← source with its form factor, visibility and estimate.
+    /// `vis` reuses a visibility already cast for the pair.
+    pub fn link(
+        &self,
+        elements: &[Element],
+        receiver: ElementId,
+        source: ElementId,
+        vis: Option<Real>,
+    ) -> Link {
+        let r = &elements[receiver.index()];
+        let s = &elements[source.index()];
+        let (f_point, estimate, face) = self.unoccluded(r, s);
+        let v = if !face || estimate <= 0.0 {
+            0.0
+        } else if let Some(v) = vis {
+            v
+        } else {
+            self.visibility(r, s, stream(receiver, source))
+        };
+        Link {
+            receiver,
+            source,
+            ff: (f_point * v) as f32,
+            vis: v as f32,
+            ff_estimate: estimate as f32,
+        }
+    }
+
+    fn visibility(&self, r: &Element, s: &Element, stream: u64) -> Real {
+        let mut rng = Rng::with_stream(self.seed, stream);
+        let (v, rays) = self
+            .occluders
+            .visibility(&side(r), &side(s), self.samples, &mut rng);
+        self.rays.fetch_add(rays, Ordering::Relaxed);
+        v
+    }
+}
+
+/// Links every pair of roots that face each other and are not fully occluded
+/// (k × k rays, cast once per pair and shared by both directions).
+pub(crate) fn link_roots(h: &mut Hierarchy, kernel: &LinkKernel) {
+    let n = h.roots;
+    let elements = &h.elements;
+    let links: Vec<Link> = (0..n)
+        .into_par_iter()
+        .flat_map_iter(|i| {
+            let mut out = Vec::new();
+            for j in 0..n {
+                if i == j {
+                    continue;
+                }
+                let (a, b) = (ElementId(i as u32), ElementId(j as u32));
+                let (ea, eb) = (&elements[i], &elements[j]);
+                if !facing(ea, eb).0 {
+                    continue;
+                }
+                // One ray set per unordered pair, seeded by (min, max).
+                let v = kernel.visibility(
+                    &elements[i.min(j)],
+                    &elements[i.max(j)],
+                    stream(a.min(b), a.max(b)),
+                );
+                if v > 0.0 {
+                    out.push(kernel.link(elements, a, b, Some(v)));
+                }
+            }
+            out
+        })
+        .collect();
+    let mut initial = vec![0u32; n];
+    for l in &links {
+        initial[l.receiver.index()] += 1;
+    }
+    h.initial_links = initial;
+    h.set_links(links);
+}
+
+/// What one refinement pass does with a link.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Decision {
+    Keep,
+    SplitReceiver,
+    SplitSource,
+}
+
+/// How refinement chooses.
+pub(crate) enum Criterion<'a> {
+    /// Split while the oracle's error exceeds ε, down to elements of area A_ε.
+    Oracle {
+        oracle: &'a dyn Oracle,
+        eps: Real,
+        min_area: Real,
+    },
+    /// Split every link until both ends are at this level.
+    Uniform(u32),
+}
+
+impl Criterion<'_> {
+    #[inline]
+    fn decide(&self, l: &Link, r: &Element, s: &Element) -> Decision {
+        match *self {
+            Criterion::Uniform(level) => {
+                if r.level < level && (r.area >= s.area || s.level >= level) {
+                    Decision::SplitReceiver
+                } else if s.level < level {
+                    Decision::SplitSource
+                } else {
+                    Decision::Keep
+                }
+            }
+            Criterion::Oracle {
+                oracle,
+                eps,
+                min_area,
+            } => {
+                if oracle.error(l, r, s) <= eps {
+                    return Decision::Keep;
+                }
+                // An element is split only if its children keep at least A_ε.
+                let r_ok = r.area >= 4.0 * min_area;
+                let s_ok = s.area >= 4.0 * min_area;
+                // Split the larger element (HSA91), else whichever still may be.
+                if r_ok && (r.area >= s.area || !s_ok) {
+                    Decision::SplitReceiver
+                } else if s_ok {
+                    Decision::SplitSource
+                } else {
+                    Decision::Keep
+                }
+            }
+        }
+    }
+}
+
+/// The refinement would exceed the link budget: (links it needs, budget).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) struct OverBudget {
+    pub needed: u64,
+}
+
+/// Refines until no link splits. Returns the number of links split. Before a pass
+/// changes anything it checks the link budget; on `Err` the hierarchy is the
+/// consistent state of the last completed pass.
+pub(crate) fn refine(
+    h: &mut Hierarchy,
+    kernel: &LinkKernel,
+    criterion: &Criterion,
+    max_links: u64,
+    mut after_pass: impl FnMut(&Hierarchy),
+) -> Result<u64, OverBudget> {
+    let mut total_split = 0u64;
+    loop {
+        // Decide every link against the current state.
+        let decisions: Vec<Decision> = {
+            let elements = &h.elements;
+            h.links
+                .par_iter()
+                .with_min_len(1024)
+                .map(|l| {
+                    criterion.decide(
+                        l,
+                        &elements[l.receiver.index()],
+                        &elements[l.source.index()],
+                    )
+                })
+                .collect()
+        };
+        let split = decisions.iter().filter(|d| **d != Decision::Keep).count() as u64;
+        if split == 0 {
+            return Ok(total_split);
+        }
+        // Check the budget before anything changes.
+        let needed = h.links.len() as u64 + 3 * split;
+        if needed > max_links {
+            return Err(OverBudget { needed });
+        }
+        total_split += split;
+        // Subdivide the chosen elements, in link order (deterministic ids).
+        for (i, d) in decisions.iter().enumerate() {
+            let l = h.links[i];
+            let e = match d {
+                Decision::Keep => continue,
+                Decision::SplitReceiver => l.receiver,
+                Decision::SplitSource => l.source,
+            };
+            if h.elements[e.index()].is_leaf() {
+                h.subdivide(e);
+            }
+        }
+        // Build the replacement links in parallel, in link order.
+        let new_links: Vec<Link> = {
+            let elements = &h.elements;
+            h.links
+                .par_iter()
+                .zip(decisions.par_iter())
+                .with_min_len(64)
+                .flat_map_iter(|(l, d)| {
+                    let mut out = [*l; 4];
+                    let count = match d {
+                        Decision::Keep => 1,
+                        Decision::SplitReceiver => {
+                            let c = elements[l.receiver.index()].first_child.0;
+                            for (k, slot) in out.iter_mut().enumerate() {
+                                *slot =
+                                    kernel.link(elements, ElementId(c + k as u32), l.source, None);
+                            }
+                            4
+                        }
+                        Decision::SplitSource => {
+                            let c = elements[l.source.index()].first_child.0;
+                            for (k, slot) in out.iter_mut().enumerate() {
+                                *slot = kernel.link(
+                                    elements,
+                                    l.receiver,
+                                    ElementId(c + k as u32),
+                                    None,
+                                );
+                            }
+                            4
+                        }
+                    };
+                    out.into_iter().take(count)
+                })
+                .collect()
+        };
+        h.set_links(new_links);
+        after_pass(h);
+    }
+}
