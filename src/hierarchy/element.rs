@@ -58,6 +58,9 @@ pub struct Element {
     pub emission: Rgb,
     /// Reflectance ρ.
     pub reflectance: Rgb,
+    /// The exact unoccluded form factor from the centroid to the input patches
+    /// its root is linked to (−1 until a solve needs it at a leaf).
+    pub closure: Real,
 }
 
 impl Element {
@@ -81,13 +84,14 @@ impl Element {
             irradiance: Rgb::ZERO,
             emission: like.emission,
             reflectance: like.reflectance,
+            closure: -1.0,
         }
     }
 }
 
 /// A link: the receiver gathers `ff · B_source` into its irradiance.
 ///
-/// 20 bytes: two `u32` ids and three `f32`s.
+/// 24 bytes: two `u32` ids and four `f32`s.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Link {
     /// The element that gathers.
@@ -102,6 +106,8 @@ pub struct Link {
     /// The oracle's estimate of the unoccluded form factor receiver → source
     /// (the larger of the disk approximation and the point value).
     pub ff_estimate: f32,
+    /// The unoccluded point-to-polygon form factor from the receiver's centroid.
+    pub f_point: f32,
 }
 
 /// The quadtree arena and its links.
@@ -113,8 +119,10 @@ pub struct Hierarchy {
     /// `links[link_start[e]..link_start[e + 1]]`.
     pub(crate) links: Vec<Link>,
     pub(crate) link_start: Vec<u32>,
-    /// The number of initial (patch-to-patch) links each root receives.
-    pub(crate) initial_links: Vec<u32>,
+    /// The patches each root was initially linked to (as a receiver):
+    /// `initial_sources[initial_start[r]..initial_start[r + 1]]`.
+    pub(crate) initial_sources: Vec<u32>,
+    pub(crate) initial_start: Vec<u32>,
 }
 
 impl Hierarchy {
@@ -139,6 +147,7 @@ impl Hierarchy {
                     irradiance: Rgb::ZERO,
                     emission: e,
                     reflectance: scene.reflectance(i),
+                    closure: -1.0,
                 }
             })
             .collect();
@@ -148,7 +157,8 @@ impl Hierarchy {
             roots: n,
             links: Vec::new(),
             link_start: vec![0; n + 1],
-            initial_links: vec![0; n],
+            initial_sources: Vec::new(),
+            initial_start: vec![0; n + 1],
         }
     }
 
@@ -200,6 +210,11 @@ impl Hierarchy {
     /// The number of leaves.
     pub fn leaf_count(&self) -> usize {
         self.elements.iter().filter(|e| e.is_leaf()).count()
+    }
+
+    /// The patches root `r` was initially linked to, as a receiver.
+    pub fn initial_sources(&self, r: usize) -> &[u32] {
+        &self.initial_sources[self.initial_start[r] as usize..self.initial_start[r + 1] as usize]
     }
 
     /// The bytes one link takes.
@@ -261,6 +276,7 @@ impl Hierarchy {
                 ff: 0.0,
                 vis: 0.0,
                 ff_estimate: 0.0,
+                f_point: 0.0,
             };
             links.len()
         ];
@@ -304,7 +320,11 @@ impl Hierarchy {
         let n = self.elements.len();
         assert!(self.roots <= n, "{} roots but {n} elements", self.roots);
         assert_eq!(self.link_start.len(), n + 1, "link_start length");
-        assert_eq!(self.initial_links.len(), self.roots, "initial_links length");
+        assert_eq!(
+            self.initial_start.len(),
+            self.roots + 1,
+            "initial_start length"
+        );
         // Tolerance for sums of areas: relative round-off of a few additions.
         let area_tol = 1e-9;
         for (i, e) in self.elements.iter().enumerate() {
@@ -413,10 +433,10 @@ impl Hierarchy {
                 groups += 1;
             }
             let root = self.elements[leaf.index()].patch as usize;
+            let linked = self.initial_start[root + 1] - self.initial_start[root];
             assert_eq!(
-                groups, self.initial_links[root],
-                "leaf {leaf:?} gathers from {groups} patches, its root was linked to {}",
-                self.initial_links[root]
+                groups, linked,
+                "leaf {leaf:?} gathers from {groups} patches, its root was linked to {linked}"
             );
         }
     }

@@ -174,11 +174,11 @@ impl HierarchyConfig {
         if !(w > 0.0 && w < 2.0) {
             return bad("omega", w.to_string(), "over-relaxation needs 0 < ω < 2");
         }
-        if self.visibility_samples == 0 || self.visibility_samples > 64 {
+        if self.visibility_samples == 0 || self.visibility_samples > 16 {
             return bad(
                 "visibility_samples",
                 self.visibility_samples.to_string(),
-                "use k between 1 and 64 (k × k rays per link)",
+                "use k between 1 and 16 (k × k rays per link)",
             );
         }
         if self.stop.tolerance.is_nan() || self.stop.tolerance < 0.0 {
@@ -296,7 +296,7 @@ pub fn run_observed(
     seconds.setup = start.elapsed().as_secs_f64();
     after_pass(&h);
 
-    let oracle = config.oracle.build(scene);
+    let oracle = config.oracle.build(scene, config.visibility_samples);
     let criterion = match config.uniform_level {
         Some(level) => Criterion::Uniform(level),
         None => Criterion::Oracle {
@@ -354,6 +354,7 @@ pub fn run_observed(
         } else {
             config.stop.tolerance.max(ROUND_TOLERANCE)
         };
+        refine::update_closure(&mut h, &kernel);
         let mut state = SolveState::new(&h);
         let rec = solve::record(
             &mut state,

@@ -20,8 +20,9 @@ pub enum OracleKind {
     /// exceeds ε_BF times the scene's emitted power (HSA91 §5).
     Bf,
     /// `bf-vis` (default): `bf` with a visibility term, (V·F + 2·V_err·F)·B·A with
-    /// V_err = 1 on partially visible links (SPLASH-2's (V·F_err + V_err·F +
-    /// V_err·F_err)·B with F_err = F), so shadow boundaries refine harder.
+    /// V_err = 1 on partially visible links and 1/k² on the others (SPLASH-2's
+    /// (V·F_err + V_err·F + V_err·F_err)·B with F_err = F), so shadow boundaries
+    /// refine harder and links k × k rays found occluded are still checked.
     #[default]
     BfVis,
 }
@@ -42,15 +43,18 @@ impl OracleKind {
         !matches!(self, OracleKind::Ff)
     }
 
-    /// The oracle for `scene`, in the units of [`Oracle::error`].
-    pub fn build(self, scene: &Scene) -> Box<dyn Oracle> {
+    /// The oracle for `scene` with k × k visibility rays, in the units of [`Oracle::error`].
+    pub fn build(self, scene: &Scene, visibility_samples: usize) -> Box<dyn Oracle> {
         let power = scene.emitted_power().max_channel();
         // ε_BF is relative to the emitted power; with no emission nothing carries power.
         let inv_power = if power > 0.0 { 1.0 / power } else { 0.0 };
         match self {
             OracleKind::Ff => Box::new(FfOracle),
             OracleKind::Bf => Box::new(BfOracle { inv_power }),
-            OracleKind::BfVis => Box::new(BfVisOracle { inv_power }),
+            OracleKind::BfVis => Box::new(BfVisOracle {
+                inv_power,
+                sample_err: 1.0 / (visibility_samples.max(1) as Real).powi(2),
+            }),
         }
     }
 }
@@ -112,18 +116,26 @@ impl Oracle for BfOracle {
 }
 
 /// The `bf-vis` oracle: (V + 2·V_err)·F·B_source·A_receiver / Φ_emitted with
-/// V_err = 1 when 0 < V < 1 and 0 otherwise.
+/// V_err = 1 when 0 < V < 1 and 1/k² (the resolution of k × k rays) otherwise.
 #[derive(Clone, Copy, Debug)]
 pub struct BfVisOracle {
     /// 1 / the scene's emitted power (largest channel), 0 for a dark scene.
     pub inv_power: Real,
+    /// The visibility error of an all-visible or all-occluded verdict, 1/k².
+    pub sample_err: Real,
 }
 
 impl Oracle for BfVisOracle {
     #[inline]
     fn error(&self, link: &Link, receiver: &Element, source: &Element) -> Real {
         let v = link.vis as Real;
-        let v_err = if v > 0.0 && v < 1.0 { 1.0 } else { 0.0 };
+        // A partially visible link may be anything; an all-or-nothing verdict of
+        // n = k² rays is uncertain by about 1/n.
+        let v_err = if v > 0.0 && v < 1.0 {
+            1.0
+        } else {
+            self.sample_err
+        };
         // (V·F_err + V_err·F + V_err·F_err)·B with F_err = F.
         (v + 2.0 * v_err)
             * link.ff_estimate as Real

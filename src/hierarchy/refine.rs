@@ -71,6 +71,9 @@ fn facing(r: &Element, s: &Element) -> (bool, bool) {
     (facing, straddle)
 }
 
+/// k of the k × k rays that confirm an input pair fully occluded before it goes unlinked.
+const QUICK_TEST_MAX: usize = 16;
+
 /// The seed stream of the visibility rays between two elements.
 #[inline]
 fn stream(a: ElementId, b: ElementId) -> u64 {
@@ -123,7 +126,7 @@ impl LinkKernel<'_> {
         } else if let Some(v) = vis {
             v
         } else {
-            self.visibility(r, s, stream(receiver, source))
+            self.visibility(r, s, stream(receiver, source), self.samples)
         };
         Link {
             receiver,
@@ -131,14 +134,15 @@ impl LinkKernel<'_> {
             ff: (f_point * v) as f32,
             vis: v as f32,
             ff_estimate: estimate as f32,
+            f_point: f_point as f32,
         }
     }
 
-    fn visibility(&self, r: &Element, s: &Element, stream: u64) -> Real {
+    fn visibility(&self, r: &Element, s: &Element, stream: u64, samples: usize) -> Real {
         let mut rng = Rng::with_stream(self.seed, stream);
         let (v, rays) = self
             .occluders
-            .visibility(&side(r), &side(s), self.samples, &mut rng);
+            .visibility(&side(r), &side(s), samples, &mut rng);
         self.rays.fetch_add(rays, Ordering::Relaxed);
         v
     }
@@ -162,12 +166,14 @@ pub(crate) fn link_roots(h: &mut Hierarchy, kernel: &LinkKernel) {
                 if !facing(ea, eb).0 {
                     continue;
                 }
-                // One ray set per unordered pair, seeded by (min, max).
-                let v = kernel.visibility(
-                    &elements[i.min(j)],
-                    &elements[i.max(j)],
-                    stream(a.min(b), a.max(b)),
-                );
+                // One ray set per unordered pair, seeded by (min, max). A pair that
+                // k × k rays find occluded is tried again with 16 × 16 before it is
+                // dropped: a link never made is light lost for good.
+                let (lo, hi) = (&elements[i.min(j)], &elements[i.max(j)]);
+                let mut v = kernel.visibility(lo, hi, stream(a.min(b), a.max(b)), kernel.samples);
+                if v == 0.0 && kernel.samples < QUICK_TEST_MAX {
+                    v = kernel.visibility(lo, hi, stream(a.min(b), a.max(b)), QUICK_TEST_MAX);
+                }
                 if v > 0.0 {
                     out.push(kernel.link(elements, a, b, Some(v)));
                 }
@@ -175,12 +181,44 @@ pub(crate) fn link_roots(h: &mut Hierarchy, kernel: &LinkKernel) {
             out
         })
         .collect();
-    let mut initial = vec![0u32; n];
-    for l in &links {
-        initial[l.receiver.index()] += 1;
-    }
-    h.initial_links = initial;
     h.set_links(links);
+    h.initial_sources = h.links.iter().map(|l| l.source.0).collect();
+    h.initial_start = h.link_start[..=n].to_vec();
+}
+
+/// Fills in [`Element::closure`] on every leaf that lacks it: the exact
+/// unoccluded form factor from its centroid to the patches its root is linked to.
+pub(crate) fn update_closure(h: &mut Hierarchy, kernel: &LinkKernel) {
+    let todo: Vec<usize> = (0..h.elements.len())
+        .filter(|&i| h.elements[i].is_leaf() && h.elements[i].closure < 0.0)
+        .collect();
+    let values: Vec<Real> = {
+        let h = &*h;
+        todo.par_iter()
+            .with_min_len(64)
+            .map(|&i| {
+                let e = &h.elements[i];
+                h.initial_sources(e.patch as usize)
+                    .iter()
+                    .map(|&q| {
+                        analytic::point_to_polygon(
+                            e.centroid,
+                            e.normal,
+                            &h.elements[q as usize].polygon,
+                        )
+                    })
+                    .sum()
+            })
+            .collect()
+    };
+    let evals: u64 = todo
+        .iter()
+        .map(|&i| h.initial_sources(h.elements[i].patch as usize).len() as u64)
+        .sum();
+    kernel.evals.fetch_add(evals, Ordering::Relaxed);
+    for (i, v) in todo.into_iter().zip(values) {
+        h.elements[i].closure = v;
+    }
 }
 
 /// What one refinement pass does with a link.

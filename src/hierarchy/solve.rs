@@ -25,6 +25,8 @@ pub(crate) struct SolveState {
     pub b: Vec<Rgb>,
     pub g: Vec<Rgb>,
     down: Vec<Rgb>,
+    /// Per element: the closure factor applied at a leaf.
+    scale: Vec<Real>,
     e2: Real,
 }
 
@@ -54,12 +56,36 @@ impl SolveState {
             .filter(|e| e.is_leaf())
             .map(|e| e.area * e.emission.norm_squared())
             .sum();
+        // Closure at the leaves: the unoccluded form factors along each leaf's
+        // path (links at the leaf and its ancestors, each taken at its own
+        // receiver's centroid) are scaled to sum to the leaf's exact unoccluded
+        // form factor to the patches it gathers from.
+        let mut path = vec![0.0; n];
+        let mut scale = vec![1.0; n];
+        for &e in &order {
+            let e = e as usize;
+            let el = &h.elements[e];
+            let own: Real = h.links[h.link_start[e] as usize..h.link_start[e + 1] as usize]
+                .iter()
+                .map(|l| l.f_point as Real)
+                .sum();
+            path[e] = own
+                + if el.parent.is_some() {
+                    path[el.parent.index()]
+                } else {
+                    0.0
+                };
+            if el.is_leaf() && path[e] > 0.0 && el.closure >= 0.0 {
+                scale[e] = el.closure / path[e];
+            }
+        }
         SolveState {
             order,
             start,
             b: h.elements.iter().map(|e| e.radiosity).collect(),
             g: vec![Rgb::ZERO; n],
             down: vec![Rgb::ZERO; n],
+            scale,
             e2,
         }
     }
@@ -108,7 +134,7 @@ impl SolveState {
             let e = e as usize;
             let el = &h.elements[e];
             if el.is_leaf() {
-                let new = el.emission + el.reflectance * self.down[e];
+                let new = el.emission + el.reflectance * self.down[e] * self.scale[e];
                 let d = new - self.b[e];
                 r2 += el.area * d.norm_squared();
                 if let Some(w) = omega {

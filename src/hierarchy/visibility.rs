@@ -128,11 +128,12 @@ impl<'a> Occluders<'a> {
         }
     }
 
-    /// V ∈ [0, 1] between `a` and `b` and the rays cast. Segment s joins a
-    /// jittered point of stratum s on `a` to one of stratum k² − 1 − s on `b`,
-    /// so that the segments do not all run parallel.
+    /// V ∈ [0, 1] between `a` and `b` and the rays cast (k ≤ 16). Segment s joins
+    /// a jittered point of stratum s on `a` to one of stratum π(s) on `b`, π a
+    /// random permutation, so that each segment's ends are uniform on both
+    /// polygons and V is unbiased (a fixed pairing of strata is not).
     pub fn visibility(&self, a: &Side, b: &Side, k: usize, rng: &mut Rng) -> (Real, u64) {
-        let k = k.max(1);
+        let k = k.clamp(1, 16);
         let n = k * k;
         // Filter the pair's candidates by this shaft.
         let mut buf = [0u32; MAX_CANDIDATES];
@@ -159,10 +160,19 @@ impl<'a> Occluders<'a> {
             }
         }
         let candidates = &buf[..count];
+        // A random pairing of the strata (Fisher–Yates).
+        let mut perm = [0u8; 256];
+        for (i, p) in perm.iter_mut().enumerate().take(n) {
+            *p = i as u8;
+        }
+        for i in (1..n).rev() {
+            let j = rng.below(i as u32 + 1) as usize;
+            perm.swap(i, j);
+        }
         let inv = 1.0 / k as Real;
         let mut open = 0usize;
-        for s in 0..n {
-            let t = n - 1 - s;
+        for (s, &t) in perm[..n].iter().enumerate() {
+            let t = t as usize;
             let (ia, ja) = (s % k, s / k);
             let (ib, jb) = (t % k, t / k);
             let p = warp_to_polygon(

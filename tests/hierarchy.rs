@@ -1,0 +1,400 @@
+//! Hierarchical radiosity: closed forms (furnace), agreement with a dense direct
+//! solve of the same system, linear growth of links, invariants after every
+//! refinement pass, energy balance, the link budget and thread-count determinism.
+
+use radiosity::form_factor::analytic;
+use radiosity::hierarchy::{
+    self, Hierarchy, HierarchyConfig, HierarchyError, Iteration, MinArea, OracleKind,
+};
+use radiosity::math::{Real, Rgb};
+use radiosity::scene::presets::{self, FurnaceParams};
+use radiosity::solve::StopRule;
+
+fn furnace() -> radiosity::scene::Scene {
+    presets::furnace(FurnaceParams::default())
+}
+
+/// A quick configuration: coarse ε so that tests stay fast.
+fn quick(oracle: OracleKind) -> HierarchyConfig {
+    HierarchyConfig {
+        oracle,
+        eps: match oracle {
+            OracleKind::Ff => 2e-2,
+            _ => 2e-4,
+        },
+        min_area: MinArea::Fraction(1e-4),
+        visibility_samples: 2,
+        ..Default::default()
+    }
+}
+
+#[test]
+fn furnace_every_leaf_is_e_over_one_minus_rho_with_each_oracle() {
+    let scene = furnace();
+    let p = FurnaceParams::default();
+    let exact = std::f64::consts::PI * p.emission / (1.0 - p.reflectance);
+    for oracle in [OracleKind::Ff, OracleKind::Bf, OracleKind::BfVis] {
+        let config = HierarchyConfig {
+            stop: StopRule {
+                tolerance: 1e-8,
+                ..Default::default()
+            },
+            ..quick(oracle)
+        };
+        let run = hierarchy::run(&scene, &config).unwrap();
+        run.hierarchy.assert_well_formed();
+        let leaves = run.solution.elements.len();
+        // The refinement must have worked for the test to mean anything.
+        assert!(leaves > 6, "{oracle}: only {leaves} leaves");
+        for (i, e) in run.solution.elements.iter().enumerate() {
+            for c in 0..3 {
+                // Closure makes the link system exact for uniform radiosity; what
+                // is left is the 1e-8 residual and f32 link coefficients (~1e-7).
+                let rel = (e.radiosity[c] - exact).abs() / exact;
+                assert!(
+                    rel < 1e-4,
+                    "{oracle}: leaf {i} of {leaves}: B = {} vs E/(1-ρ) = {exact} (rel {rel:e})",
+                    e.radiosity[c]
+                );
+            }
+        }
+    }
+}
+
+/// Solves (I − ρF)B = E densely (LU) on the leaves of a uniformly refined
+/// hierarchy, with F_ij the exact point-to-polygon form factor from leaf i's
+/// centroid to leaf j times the visibility the hierarchy's link measured.
+#[allow(clippy::needless_range_loop)] // matrix indices read best as indices
+fn dense_solve(h: &Hierarchy) -> Vec<Rgb> {
+    let leaves: Vec<_> = h.leaves().collect();
+    let n = leaves.len();
+    let index: std::collections::HashMap<u32, usize> =
+        leaves.iter().enumerate().map(|(k, id)| (id.0, k)).collect();
+    let mut f = nalgebra::DMatrix::<Real>::zeros(n, n);
+    for (i, &id) in leaves.iter().enumerate() {
+        let r = h.element(id);
+        for l in h.links_of(id) {
+            let s = h.element(l.source);
+            let j = index[&l.source.0];
+            f[(i, j)] =
+                analytic::point_to_polygon(r.centroid, r.normal, &s.polygon) * l.vis as Real;
+        }
+    }
+    let mut out = vec![Rgb::ZERO; n];
+    for c in 0..3 {
+        let mut a = nalgebra::DMatrix::<Real>::identity(n, n);
+        let mut e = nalgebra::DVector::<Real>::zeros(n);
+        for (i, &id) in leaves.iter().enumerate() {
+            let el = h.element(id);
+            e[i] = el.emission[c];
+            for j in 0..n {
+                a[(i, j)] -= el.reflectance[c] * f[(i, j)];
+            }
+        }
+        let b = a.lu().solve(&e).expect("I − ρF is non-singular for ρ < 1");
+        for i in 0..n {
+            out[i][c] = b[i];
+        }
+    }
+    out
+}
+
+#[test]
+#[allow(clippy::needless_range_loop)]
+fn uniform_level_agrees_with_dense_direct_solve() {
+    let scene = presets::cornell();
+    for iteration in [
+        Iteration::GaussSeidel,
+        Iteration::Jacobi,
+        Iteration::Sor { omega: 1.2 },
+    ] {
+        let config = HierarchyConfig {
+            uniform_level: Some(2),
+            iteration,
+            stop: StopRule {
+                tolerance: 1e-11,
+                ..Default::default()
+            },
+            ..Default::default()
+        };
+        let run = hierarchy::run(&scene, &config).unwrap();
+        let h = &run.hierarchy;
+        h.assert_well_formed();
+        // Every leaf sits at level 2 and links only to leaves.
+        assert!(h.leaves().all(|l| h.element(l).level == 2));
+        assert!(
+            h.links()
+                .iter()
+                .all(|l| h.element(l.receiver).is_leaf() && h.element(l.source).is_leaf())
+        );
+        let dense = dense_solve(h);
+        let leaves: Vec<_> = h.leaves().collect();
+        let scale = dense.iter().map(|b| b.max_channel()).fold(0.0, Real::max);
+        for (k, &id) in leaves.iter().enumerate() {
+            for c in 0..3 {
+                let (b, d) = (h.element(id).radiosity[c], dense[k][c]);
+                // Same system up to f32 link coefficients (relative 6e-8, amplified
+                // by 1/(1 − ρ) ≲ 5): 1e-6 relative to the brightest element.
+                assert!(
+                    (b - d).abs() <= 1e-6 * scale,
+                    "{iteration:?}: leaf {id:?} channel {c}: hierarchical {b} vs dense {d}"
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn links_per_leaf_stay_bounded_over_eps_sweep() {
+    // ε_BF and the minimum area (as a fraction of the scene) shrink together, as
+    // the defaults tie them; one visibility ray per link keeps the sweep fast.
+    let scene = presets::cornell();
+    let mut curve = Vec::new();
+    for eps in [4e-3, 2e-3, 1e-3, 5e-4, 2.5e-4, 1.25e-4, 6e-5] {
+        let config = HierarchyConfig {
+            oracle: OracleKind::Bf,
+            eps,
+            min_area: MinArea::Fraction(eps),
+            visibility_samples: 1,
+            ..Default::default()
+        };
+        let run = hierarchy::run(&scene, &config).unwrap();
+        let s = run.report.stats;
+        curve.push((eps, s.leaves, s.links));
+    }
+    eprintln!("bf ε = A_ε/A, leaves, links, links/leaf, dense links/leaf (n):");
+    for (eps, leaves, links) in &curve {
+        eprintln!(
+            "{eps:10.2e} {leaves:8} {links:10} {:8.1} {leaves:8}",
+            *links as f64 / *leaves as f64,
+        );
+    }
+    let (first, last) = (curve[0], curve[curve.len() - 1]);
+    assert!(
+        last.1 >= 30 * first.1,
+        "the sweep must multiply the leaves by ≥ 30: {curve:?}"
+    );
+    let per_leaf: Vec<f64> = curve.iter().map(|c| c.2 as f64 / c.1 as f64).collect();
+    // A dense matrix would grow links/leaf as n (×30 or more over the sweep);
+    // HSA91's linear growth keeps it bounded (up to a logarithm). Generous
+    // bound: never above 3× the first ratio.
+    for (c, r) in curve.iter().zip(&per_leaf) {
+        assert!(
+            *r <= 3.0 * per_leaf[0],
+            "links per leaf grew to {r} at ε = {}: {curve:?}",
+            c.0
+        );
+    }
+}
+
+#[test]
+fn well_formed_after_every_refinement_pass() {
+    let scene = presets::cornell();
+    for (seed, oracle) in [
+        (0, OracleKind::Ff),
+        (1, OracleKind::Bf),
+        (2, OracleKind::BfVis),
+    ] {
+        let config = HierarchyConfig {
+            seed,
+            ..quick(oracle)
+        };
+        let mut passes = 0;
+        let run = hierarchy::run_observed(&scene, &config, |h| {
+            h.assert_well_formed();
+            passes += 1;
+        })
+        .unwrap();
+        run.hierarchy.assert_well_formed();
+        assert!(passes > 3, "{oracle}: only {passes} passes");
+    }
+    // Also the furnace (straddle-free) and the plates (open).
+    for scene in [furnace(), presets::plates(Default::default())] {
+        hierarchy::run_observed(&scene, &quick(OracleKind::BfVis), |h| {
+            h.assert_well_formed()
+        })
+        .unwrap();
+    }
+}
+
+#[test]
+fn energy_balance() {
+    // Closed furnace: the power absorbed, Σ A (1 − ρ) H, equals the power emitted.
+    let scene = furnace();
+    let run = hierarchy::run(&scene, &quick(OracleKind::Ff)).unwrap();
+    let (mut emitted, mut absorbed) = (0.0, 0.0);
+    for e in run.hierarchy.leaves().map(|l| run.hierarchy.element(l)) {
+        let h = (e.radiosity - e.emission) / e.reflectance;
+        emitted += e.area * e.emission.sum();
+        absorbed += e.area * (h * (Rgb::ONE - e.reflectance)).sum();
+    }
+    // Exact closure; what is left is the residual tolerance 1e-6.
+    assert!(
+        (emitted - absorbed).abs() <= 1e-5 * emitted,
+        "emitted {emitted} absorbed {absorbed}"
+    );
+    // Open Cornell box: every leaf satisfies B = E + ρH with H ≥ 0, and less
+    // power arrives at the surfaces than leaves them (light escapes at the front).
+    let scene = presets::cornell();
+    let run = hierarchy::run(&scene, &quick(OracleKind::BfVis)).unwrap();
+    let (mut leaving, mut arriving, mut emitted) = (0.0, 0.0, 0.0);
+    for e in run.hierarchy.leaves().map(|l| run.hierarchy.element(l)) {
+        let h = (e.radiosity - e.emission) / e.reflectance;
+        assert!(h.min_channel() >= 0.0, "negative irradiance {h:?}");
+        leaving += e.area * e.radiosity.sum();
+        arriving += e.area * h.sum();
+        emitted += e.area * e.emission.sum();
+    }
+    assert!(
+        arriving < leaving && leaving > emitted,
+        "leaving {leaving} arriving {arriving} emitted {emitted}"
+    );
+    // The box is open on one of six sides: between 5% and 50% escapes.
+    let escaped = 1.0 - arriving / leaving;
+    assert!((0.05..0.5).contains(&escaped), "escaped fraction {escaped}");
+}
+
+#[test]
+fn exceeding_max_links_is_a_typed_error() {
+    let scene = presets::cornell();
+    let config = HierarchyConfig {
+        max_links: 2000,
+        ..quick(OracleKind::BfVis)
+    };
+    match hierarchy::run(&scene, &config) {
+        Err(HierarchyError::TooManyLinks { needed, max }) => {
+            assert_eq!(max, 2000);
+            assert!(needed > 2000, "needed {needed}");
+            let msg = HierarchyError::TooManyLinks { needed, max }.to_string();
+            assert!(msg.contains("--max-links"), "{msg}");
+        }
+        other => panic!("expected TooManyLinks, got {other:?}"),
+    }
+}
+
+#[test]
+fn invalid_options_are_typed_errors() {
+    let scene = presets::cornell();
+    for config in [
+        HierarchyConfig {
+            eps: -1.0,
+            ..Default::default()
+        },
+        HierarchyConfig {
+            iteration: Iteration::Sor { omega: 2.5 },
+            ..Default::default()
+        },
+        HierarchyConfig {
+            visibility_samples: 0,
+            ..Default::default()
+        },
+    ] {
+        assert!(matches!(
+            hierarchy::run(&scene, &config),
+            Err(HierarchyError::InvalidConfig { .. })
+        ));
+    }
+    assert!("nope".parse::<OracleKind>().is_err());
+    assert_eq!("bf-vis".parse::<OracleKind>().unwrap(), OracleKind::BfVis);
+}
+
+#[test]
+fn same_bits_on_one_two_and_four_threads() {
+    let scene = presets::cornell();
+    let config = quick(OracleKind::BfVis);
+    let runs: Vec<_> = [1, 2, 4]
+        .iter()
+        .map(|&t| {
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(t)
+                .build()
+                .unwrap()
+                .install(|| hierarchy::run(&scene, &config).unwrap())
+        })
+        .collect();
+    for r in &runs[1..] {
+        assert_eq!(r.solution, runs[0].solution);
+        assert_eq!(r.hierarchy, runs[0].hierarchy);
+        let (a, b) = (r.report.stats, runs[0].report.stats);
+        assert_eq!(
+            (a.links, a.rays, a.form_factor_evals, a.iterations),
+            (b.links, b.rays, b.form_factor_evals, b.iterations)
+        );
+        let res = |x: &hierarchy::HierarchyRun| {
+            x.report
+                .history
+                .iter()
+                .map(|h| h.residual)
+                .collect::<Vec<_>>()
+        };
+        assert_eq!(res(r), res(&runs[0]));
+    }
+}
+
+#[test]
+fn iterations_agree_and_gauss_seidel_beats_jacobi() {
+    let scene = presets::cornell();
+    let mut answers = Vec::new();
+    let mut iters = Vec::new();
+    for iteration in [
+        Iteration::Jacobi,
+        Iteration::GaussSeidel,
+        Iteration::Sor { omega: 1.2 },
+    ] {
+        let config = HierarchyConfig {
+            iteration,
+            stop: StopRule {
+                tolerance: 1e-10,
+                ..Default::default()
+            },
+            ..quick(OracleKind::Ff)
+        };
+        let run = hierarchy::run(&scene, &config).unwrap();
+        assert!(run.report.converged, "{iteration:?} did not converge");
+        iters.push(run.report.stats.iterations);
+        answers.push(run.solution.surface_radiance(&scene));
+    }
+    for a in &answers[1..] {
+        // Each meets the 1e-10 residual on the same links (ff refinement does not
+        // read B): dim surfaces (L ≈ 2e-3) are then 1e-6 apart at most.
+        let e = radiosity::solution::max_surface_relative_error(a, &answers[0], 1e-3);
+        assert!(e < 1e-6, "answers differ by {e}");
+    }
+    assert!(
+        iters[1] < iters[0],
+        "Gauss-Seidel {} vs Jacobi {} iterations",
+        iters[1],
+        iters[0]
+    );
+}
+
+#[test]
+fn report_and_params() {
+    let scene = presets::cornell();
+    let config = HierarchyConfig {
+        reference: Some(vec![Rgb::splat(0.1); scene.surfaces.len()]),
+        ..quick(OracleKind::BfVis)
+    };
+    let run = hierarchy::run(&scene, &config).unwrap();
+    let s = run.report.stats;
+    assert_eq!(
+        s.link_bytes as usize,
+        std::mem::size_of::<hierarchy::Link>()
+    );
+    assert!(s.link_bytes <= 32);
+    assert_eq!(s.leaves as usize, run.solution.elements.len());
+    assert_eq!(s.links as usize, run.hierarchy.links().len());
+    assert!(s.elements > s.leaves && s.rays > 0 && s.form_factor_evals > 0);
+    assert!(s.seconds.total >= s.seconds.setup + s.seconds.refine + s.seconds.solve - 1e-9);
+    assert!(run.report.history.iter().all(|h| h.error.is_some()));
+    assert!(
+        run.report
+            .history
+            .windows(2)
+            .all(|w| w[1].iteration >= w[0].iteration)
+    );
+    let p = config.params_json();
+    assert_eq!(p["oracle"], "bf-vis");
+    assert_eq!(p["iteration"], "gauss-seidel");
+    assert!(p.contains_key("eps") && p.contains_key("max_links"));
+}
