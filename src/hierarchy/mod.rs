@@ -259,7 +259,7 @@ const ROUND_TOLERANCE: Real = 1e-3;
 
 /// Solves `scene` hierarchically.
 pub fn run(scene: &Scene, config: &HierarchyConfig) -> Result<HierarchyRun, HierarchyError> {
-    run_observed(scene, config, |_| {})
+    solve_hierarchy(scene, config, None)
 }
 
 /// [`run`], calling `after_pass` with the hierarchy after every refinement pass
@@ -269,7 +269,16 @@ pub fn run_observed(
     config: &HierarchyConfig,
     mut after_pass: impl FnMut(&Hierarchy),
 ) -> Result<HierarchyRun, HierarchyError> {
+    solve_hierarchy(scene, config, Some(&mut after_pass))
+}
+
+fn solve_hierarchy(
+    scene: &Scene,
+    config: &HierarchyConfig,
+    mut observer: Option<&mut dyn FnMut(&Hierarchy)>,
+) -> Result<HierarchyRun, HierarchyError> {
     config.validate()?;
+    let observed = observer.is_some();
     if scene.patches.is_empty() {
         return Err(HierarchyError::EmptyScene(scene.name.clone()));
     }
@@ -294,7 +303,9 @@ pub fn run_observed(
     };
     refine::link_roots(&mut h, &kernel);
     seconds.setup = start.elapsed().as_secs_f64();
-    after_pass(&h);
+    if let Some(observe) = observer.as_mut() {
+        observe(&h);
+    }
 
     let oracle = config.oracle.build(scene, config.visibility_samples);
     let criterion = match config.uniform_level {
@@ -336,7 +347,12 @@ pub fn run_observed(
             &kernel,
             &criterion,
             config.max_links,
-            &mut after_pass,
+            observed,
+            &mut |h: &Hierarchy| {
+                if let Some(f) = observer.as_mut() {
+                    f(h)
+                }
+            },
         )
         .map_err(|e| HierarchyError::TooManyLinks {
             needed: e.needed,

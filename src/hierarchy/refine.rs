@@ -284,22 +284,28 @@ pub(crate) struct OverBudget {
     pub needed: u64,
 }
 
-/// Refines until no link splits. Returns the number of links split. Before a pass
-/// changes anything it checks the link budget; on `Err` the hierarchy is the
-/// consistent state of the last completed pass.
+/// Refines until no link splits. Returns the number of links split. Each pass
+/// decides only the links the previous pass made (the others were kept and
+/// nothing they depend on has changed). Before a pass changes anything it checks
+/// the link budget; on `Err` the hierarchy holds the consistent state of the
+/// last completed pass. With `observed`, `observe` sees the regrouped hierarchy
+/// after every pass.
 pub(crate) fn refine(
     h: &mut Hierarchy,
     kernel: &LinkKernel,
     criterion: &Criterion,
     max_links: u64,
-    mut after_pass: impl FnMut(&Hierarchy),
+    observed: bool,
+    observe: &mut dyn FnMut(&Hierarchy),
 ) -> Result<u64, OverBudget> {
     let mut total_split = 0u64;
-    loop {
-        // Decide every link against the current state.
+    let mut settled: Vec<Link> = Vec::with_capacity(h.links.len());
+    let mut fresh: Vec<Link> = std::mem::take(&mut h.links);
+    let result = loop {
+        // Decide the fresh links against the current state.
         let decisions: Vec<Decision> = {
             let elements = &h.elements;
-            h.links
+            fresh
                 .par_iter()
                 .with_min_len(1024)
                 .map(|l| {
@@ -311,65 +317,71 @@ pub(crate) fn refine(
                 })
                 .collect()
         };
-        let split = decisions.iter().filter(|d| **d != Decision::Keep).count() as u64;
-        if split == 0 {
-            return Ok(total_split);
+        let split: Vec<u32> = (0..fresh.len() as u32)
+            .filter(|&i| decisions[i as usize] != Decision::Keep)
+            .collect();
+        if split.is_empty() {
+            break Ok(total_split);
         }
         // Check the budget before anything changes.
-        let needed = h.links.len() as u64 + 3 * split;
+        let needed = (settled.len() + fresh.len() + 3 * split.len()) as u64;
         if needed > max_links {
-            return Err(OverBudget { needed });
+            break Err(OverBudget { needed });
         }
-        total_split += split;
+        total_split += split.len() as u64;
         // Subdivide the chosen elements, in link order (deterministic ids).
-        for (i, d) in decisions.iter().enumerate() {
-            let l = h.links[i];
-            let e = match d {
-                Decision::Keep => continue,
+        for &i in &split {
+            let l = fresh[i as usize];
+            let e = match decisions[i as usize] {
                 Decision::SplitReceiver => l.receiver,
-                Decision::SplitSource => l.source,
+                _ => l.source,
             };
             if h.elements[e.index()].is_leaf() {
                 h.subdivide(e);
             }
         }
         // Build the replacement links in parallel, in link order.
-        let new_links: Vec<Link> = {
+        let next: Vec<Link> = {
             let elements = &h.elements;
-            h.links
+            let (fresh, decisions) = (&fresh, &decisions);
+            split
                 .par_iter()
-                .zip(decisions.par_iter())
-                .with_min_len(64)
-                .flat_map_iter(|(l, d)| {
-                    let mut out = [*l; 4];
-                    let count = match d {
-                        Decision::Keep => 1,
-                        Decision::SplitReceiver => {
-                            let c = elements[l.receiver.index()].first_child.0;
-                            for (k, slot) in out.iter_mut().enumerate() {
-                                *slot =
-                                    kernel.link(elements, ElementId(c + k as u32), l.source, None);
-                            }
-                            4
-                        }
-                        Decision::SplitSource => {
-                            let c = elements[l.source.index()].first_child.0;
-                            for (k, slot) in out.iter_mut().enumerate() {
-                                *slot = kernel.link(
-                                    elements,
-                                    l.receiver,
-                                    ElementId(c + k as u32),
-                                    None,
-                                );
-                            }
-                            4
-                        }
+                .with_min_len(16)
+                .flat_map_iter(|&i| {
+                    let l = fresh[i as usize];
+                    let split_receiver = decisions[i as usize] == Decision::SplitReceiver;
+                    let c = if split_receiver {
+                        elements[l.receiver.index()].first_child.0
+                    } else {
+                        elements[l.source.index()].first_child.0
                     };
-                    out.into_iter().take(count)
+                    (0..4u32).map(move |k| {
+                        let child = ElementId(c + k);
+                        if split_receiver {
+                            kernel.link(elements, child, l.source, None)
+                        } else {
+                            kernel.link(elements, l.receiver, child, None)
+                        }
+                    })
                 })
                 .collect()
         };
-        h.set_links(new_links);
-        after_pass(h);
-    }
+        settled.extend(
+            fresh
+                .iter()
+                .zip(&decisions)
+                .filter(|(_, d)| **d == Decision::Keep)
+                .map(|(l, _)| *l),
+        );
+        fresh = next;
+        if observed {
+            let mut all = settled.clone();
+            all.extend_from_slice(&fresh);
+            h.set_links(all);
+            observe(h);
+        }
+    };
+    settled.extend_from_slice(&fresh);
+    h.set_links(settled);
+    result
 }

@@ -10,8 +10,18 @@
 //! the whole scene. Scenes with more than [`PAIR_TABLE_MAX`] patches skip the
 //! lists and cast against the BVH.
 
-use crate::geometry::intersect::ray_polygon;
 use crate::geometry::{Aabb, Bvh, Polygon, Rng, warp_to_polygon};
+
+/// The point of `poly` at unit-square coordinates (u, v): uniform in area on a
+/// triangle, bilinear on a quad ([`warp_to_polygon`]'s point, without its weight).
+#[inline]
+fn point_on(poly: &Polygon, u: Real, v: Real) -> Vec3 {
+    if poly.is_triangle() {
+        warp_to_polygon(poly, u, v).point
+    } else {
+        poly.point_at(u, v)
+    }
+}
 use crate::math::{Real, Vec3};
 
 /// The most patches for which candidate lists per pair are kept (n² table, n³ build).
@@ -19,6 +29,54 @@ pub(crate) const PAIR_TABLE_MAX: usize = 256;
 
 /// The most candidates a link filters into its stack buffer; more fall back to the BVH.
 const MAX_CANDIDATES: usize = 32;
+
+/// A convex polygon prepared for segment tests: its plane and inward edge normals.
+#[derive(Clone, Copy, Debug)]
+struct Blocker {
+    normal: Vec3,
+    offset: Real,
+    verts: [Vec3; 4],
+    edge_normals: [Vec3; 4],
+    len: usize,
+}
+
+impl Blocker {
+    fn new(poly: &Polygon) -> Blocker {
+        let normal = poly.normal();
+        let mut verts = [Vec3::ZERO; 4];
+        let mut edge_normals = [Vec3::ZERO; 4];
+        let len = poly.len();
+        for i in 0..len {
+            verts[i] = poly.vertex(i);
+            edge_normals[i] = normal.cross(poly.vertex(i + 1) - poly.vertex(i));
+        }
+        Blocker {
+            normal,
+            offset: normal.dot(verts[0]),
+            verts,
+            edge_normals,
+            len,
+        }
+    }
+
+    /// True when the open segment p → q (parameters in (1e-9, 1 − 1e-9), as
+    /// `Bvh::occluded`) crosses the polygon: the ends lie on opposite sides of its
+    /// plane and the crossing lies inside every edge.
+    #[inline]
+    fn blocks(&self, p: Vec3, q: Vec3) -> bool {
+        let hp = self.normal.dot(p) - self.offset;
+        let hq = self.normal.dot(q) - self.offset;
+        if (hp > 0.0) == (hq > 0.0) || hp == hq {
+            return false;
+        }
+        let t = hp / (hp - hq);
+        if t <= 1e-9 || t >= 1.0 - 1e-9 {
+            return false;
+        }
+        let x = p + t * (q - p);
+        (0..self.len).all(|k| (x - self.verts[k]).dot(self.edge_normals[k]) >= 0.0)
+    }
+}
 
 /// One side of a shaft: a polygon's plane, its box.
 #[derive(Clone, Copy, Debug)]
@@ -33,6 +91,7 @@ pub(crate) struct Side<'a> {
 pub(crate) struct Occluders<'a> {
     bvh: &'a Bvh,
     polygons: Vec<Polygon>,
+    blockers: Vec<Blocker>,
     boxes: Vec<Aabb>,
     /// For patches (i, j), i < j: the range of `list` holding their candidates.
     table: Vec<(u32, u32)>,
@@ -118,9 +177,11 @@ impl<'a> Occluders<'a> {
                 }
             }
         }
+        let blockers = polygons.iter().map(Blocker::new).collect();
         Occluders {
             bvh,
             polygons,
+            blockers,
             boxes,
             table,
             list,
@@ -175,26 +236,23 @@ impl<'a> Occluders<'a> {
             let t = t as usize;
             let (ia, ja) = (s % k, s / k);
             let (ib, jb) = (t % k, t / k);
-            let p = warp_to_polygon(
+            let p = point_on(
                 a.polygon,
                 (ia as Real + rng.next_real()) * inv,
                 (ja as Real + rng.next_real()) * inv,
-            )
-            .point;
-            let q = warp_to_polygon(
+            );
+            let q = point_on(
                 b.polygon,
                 (ib as Real + rng.next_real()) * inv,
                 (jb as Real + rng.next_real()) * inv,
-            )
-            .point;
+            );
             let blocked = if use_bvh {
                 self.bvh.occluded(p, q, [a.patch, b.patch])
             } else {
-                // The same segment test as `Bvh::occluded`, on the candidates only.
-                let d = q - p;
-                candidates.iter().any(|&c| {
-                    ray_polygon(p, d, &self.polygons[c as usize], 1e-9, 1.0 - 1e-9).is_some()
-                })
+                // The segment test of `Bvh::occluded`, on the candidates only.
+                candidates
+                    .iter()
+                    .any(|&c| self.blockers[c as usize].blocks(p, q))
             };
             if !blocked {
                 open += 1;
