@@ -145,6 +145,65 @@ fn uniform_level_agrees_with_dense_direct_solve() {
 }
 
 #[test]
+fn uniform_mesh_agrees_with_classical_direct_solve() {
+    // The classical method on its uniform mesh (split until every edge ≤ 150 mm),
+    // exact point-to-polygon at element centres, one centre-to-centre visibility
+    // segment, LU; the hierarchy refined to the same mesh with the same kernel
+    // and visibility, iterated to a residual of 1e-12.
+    use radiosity::classic::{self, ClassicConfig, DenseMethod};
+    let scene = presets::cornell();
+    let edge = 150.0;
+    let classic = classic::run(
+        &scene,
+        &ClassicConfig {
+            max_edge: Some(edge),
+            method: DenseMethod::Direct,
+            visibility_samples: 1,
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    let run = hierarchy::run(
+        &scene,
+        &HierarchyConfig {
+            uniform_max_edge: Some(edge),
+            visibility_samples: 1,
+            stop: StopRule {
+                tolerance: 1e-12,
+                ..Default::default()
+            },
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    run.hierarchy.assert_well_formed();
+    let key = |p: u32, c: radiosity::math::Vec3| (p, c.x.to_bits(), c.y.to_bits(), c.z.to_bits());
+    let dense: std::collections::HashMap<_, Rgb> = classic
+        .solution
+        .elements
+        .iter()
+        .map(|e| (key(e.patch, e.polygon.centroid()), e.radiosity))
+        .collect();
+    assert_eq!(dense.len(), run.solution.elements.len(), "different meshes");
+    let scale = dense.values().map(|b| b.max_channel()).fold(0.0, Real::max);
+    for e in &run.solution.elements {
+        let d = dense[&key(e.patch, e.polygon.centroid())];
+        for c in 0..3 {
+            // Same system up to f32 link coefficients (relative 6e-8, amplified by
+            // 1/(1 − ρ) ≲ 5) and the 1e-12 residual: 1e-6 of the brightest element.
+            assert!(
+                (e.radiosity[c] - d[c]).abs() <= 1e-6 * scale,
+                "patch {} element at {:?}, channel {c}: hierarchical {} vs classical {}",
+                e.patch,
+                e.polygon.centroid(),
+                e.radiosity[c],
+                d[c]
+            );
+        }
+    }
+}
+
+#[test]
 fn links_per_leaf_stay_bounded_over_eps_sweep() {
     // ε_BF and the minimum area (as a fraction of the scene) shrink together, as
     // the defaults tie them; one visibility ray per link keeps the sweep fast.

@@ -117,6 +117,10 @@ pub struct HierarchyConfig {
     /// Refine every link down to this uniform level instead of asking the oracle,
     /// giving the dense system on uniform elements (default: none).
     pub uniform_level: Option<u32>,
+    /// Refine every element until its longest edge is at most this (scene units),
+    /// linking leaf to leaf: the uniform mesh of `classic::elements::uniform`,
+    /// for agreement with the dense solve (default: none).
+    pub uniform_max_edge: Option<Real>,
 }
 
 impl HierarchyConfig {
@@ -149,6 +153,9 @@ impl HierarchyConfig {
         m.insert("max_links".into(), json!(self.max_links));
         if let Some(l) = self.uniform_level {
             m.insert("uniform_level".into(), json!(l));
+        }
+        if let Some(e) = self.uniform_max_edge {
+            m.insert("uniform_max_edge".into(), json!(e));
         }
         m
     }
@@ -205,6 +212,7 @@ impl Default for HierarchyConfig {
             max_links: 50_000_000,
             reference: None,
             uniform_level: None,
+            uniform_max_edge: None,
         }
     }
 }
@@ -301,16 +309,18 @@ fn solve_hierarchy(
         evals: AtomicU64::new(0),
         rays: AtomicU64::new(0),
     };
-    refine::link_roots(&mut h, &kernel);
+    let uniform = config.uniform_level.is_some() || config.uniform_max_edge.is_some();
+    refine::link_roots(&mut h, &kernel, uniform);
     seconds.setup = start.elapsed().as_secs_f64();
     if let Some(observe) = observer.as_mut() {
         observe(&h);
     }
 
     let oracle = config.oracle.build(scene, config.visibility_samples);
-    let criterion = match config.uniform_level {
-        Some(level) => Criterion::Uniform(level),
-        None => Criterion::Oracle {
+    let criterion = match (config.uniform_level, config.uniform_max_edge) {
+        (Some(level), _) => Criterion::Uniform(level),
+        (None, Some(edge)) => Criterion::UniformEdge(edge),
+        (None, None) => Criterion::Oracle {
             oracle: oracle.as_ref(),
             eps: config.eps,
             min_area: config.min_area.resolve(scene),
@@ -334,7 +344,7 @@ fn solve_hierarchy(
     let mut history = Vec::new();
     let mut iterations = 0usize;
     let mut converged = false;
-    let rounds = if config.uniform_level.is_none() && config.oracle.uses_radiosity() {
+    let rounds = if !uniform && config.oracle.uses_radiosity() {
         MAX_ROUNDS
     } else {
         1

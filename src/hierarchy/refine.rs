@@ -149,8 +149,10 @@ impl LinkKernel<'_> {
 }
 
 /// Links every pair of roots that face each other and are not fully occluded
-/// (k × k rays, cast once per pair and shared by both directions).
-pub(crate) fn link_roots(h: &mut Hierarchy, kernel: &LinkKernel) {
+/// (k × k rays, cast once per pair and shared by both directions). With
+/// `keep_occluded` (uniform refinement) occluded pairs are linked too, so that
+/// every pair of elements gets its own visibility.
+pub(crate) fn link_roots(h: &mut Hierarchy, kernel: &LinkKernel, keep_occluded: bool) {
     let n = h.roots;
     let elements = &h.elements;
     let links: Vec<Link> = (0..n)
@@ -171,10 +173,10 @@ pub(crate) fn link_roots(h: &mut Hierarchy, kernel: &LinkKernel) {
                 // dropped: a link never made is light lost for good.
                 let (lo, hi) = (&elements[i.min(j)], &elements[i.max(j)]);
                 let mut v = kernel.visibility(lo, hi, stream(a.min(b), a.max(b)), kernel.samples);
-                if v == 0.0 && kernel.samples < QUICK_TEST_MAX {
+                if v == 0.0 && kernel.samples < QUICK_TEST_MAX && !keep_occluded {
                     v = kernel.visibility(lo, hi, stream(a.min(b), a.max(b)), QUICK_TEST_MAX);
                 }
-                if v > 0.0 {
+                if v > 0.0 || keep_occluded {
                     out.push(kernel.link(elements, a, b, Some(v)));
                 }
             }
@@ -239,6 +241,8 @@ pub(crate) enum Criterion<'a> {
     },
     /// Split every link until both ends are at this level.
     Uniform(u32),
+    /// Split every link until both ends have no edge longer than this.
+    UniformEdge(Real),
 }
 
 impl Criterion<'_> {
@@ -249,6 +253,21 @@ impl Criterion<'_> {
                 if r.level < level && (r.area >= s.area || s.level >= level) {
                     Decision::SplitReceiver
                 } else if s.level < level {
+                    Decision::SplitSource
+                } else {
+                    Decision::Keep
+                }
+            }
+            Criterion::UniformEdge(edge) => {
+                // The split rule of `classic::elements::uniform`.
+                let needs = |e: &Element| {
+                    let m = e.polygon.max_edge_length();
+                    m.is_finite() && m > edge && e.area > 0.0
+                };
+                let (rs, ss) = (needs(r), needs(s));
+                if rs && (r.area >= s.area || !ss) {
+                    Decision::SplitReceiver
+                } else if ss {
                     Decision::SplitSource
                 } else {
                     Decision::Keep

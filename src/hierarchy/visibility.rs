@@ -189,7 +189,8 @@ impl<'a> Occluders<'a> {
         }
     }
 
-    /// V ∈ [0, 1] between `a` and `b` and the rays cast (k ≤ 16). Segment s joins
+    /// V ∈ [0, 1] between `a` and `b` and the rays cast (k ≤ 16). For k = 1, the
+    /// one segment joins the centres (u = v = ½). Otherwise segment s joins
     /// a jittered point of stratum s on `a` to one of stratum π(s) on `b`, π a
     /// random permutation, so that each segment's ends are uniform on both
     /// polygons and V is unbiased (a fixed pairing of strata is not).
@@ -221,6 +222,13 @@ impl<'a> Occluders<'a> {
             }
         }
         let candidates = &buf[..count];
+        if k == 1 {
+            // One segment between the centres (the classical method's k = 1),
+            // tested as `Bvh::occluded` tests it.
+            let (p, q) = (point_on(a.polygon, 0.5, 0.5), point_on(b.polygon, 0.5, 0.5));
+            let open = !self.bvh.occluded(p, q, [a.patch, b.patch]);
+            return (if open { 1.0 } else { 0.0 }, 1);
+        }
         // A random pairing of the strata (Fisher–Yates).
         let mut perm = [0u8; 256];
         for (i, p) in perm.iter_mut().enumerate().take(n) {
