@@ -21,6 +21,7 @@
 pub mod classic;
 pub mod form_factor;
 pub mod geometry;
+pub mod hierarchy;
 pub mod math;
 pub mod output;
 pub mod scene;

@@ -3,3 +3,4 @@ mod classic;
 mod form_factor;
 mod geometry;
 mod scene;
+mod hierarchy;
