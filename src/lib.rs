@@ -21,7 +21,9 @@
 pub mod form_factor;
 pub mod geometry;
 pub mod math;
+pub mod mesh;
 pub mod output;
+pub mod render;
 pub mod scene;
 pub mod solution;
 pub mod solve;

@@ -1,1 +1,4 @@
 //! Integration tests, one binary (one link); a module per stage.
+
+mod mesh;
+mod render;

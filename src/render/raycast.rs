@@ -1,0 +1,126 @@
+//! Ray casting the radiosity mesh: one closest-hit query per sample through the
+//! BVH of the mesh's triangles, radiance interpolated with the hit's barycentrics
+//! (Gouraud shading of the reconstructed vertex radiance), N × N stratified
+//! jittered samples per pixel averaged with a box filter.
+
+use super::camera::PinholeCamera;
+use super::image::HdrImage;
+use crate::geometry::{Bvh, NO_PRIMITIVE, Rng};
+use crate::math::{Real, Rgb};
+use crate::mesh::Mesh;
+use rayon::prelude::*;
+
+/// Options of [`MeshRenderer::render`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RenderOptions {
+    /// N: N × N stratified samples per pixel (default: 4).
+    pub aa: u32,
+    /// Seed of the jitter inside each stratum (default: 0).
+    pub seed: u64,
+    /// Show back faces black, as the one-sided radiosity solution sees them
+    /// (default: true). Off, both sides show the front's radiance.
+    pub cull_back: bool,
+}
+
+impl Default for RenderOptions {
+    fn default() -> Self {
+        RenderOptions {
+            aa: 4,
+            seed: 0,
+            cull_back: true,
+        }
+    }
+}
+
+/// A rendered image and the fraction of each pixel's samples that hit the mesh.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Rendering {
+    /// Linear radiance.
+    pub image: HdrImage,
+    /// Per pixel, the fraction of samples that hit something (1: no background).
+    pub coverage: Vec<Real>,
+}
+
+impl Rendering {
+    /// The number of pixels where some sample hit nothing (saw the black background).
+    pub fn background_pixels(&self) -> usize {
+        self.coverage.iter().filter(|&&c| c < 1.0).count()
+    }
+}
+
+/// A mesh with its BVH, ready to render any number of views.
+#[derive(Clone, Debug)]
+pub struct MeshRenderer<'a> {
+    mesh: &'a Mesh,
+    bvh: Bvh,
+}
+
+impl<'a> MeshRenderer<'a> {
+    /// Builds the BVH over `mesh`'s triangles.
+    pub fn new(mesh: &'a Mesh) -> MeshRenderer<'a> {
+        MeshRenderer {
+            mesh,
+            bvh: Bvh::build(&mesh.polygons()),
+        }
+    }
+
+    /// Renders the view of `camera` (rows in parallel; the same bits on any
+    /// thread count: each pixel draws from its own stream).
+    pub fn render(&self, camera: &PinholeCamera, opts: &RenderOptions) -> Rendering {
+        let (w, h) = (camera.width as usize, camera.height as usize);
+        let n = opts.aa.max(1);
+        let inv = 1.0 / n as Real;
+        let rows: Vec<Vec<(Rgb, Real)>> = (0..h)
+            .into_par_iter()
+            .map(|y| {
+                (0..w)
+                    .map(|x| {
+                        let mut rng = Rng::with_stream(opts.seed, (y * w + x) as u64);
+                        let mut sum = Rgb::ZERO;
+                        let mut hits = 0u32;
+                        for s in 0..n * n {
+                            let (i, j) = (s % n, s / n);
+                            let px = x as Real + (i as Real + rng.next_real()) * inv;
+                            let py = y as Real + (j as Real + rng.next_real()) * inv;
+                            let dir = camera.direction(px, py);
+                            if let Some(l) = self.trace(camera, dir, opts.cull_back) {
+                                sum += l;
+                                hits += 1;
+                            }
+                        }
+                        let k = (n * n) as Real;
+                        (sum / k, hits as Real / k)
+                    })
+                    .collect()
+            })
+            .collect();
+        let mut image = HdrImage::new(camera.width, camera.height);
+        let mut coverage = Vec::with_capacity(w * h);
+        for (i, (l, c)) in rows.into_iter().flatten().enumerate() {
+            image.pixels[i] = l;
+            coverage.push(c);
+        }
+        Rendering { image, coverage }
+    }
+
+    /// The radiance seen along `dir` from the eye, or `None` for the background.
+    fn trace(&self, camera: &PinholeCamera, dir: crate::math::Vec3, cull: bool) -> Option<Rgb> {
+        let hit = self
+            .bvh
+            .closest_hit(camera.eye, dir, 0.0, Real::INFINITY, NO_PRIMITIVE)?;
+        let t = self.mesh.triangles[hit.primitive as usize];
+        if cull {
+            let tri = self.mesh.triangle(hit.primitive as usize);
+            if tri.area_vector2().dot(dir) >= 0.0 {
+                return Some(Rgb::ZERO);
+            }
+        }
+        let r = &self.mesh.radiance;
+        // Barycentric interpolation: weights (1 − u − v, u, v) on the triangle's vertices.
+        Some(
+            r[t[0] as usize] * (1.0 - hit.u - hit.v)
+                + r[t[1] as usize] * hit.u
+                + r[t[2] as usize] * hit.v,
+        )
+    }
+}

@@ -1,0 +1,433 @@
+//! Conforming meshes: invariants after adaptive refinement, reconstruction of
+//! each surface's mean, PLY and OBJ export.
+
+use radiosity::geometry::Polygon;
+use radiosity::math::{PI, Real, Rgb, Vec3};
+use radiosity::mesh::{self, Mesh, MeshOptions, Reconstruction, ply};
+use radiosity::scene::{Scene, presets};
+use radiosity::solution::{Solution, SolvedElement};
+use std::collections::HashMap;
+
+/// Leaves of every patch by repeated `split4`: each element is split while
+/// shallower than `min_depth`, or while shallower than `max_depth` and its
+/// centroid lies within twice its size of `focus`, which makes neighbouring
+/// leaves of different depths (T-vertices) around the focus and across
+/// shared edges. Radiosity is `b` at the leaf's centroid.
+pub fn adaptive_solution(
+    scene: &Scene,
+    min_depth: u32,
+    max_depth: u32,
+    focus: Vec3,
+    b: impl Fn(Vec3) -> Rgb,
+) -> Solution {
+    #[allow(clippy::too_many_arguments)]
+    fn rec(
+        poly: Polygon,
+        depth: u32,
+        patch: u32,
+        min_depth: u32,
+        max_depth: u32,
+        focus: Vec3,
+        b: &dyn Fn(Vec3) -> Rgb,
+        out: &mut Vec<SolvedElement>,
+    ) {
+        let near = (poly.centroid() - focus).length() < 2.0 * poly.max_edge_length();
+        if depth < min_depth || (depth < max_depth && near) {
+            for c in poly.split4() {
+                rec(c, depth + 1, patch, min_depth, max_depth, focus, b, out);
+            }
+        } else {
+            out.push(SolvedElement {
+                polygon: poly,
+                patch,
+                radiosity: b(poly.centroid()),
+            });
+        }
+    }
+    let mut elements = Vec::new();
+    for (i, p) in scene.patches.iter().enumerate() {
+        rec(
+            p.polygon,
+            0,
+            i as u32,
+            min_depth,
+            max_depth,
+            focus,
+            &b,
+            &mut elements,
+        );
+    }
+    Solution { elements }
+}
+
+/// The Cornell box refined towards a point on the ceiling near the light's
+/// corner, so the ceiling quads and the light have leaves of different sizes
+/// along their shared edges.
+pub fn cornell_adaptive(b: impl Fn(Vec3) -> Rgb) -> (Scene, Solution) {
+    let scene = presets::cornell();
+    let focus = Vec3::new(213.0, 548.8, 227.0);
+    let sol = adaptive_solution(&scene, 1, 6, focus, b);
+    (scene, sol)
+}
+
+fn key(p: Vec3) -> [u64; 3] {
+    p.to_array().map(f64::to_bits)
+}
+
+/// A point strictly inside segment a–b (beyond `eps` from its ends, within `eps` of it).
+fn strictly_inside(p: Vec3, a: Vec3, b: Vec3, eps: Real) -> bool {
+    let d = b - a;
+    let len = d.length();
+    let t = (p - a).dot(d) / (len * len);
+    t * len > eps && (1.0 - t) * len > eps && ((p - a) - d * t).length() < eps
+}
+
+fn on_polygon_boundary(p: Vec3, poly: &Polygon, eps: Real) -> bool {
+    poly.edges().any(|(a, b)| {
+        let d = b - a;
+        let t = ((p - a).dot(d) / d.length_squared()).clamp(0.0, 1.0);
+        (p - (a + d * t)).length() < eps
+    })
+}
+
+#[test]
+fn cornell_adaptive_mesh_is_conforming() {
+    let (scene, sol) = cornell_adaptive(|_| Rgb::splat(1.0));
+    assert!(sol.elements.len() > 300, "{} leaves", sol.elements.len());
+    let m = mesh::build(&scene, &sol, &MeshOptions::default()).unwrap();
+    m.check_indices().unwrap();
+    let eps = 1e-6; // mm: far below any leaf (≥ 3 mm) and far above rounding (1e-13 mm).
+    // The refinement does make T-vertices: mesh vertices strictly inside a leaf's edge.
+    let t_vertices = m
+        .positions
+        .iter()
+        .filter(|&&p| {
+            sol.elements.iter().any(|e| {
+                let b = e.polygon.bbox();
+                p.cmpge(b.min - Vec3::splat(eps)).all()
+                    && p.cmple(b.max + Vec3::splat(eps)).all()
+                    && e.polygon
+                        .edges()
+                        .any(|(a, b)| strictly_inside(p, a, b, eps))
+            })
+        })
+        .count();
+    assert!(
+        t_vertices > 20,
+        "only {t_vertices} T-vertices: the test refines too evenly"
+    );
+    for (pi, patch) in scene.patches.iter().enumerate() {
+        let tris: Vec<usize> = (0..m.triangles.len())
+            .filter(|&t| m.triangle_patch[t] as usize == pi)
+            .collect();
+        // Triangle areas sum to the polygon's area (1e-9 relative: rounding only).
+        let area: Real = tris.iter().map(|&t| m.triangle(t).area()).sum();
+        let rel = (area - patch.polygon.area()).abs() / patch.polygon.area();
+        assert!(rel < 1e-9, "patch {pi}: {area} vs {}", patch.polygon.area());
+        // Every edge: two triangles inside, one on the boundary.
+        let mut edges: HashMap<(u32, u32), u32> = HashMap::new();
+        for &t in &tris {
+            let v = m.triangles[t];
+            for k in 0..3 {
+                let (a, b) = (v[k], v[(k + 1) % 3]);
+                *edges.entry((a.min(b), a.max(b))).or_default() += 1;
+            }
+            // Counter-clockwise from the lit side: same normal as the patch.
+            let n = m.triangle(t).normal();
+            assert!(n.dot(patch.polygon.normal()) > 0.999, "patch {pi} tri {t}");
+        }
+        for (&(a, b), &count) in &edges {
+            let (pa, pb) = (m.positions[a as usize], m.positions[b as usize]);
+            let mid = 0.5 * (pa + pb);
+            let boundary = on_polygon_boundary(mid, &patch.polygon, eps);
+            let want = if boundary { 1 } else { 2 };
+            assert_eq!(
+                count, want,
+                "patch {pi} edge {pa:?}–{pb:?} boundary {boundary}"
+            );
+        }
+    }
+    // No vertex strictly inside any edge, over every group of coplanar patches
+    // (the ceiling's four quads and the light are one group).
+    let mut groups: HashMap<[i64; 4], Vec<usize>> = HashMap::new();
+    for (pi, p) in scene.patches.iter().enumerate() {
+        let n = p.polygon.normal();
+        let d = n.dot(p.polygon.vertex(0));
+        let q = |x: Real| (x * 1e3).round() as i64;
+        groups
+            .entry([q(n.x), q(n.y), q(n.z), q(d)])
+            .or_default()
+            .push(pi);
+    }
+    let mut checked_ceiling = false;
+    for patches in groups.values() {
+        let tris: Vec<usize> = (0..m.triangles.len())
+            .filter(|&t| patches.contains(&(m.triangle_patch[t] as usize)))
+            .collect();
+        let mut verts: Vec<Vec3> = tris
+            .iter()
+            .flat_map(|&t| m.triangles[t].map(|v| m.positions[v as usize]))
+            .collect();
+        verts.sort_by_key(|p| key(*p));
+        verts.dedup();
+        for &t in &tris {
+            let v = m.triangles[t].map(|i| m.positions[i as usize]);
+            for k in 0..3 {
+                let (a, b) = (v[k], v[(k + 1) % 3]);
+                let (lo, hi) = (a.min(b) - Vec3::splat(eps), a.max(b) + Vec3::splat(eps));
+                for &p in &verts {
+                    if p.cmpge(lo).all() && p.cmple(hi).all() {
+                        assert!(
+                            !strictly_inside(p, a, b, eps),
+                            "T-vertex {p:?} inside edge {a:?}–{b:?} (patches {patches:?})"
+                        );
+                    }
+                }
+            }
+        }
+        checked_ceiling |= patches.len() == 5;
+    }
+    assert!(checked_ceiling, "the ceiling group was not found");
+}
+
+#[test]
+fn flat_reconstruction_preserves_each_leaf_and_surface_mean() {
+    // A field that varies strongly across the box.
+    let f = |p: Vec3| {
+        Rgb::new(
+            1.0 + p.x / 100.0,
+            2.0 + (p.y / 80.0).sin(),
+            0.5 + p.z * p.z / 1e5,
+        )
+    };
+    let (scene, sol) = cornell_adaptive(f);
+    let opts = MeshOptions {
+        reconstruction: Reconstruction::Flat,
+        ..Default::default()
+    };
+    let m = mesh::build(&scene, &sol, &opts).unwrap();
+    let want = sol.surface_radiance(&scene);
+    let (areas, got) = m.surface_mean_radiance(scene.surfaces.len());
+    for (s, w) in want.iter().enumerate() {
+        // Flat shading integrates each leaf's constant exactly: rounding only.
+        assert!((areas[s] - w.area).abs() < 1e-9 * w.area, "{}", w.name);
+        for c in 0..3 {
+            assert!(
+                (got[s][c] - w.radiance[c]).abs() < 1e-9 * w.radiance[c].abs(),
+                "{}: {:?} vs {:?}",
+                w.name,
+                got[s],
+                w.radiance
+            );
+        }
+    }
+}
+
+#[test]
+fn smooth_reconstruction_is_exact_for_a_linear_field_on_uniform_leaves() {
+    // On a uniform grid of squares the touching leaves' area-weighted centroid
+    // is the vertex, so averaging is exact inside and the extrapolation
+    // 2·avg − interior is exact on the boundary: the linear field is recovered
+    // at every vertex, and so is its mean (to rounding).
+    let scene = presets::furnace(Default::default());
+    let f = |p: Vec3| Rgb::new(1.0 + p.x, 2.0 + 0.5 * p.y - 0.25 * p.z, 3.0 + p.z);
+    let sol = adaptive_solution(&scene, 3, 3, Vec3::ZERO, f);
+    let m = mesh::build(&scene, &sol, &MeshOptions::default()).unwrap();
+    for (p, l) in m.positions.iter().zip(&m.radiance) {
+        let want = f(*p) / PI;
+        for c in 0..3 {
+            assert!((l[c] - want[c]).abs() < 1e-12, "{p:?}: {l:?} vs {want:?}");
+        }
+    }
+    let want = sol.surface_radiance(&scene);
+    let (_, got) = m.surface_mean_radiance(scene.surfaces.len());
+    for (s, w) in want.iter().enumerate() {
+        for (g, r) in got[s].0.iter().zip(w.radiance.0) {
+            assert!((g - r).abs() < 1e-12, "{}: {g} vs {r}", w.name);
+        }
+    }
+}
+
+/// The worst relative error of any surface's mean radiance (any channel) of the
+/// smooth mesh against the leaves' exact means, for uniform depth `depth`.
+fn smooth_mean_error(depth: u32, extrapolate: bool) -> Real {
+    let f = |p: Vec3| {
+        Rgb::new(
+            1.0 + p.x / 300.0,
+            2.0 + (p.y / 200.0).sin(),
+            0.5 + p.z / 600.0,
+        )
+    };
+    let scene = presets::cornell();
+    let sol = adaptive_solution(&scene, depth, depth + 2, Vec3::new(213.0, 548.8, 227.0), f);
+    let opts = MeshOptions {
+        extrapolate_boundary: extrapolate,
+        ..Default::default()
+    };
+    let m = mesh::build(&scene, &sol, &opts).unwrap();
+    let want = sol.surface_radiance(&scene);
+    let (_, got) = m.surface_mean_radiance(scene.surfaces.len());
+    let mut worst: Real = 0.0;
+    for (s, w) in want.iter().enumerate() {
+        for (g, r) in got[s].0.iter().zip(w.radiance.0) {
+            worst = worst.max((g - r).abs() / r);
+        }
+    }
+    worst
+}
+
+#[test]
+fn smooth_reconstruction_approximately_preserves_surface_means() {
+    // With T-vertices, triangles and trapezoids the vertex values are not
+    // exact, and a curved field is recovered only to second order: the mean
+    // of the interpolated field differs from the leaves' mean by O(h²).
+    // Measured (worst surface, any channel) with extrapolation: 2.2%, 0.8%,
+    // 0.2% at depths 2, 3, 4 (leaves of ≈ 140, 70, 35 mm); without: 0.09%,
+    // 0.01%, 0.001%. The bounds are 2.5× those at depth 3, and halving h must
+    // cut the error by more than 2.5 (second order gives 4).
+    let e3 = smooth_mean_error(3, true);
+    let e4 = smooth_mean_error(4, true);
+    assert!(e3 < 0.02, "extrapolated, depth 3: {e3}");
+    assert!(
+        e4 < e3 / 2.5,
+        "not second order: depth 3 {e3}, depth 4 {e4}"
+    );
+    let a3 = smooth_mean_error(3, false);
+    assert!(a3 < 3e-4, "averaged, depth 3: {a3}");
+}
+
+#[test]
+fn mesh_of_bad_solutions_are_errors() {
+    let scene = presets::furnace(Default::default());
+    let mut sol = adaptive_solution(&scene, 0, 0, Vec3::ZERO, |_| Rgb::ONE);
+    sol.elements.pop();
+    let err = mesh::build(&scene, &sol, &MeshOptions::default()).unwrap_err();
+    assert!(err.to_string().contains("patch 5"), "{err}");
+    sol.elements[0].patch = 99;
+    let err = mesh::build(&scene, &sol, &MeshOptions::default()).unwrap_err();
+    assert!(err.to_string().contains("patch 99"), "{err}");
+}
+
+fn assert_round_trip(m: &Mesh, back: &Mesh) {
+    assert_eq!(m.positions.len(), back.positions.len());
+    for (a, b) in m.positions.iter().zip(&back.positions) {
+        // The file holds f32: exact after rounding to f32.
+        assert_eq!(
+            a.to_array().map(|x| x as f32),
+            b.to_array().map(|x| x as f32)
+        );
+    }
+    for (a, b) in m.radiance.iter().zip(&back.radiance) {
+        assert_eq!(a.0.map(|x| x as f32), b.0.map(|x| x as f32));
+    }
+    assert_eq!(m.triangles, back.triangles);
+    assert_eq!(m.triangle_surface, back.triangle_surface);
+    assert_eq!(m.triangle_patch, back.triangle_patch);
+}
+
+#[test]
+fn ply_round_trips_binary_and_ascii() {
+    let (scene, sol) = cornell_adaptive(|p| Rgb::new(p.x, p.y, p.z) * 0.01);
+    let m = mesh::build(&scene, &sol, &MeshOptions::default()).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    for format in [ply::PlyFormat::BinaryLittleEndian, ply::PlyFormat::Ascii] {
+        let opts = ply::PlyOptions {
+            format,
+            camera: scene.camera,
+            surface_names: scene.surfaces.iter().map(|s| s.name.clone()).collect(),
+            comments: vec!["test".to_string()],
+        };
+        let path = dir.path().join(format!("{format:?}.ply"));
+        ply::write(&path, &m, &opts).unwrap();
+        let back = ply::read(&path).unwrap();
+        assert_round_trip(&m, &back.mesh);
+        assert_eq!(back.camera, scene.camera);
+        assert_eq!(back.surface_names, opts.surface_names);
+        assert!(back.comments.contains(&"test".to_string()));
+    }
+}
+
+#[test]
+fn save_solution_ply_writes_the_scene_camera() {
+    let scene = presets::cornell();
+    let sol = adaptive_solution(&scene, 2, 2, Vec3::ZERO, |_| Rgb::ONE);
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("cornell.ply");
+    let m = mesh::save_solution_ply(&scene, &sol, &path, &Default::default()).unwrap();
+    let back = ply::read(&path).unwrap();
+    assert_eq!(back.camera, scene.camera);
+    assert_eq!(back.mesh.triangles.len(), m.triangles.len());
+    assert_eq!(back.surface_names[2], "light");
+}
+
+#[test]
+fn unreadable_ply_files_are_clear_errors() {
+    let dir = tempfile::tempdir().unwrap();
+    let missing = dir.path().join("missing.ply");
+    let err = ply::read(&missing).unwrap_err().to_string();
+    assert!(err.contains("missing.ply"), "{err}");
+
+    let garbage = dir.path().join("garbage.ply");
+    std::fs::write(&garbage, b"hello world\n").unwrap();
+    let err = ply::read(&garbage).unwrap_err().to_string();
+    assert!(
+        err.contains("garbage.ply") && err.contains("not a PLY file"),
+        "{err}"
+    );
+
+    // A binary file cut short.
+    let scene = presets::furnace(Default::default());
+    let sol = adaptive_solution(&scene, 1, 1, Vec3::ZERO, |_| Rgb::ONE);
+    let m = mesh::build(&scene, &sol, &MeshOptions::default()).unwrap();
+    let bytes = ply::to_bytes(&m, &Default::default());
+    let cut = dir.path().join("cut.ply");
+    std::fs::write(&cut, &bytes[..bytes.len() - 10]).unwrap();
+    let err = ply::read(&cut).unwrap_err().to_string();
+    assert!(
+        err.contains("cut.ply") && err.contains("truncated"),
+        "{err}"
+    );
+
+    // A mesh without colours is not a solved mesh.
+    let plain = dir.path().join("plain.ply");
+    std::fs::write(
+        &plain,
+        "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n",
+    )
+    .unwrap();
+    let err = ply::read(&plain).unwrap_err().to_string();
+    assert!(
+        err.contains("plain.ply") && err.contains("no colours"),
+        "{err}"
+    );
+
+    // A face naming a vertex that does not exist, with its line.
+    let bad = dir.path().join("bad.ply");
+    std::fs::write(
+        &bad,
+        "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float y\nproperty float z\nproperty float red\nproperty float green\nproperty float blue\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n0 0 0 1 1 1\n3 0 1 2\n",
+    )
+    .unwrap();
+    let err = ply::read(&bad).unwrap_err().to_string();
+    assert!(
+        err.contains("bad.ply:14") && err.contains("vertex 1"),
+        "{err}"
+    );
+}
+
+#[test]
+fn obj_export_has_coloured_vertices_and_groups() {
+    let scene = presets::furnace(Default::default());
+    let sol = adaptive_solution(&scene, 1, 1, Vec3::ZERO, |_| Rgb::splat(2.0 * PI));
+    let m = mesh::build(&scene, &sol, &MeshOptions::default()).unwrap();
+    let names: Vec<String> = scene.surfaces.iter().map(|s| s.name.clone()).collect();
+    let text = mesh::obj::to_string(&m, &names);
+    let v = text.lines().filter(|l| l.starts_with("v ")).count();
+    let f = text.lines().filter(|l| l.starts_with("f ")).count();
+    assert_eq!((v, f), (m.positions.len(), m.triangles.len()));
+    assert!(text.contains("g z_max"));
+    let first = text.lines().find(|l| l.starts_with("v ")).unwrap();
+    let vals: Vec<Real> = first[2..].split(' ').map(|x| x.parse().unwrap()).collect();
+    assert_eq!(vals.len(), 6);
+    assert!((vals[3] - 2.0).abs() < 1e-12, "{first}");
+}
