@@ -1,1 +1,278 @@
-//! Rendering.
+//! Rendering: the furnace seen from inside, the path tracer against the closed
+//! form, determinism, cameras, image files and comparison metrics.
+
+use radiosity::geometry::Polygon;
+use radiosity::math::{PI, Real, Rgb, Vec3};
+use radiosity::mesh::{self, MeshOptions, Reconstruction};
+use radiosity::render::compare::{CompareOptions, compare_images, compare_surfaces};
+use radiosity::render::path_tracer::{PathTracer, PathTracerOptions};
+use radiosity::render::{
+    CameraError, HdrImage, MeshRenderer, PinholeCamera, RenderOptions, ToneMap,
+};
+use radiosity::scene::{Camera, Scene, presets};
+use radiosity::solution::{Solution, SolvedElement};
+
+/// Every patch split `depth` times uniformly, radiosity `b` everywhere.
+fn uniform_solution(scene: &Scene, depth: u32, b: Rgb) -> Solution {
+    let mut elements = Vec::new();
+    for (i, p) in scene.patches.iter().enumerate() {
+        let mut polys: Vec<Polygon> = vec![p.polygon];
+        for _ in 0..depth {
+            polys = polys.iter().flat_map(|q| q.split4()).collect();
+        }
+        elements.extend(polys.into_iter().map(|polygon| SolvedElement {
+            polygon,
+            patch: i as u32,
+            radiosity: b,
+        }));
+    }
+    Solution { elements }
+}
+
+/// The furnace's exact radiance Le/(1 − ρ) with the default parameters (Le = 1, ρ = 0.5).
+const FURNACE_L: Real = 2.0;
+
+#[test]
+fn furnace_seen_from_inside_is_uniform_with_no_background() {
+    let scene = presets::furnace(Default::default());
+    // B = E/(1 − ρ) = π·Le/(1 − ρ) on every element.
+    let sol = uniform_solution(&scene, 2, Rgb::splat(PI * FURNACE_L));
+    let views = [
+        scene.camera.unwrap(),
+        // A wide view into a corner sees three faces and their shared edges.
+        Camera {
+            eye: Vec3::splat(0.5),
+            look_at: Vec3::splat(1.0),
+            up: Vec3::Y,
+            fov_y_degrees: 120.0,
+        },
+    ];
+    for reconstruction in [Reconstruction::Flat, Reconstruction::Smooth] {
+        let opts = MeshOptions {
+            reconstruction,
+            ..Default::default()
+        };
+        let m = mesh::build(&scene, &sol, &opts).unwrap();
+        let renderer = MeshRenderer::new(&m);
+        for view in &views {
+            let cam = PinholeCamera::new(view, 24, 16).unwrap();
+            let r = renderer.render(&cam, &RenderOptions::default());
+            assert_eq!(r.background_pixels(), 0, "{reconstruction:?} {view:?}");
+            for (i, p) in r.image.pixels.iter().enumerate() {
+                for c in p.0 {
+                    // Interpolating equal values: rounding only.
+                    assert!(
+                        (c - FURNACE_L).abs() < 1e-6 * FURNACE_L,
+                        "{reconstruction:?} pixel {i}: {p:?}"
+                    );
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn renders_are_identical_on_any_thread_count() {
+    let scene = presets::cornell();
+    let sol = uniform_solution(&scene, 1, Rgb::new(1.0, 2.0, 3.0));
+    let m = mesh::build(&scene, &sol, &MeshOptions::default()).unwrap();
+    let cam = PinholeCamera::new(&scene.camera.unwrap(), 16, 16).unwrap();
+    let run = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| {
+            let r = MeshRenderer::new(&m).render(&cam, &RenderOptions::default());
+            let p = PathTracer::new(&scene).render(
+                &cam,
+                &PathTracerOptions {
+                    spp: 2,
+                    ..Default::default()
+                },
+            );
+            (r.image, p.image)
+        })
+    };
+    assert_eq!(run(1), run(3));
+}
+
+#[test]
+fn path_tracer_matches_the_furnace_within_three_sigma() {
+    let scene = presets::furnace(Default::default());
+    let pt = PathTracer::new(&scene);
+    let cam = PinholeCamera::new(&scene.camera.unwrap(), 8, 8).unwrap();
+    let opts = PathTracerOptions {
+        spp: 32,
+        seed: 1,
+        surface_samples: 512,
+        ..Default::default()
+    };
+    let img = pt.render(&cam, &opts);
+    assert!(img.coverage.iter().all(|&c| c == 1.0));
+    // The image mean and its σ from the per-pixel standard errors (pixels independent).
+    let n = img.image.pixels.len() as Real;
+    for c in 0..3 {
+        let mean = img.image.pixels.iter().map(|p| p[c]).sum::<Real>() / n;
+        let sigma = img
+            .std_error
+            .pixels
+            .iter()
+            .map(|s| s[c] * s[c])
+            .sum::<Real>()
+            .sqrt()
+            / n;
+        assert!(sigma > 0.0 && sigma < 0.05 * FURNACE_L, "σ = {sigma}");
+        assert!(
+            (mean - FURNACE_L).abs() < 3.0 * sigma,
+            "channel {c}: {mean} vs {FURNACE_L}, σ {sigma}"
+        );
+    }
+    for s in pt.surface_radiance(&opts) {
+        for c in 0..3 {
+            let (l, sigma) = (s.surface.radiance[c], s.std_error[c]);
+            assert!(
+                (l - FURNACE_L).abs() < 3.0 * sigma,
+                "{}: {l} vs {FURNACE_L}, σ {sigma}",
+                s.surface.name
+            );
+        }
+        assert!((s.surface.area - 1.0).abs() < 1e-12);
+    }
+}
+
+#[test]
+fn path_tracer_is_deterministic_per_seed() {
+    let scene = presets::cornell();
+    let pt = PathTracer::new(&scene);
+    let cam = PinholeCamera::new(&scene.camera.unwrap(), 6, 6).unwrap();
+    let opts = |seed| PathTracerOptions {
+        spp: 2,
+        seed,
+        surface_samples: 8,
+        ..Default::default()
+    };
+    assert_eq!(pt.render(&cam, &opts(3)), pt.render(&cam, &opts(3)));
+    assert_ne!(
+        pt.render(&cam, &opts(3)).image,
+        pt.render(&cam, &opts(4)).image
+    );
+    assert_eq!(pt.surface_radiance(&opts(3)), pt.surface_radiance(&opts(3)));
+}
+
+#[test]
+fn bad_cameras_are_clear_errors() {
+    let good = presets::cornell().camera.unwrap();
+    let zero_fov = Camera {
+        fov_y_degrees: 0.0,
+        ..good
+    };
+    let e = PinholeCamera::new(&zero_fov, 8, 8).unwrap_err();
+    assert_eq!(e, CameraError::Fov(0.0));
+    assert!(e.to_string().contains("field of view"), "{e}");
+    let same = Camera {
+        look_at: good.eye,
+        ..good
+    };
+    let e = PinholeCamera::new(&same, 8, 8).unwrap_err();
+    assert!(matches!(e, CameraError::EyeIsLookAt(_)), "{e}");
+    assert!(e.to_string().contains("eye and look-at"), "{e}");
+    let e = PinholeCamera::new(&good, 0, 8).unwrap_err();
+    assert_eq!(e, CameraError::Resolution(0, 8));
+    assert!(e.to_string().contains("no pixels"), "{e}");
+    let parallel = Camera {
+        up: Vec3::Z,
+        ..good
+    };
+    let e = PinholeCamera::new(&parallel, 8, 8).unwrap_err();
+    assert!(matches!(e, CameraError::Up { .. }), "{e}");
+    assert!(PinholeCamera::new(&good, 8, 8).is_ok());
+}
+
+fn test_image() -> HdrImage {
+    let mut img = HdrImage::new(5, 3);
+    for (i, p) in img.pixels.iter_mut().enumerate() {
+        *p = Rgb::new(i as Real * 0.25, 1.0 / (i as Real + 1.0), 20.0 - i as Real);
+    }
+    img
+}
+
+#[test]
+fn hdr_images_round_trip_and_png_is_written() {
+    let dir = tempfile::tempdir().unwrap();
+    let img = test_image();
+    for ext in ["pfm", "exr"] {
+        let path = dir.path().join(format!("a.{ext}"));
+        img.save(&path, &ToneMap::default()).unwrap();
+        let back = HdrImage::load(&path).unwrap();
+        assert_eq!((back.width, back.height), (5, 3));
+        for (a, b) in img.pixels.iter().zip(&back.pixels) {
+            // Both formats store f32: exact after rounding to f32.
+            assert_eq!(a.0.map(|x| x as f32), b.0.map(|x| x as f32), "{ext}");
+        }
+    }
+    let png = dir.path().join("a.png");
+    img.save(&png, &ToneMap { exposure: -1.0 }).unwrap();
+    let decoded = image::open(&png).unwrap().to_rgb8();
+    assert_eq!(decoded.dimensions(), (5, 3));
+    // Pixel 0 is (0, 1, 20) → exposure −1 → (0, 0.5, 10) → sRGB (0, 188, 255).
+    assert_eq!(decoded.get_pixel(0, 0).0, [0, 188, 255]);
+    let err = img
+        .save(&dir.path().join("a.bmp"), &ToneMap::default())
+        .unwrap_err();
+    assert!(err.to_string().contains("a.bmp"), "{err}");
+    let bad = dir.path().join("bad.pfm");
+    std::fs::write(&bad, b"PF\n4 4\n-1.0\n1234").unwrap();
+    let err = HdrImage::load(&bad).unwrap_err().to_string();
+    assert!(
+        err.contains("bad.pfm") && err.contains("ends early"),
+        "{err}"
+    );
+}
+
+#[test]
+fn image_metrics_measure_known_differences_and_mask_bright_pixels() {
+    let reference = HdrImage {
+        width: 4,
+        height: 4,
+        pixels: vec![Rgb::splat(1.0); 16],
+    };
+    let mut est = reference.clone();
+    for p in &mut est.pixels {
+        *p = Rgb::splat(1.1);
+    }
+    let m = compare_images(&est, &reference, &CompareOptions::default()).unwrap();
+    assert!((m.rmse - 0.1).abs() < 1e-12 && (m.relative_l1 - 0.1).abs() < 1e-12);
+    assert!((m.p99_relative - 0.1).abs() < 1e-12, "{m:?}");
+    // A bright corner pixel (an "emitter") in both, wrong in the estimate:
+    // masked with its neighbours, the rest is compared.
+    let mut r2 = reference.clone();
+    r2.pixels[0] = Rgb::splat(100.0);
+    let mut e2 = est.clone();
+    e2.pixels[0] = Rgb::splat(50.0);
+    let opts = CompareOptions {
+        mask_above: Some(10.0),
+        mask_dilate: 1,
+        ..Default::default()
+    };
+    let m = compare_images(&e2, &r2, &opts).unwrap();
+    assert_eq!((m.masked, m.pixels), (4, 12));
+    assert!((m.rmse - 0.1).abs() < 1e-12, "{m:?}");
+    let unmasked = compare_images(&e2, &r2, &CompareOptions::default()).unwrap();
+    assert!(unmasked.rmse > 10.0, "{unmasked:?}");
+    let small = HdrImage::new(2, 2);
+    assert!(compare_images(&small, &reference, &CompareOptions::default()).is_err());
+}
+
+#[test]
+fn surface_comparison_matches_by_name() {
+    let scene = presets::furnace(Default::default());
+    let a = uniform_solution(&scene, 0, Rgb::splat(PI * 2.2)).surface_radiance(&scene);
+    let mut b = uniform_solution(&scene, 0, Rgb::splat(PI * 2.0)).surface_radiance(&scene);
+    b.reverse();
+    let c = compare_surfaces(&a, &b);
+    assert_eq!(c.pairs.len(), 6);
+    assert!(c.unmatched.is_empty());
+    assert!((c.overall - 0.1).abs() < 1e-12 && (c.max_relative - 0.1).abs() < 1e-12);
+    assert_eq!(c.pairs[0].name, b[0].name);
+}

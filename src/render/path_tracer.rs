@@ -1,15 +1,19 @@
 //! The reference: a diffuse Monte Carlo path tracer (Kajiya 1986) over the
 //! scene's input polygons, independent of any radiosity machinery.
 //!
-//! At every path vertex the direct light is estimated by next-event estimation:
-//! one emitter chosen with probability ∝ its power (mean Le × area), one point
-//! on it by area, a shadow ray. The path then continues by cosine-weighted
-//! sampling of the Lambertian BRDF (throughput × ρ), with Russian roulette from
-//! depth [`PathTracerOptions::rr_depth`]. Emission is counted only where a path
-//! starts (the camera ray's first hit, or the surface point being estimated):
-//! a continuation ray that hits an emitter adds nothing, because the light it
-//! would add is exactly what next-event estimation already counted. Surfaces
-//! are one-sided: a back face is black and ends the path, as in radiosity.
+//! At every path vertex the direct light is estimated two ways and combined by
+//! multiple importance sampling with the power heuristic (Veach & Guibas 1995):
+//! next-event estimation (one emitter chosen with probability ∝ its power,
+//! mean Le × area, one point on it by area, a shadow ray) and the
+//! cosine-weighted continuation ray of the Lambertian BRDF (throughput × ρ),
+//! which adds the emission it hits with the complementary weight. Emission is
+//! therefore counted once: fully where a path starts (the camera ray's first
+//! hit, or the surface point being estimated), MIS-weighted after that. Light
+//! sampling alone has infinite variance near the edge where two emitting faces
+//! meet (cos θ cos θ′ / r² is not square-integrable there); MIS keeps the
+//! variance finite, so the σ that the estimates report means something.
+//! Russian roulette from depth [`PathTracerOptions::rr_depth`]. Surfaces are
+//! one-sided: a back face is black and ends the path, as in radiosity.
 //! Deterministic for a seed: each pixel and each surface sample draws from its
 //! own stream (`Rng::with_stream`), and sums are reduced in index order.
 
@@ -82,6 +86,9 @@ pub struct PathTracer<'a> {
     cdf: Vec<Real>,
     /// Selection probability of each emitter.
     prob: Vec<Real>,
+    /// Per patch: its selection probability over its area (the light-sampling
+    /// density per unit area used in the MIS weights; 0 for non-emitters).
+    area_density: Vec<Real>,
     /// Self-intersection margin along a ray, in scene units.
     t_min: Real,
 }
@@ -154,6 +161,13 @@ impl<'a> PathTracer<'a> {
         if let Some(last) = cdf.last_mut() {
             *last = 1.0;
         }
+        let mut area_density = vec![0.0; scene.patches.len()];
+        for (k, &e) in emitters.iter().enumerate() {
+            let a = scene.patches[e as usize].polygon.area();
+            if a > 0.0 {
+                area_density[e as usize] = prob[k] / a;
+            }
+        }
         PathTracer {
             scene,
             bvh: Bvh::build(&scene.polygons()),
@@ -161,6 +175,7 @@ impl<'a> PathTracer<'a> {
             emitters,
             cdf,
             prob,
+            area_density,
             t_min: 1e-9 * scene.bbox().diagonal(),
         }
     }
@@ -198,9 +213,15 @@ impl<'a> PathTracer<'a> {
         if self.bvh.occluded(x, wp.point, [i, e]) {
             return Rgb::ZERO;
         }
-        // E ≈ Le · cos θx cos θy / r² · A · w / p(emitter).
+        // Power-heuristic weight against cosine sampling, both densities per
+        // solid angle (the light's from its nominal density 1/A, the same
+        // expression the continuation uses, so the two weights sum to 1).
+        let p_light = self.area_density[e as usize] * dist2 / cos_y;
+        let p_bsdf = cos_x / PI;
+        let w = p_light * p_light / (p_light * p_light + p_bsdf * p_bsdf);
+        // E ≈ Le · cos θx cos θy / r² · A · w_area / p(emitter), MIS-weighted.
         self.scene.material_of(e as usize).emission
-            * (cos_x * cos_y / dist2 * poly.area() * wp.weight / self.prob[k])
+            * (w * cos_x * cos_y / dist2 * poly.area() * wp.weight / self.prob[k])
     }
 
     /// Radiance reflected from point `x` of patch `i` (front side), by one path.
@@ -237,8 +258,17 @@ impl<'a> PathTracer<'a> {
                 break;
             };
             let j = hit.primitive;
-            if self.normals[j as usize].dot(dir) >= 0.0 {
+            let cos_y = -self.normals[j as usize].dot(dir);
+            if cos_y <= 0.0 {
                 break; // a back face: black
+            }
+            // Emission found by the continuation ray, with the complementary weight.
+            let density = self.area_density[j as usize];
+            if density > 0.0 {
+                let p_light = density * hit.t * hit.t / cos_y;
+                let p_bsdf = n.dot(dir).max(0.0) / PI;
+                let w = p_bsdf * p_bsdf / (p_light * p_light + p_bsdf * p_bsdf);
+                l += beta * self.scene.material_of(j as usize).emission * w;
             }
             x += dir * hit.t;
             i = j;
