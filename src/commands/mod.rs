@@ -2,6 +2,10 @@
 
 use clap::{Parser, Subcommand};
 
+pub mod compare;
+pub mod reference;
+pub mod render;
+
 /// Hierarchical radiosity: solve diffuse global illumination, render it, compare methods.
 #[derive(Debug, Parser)]
 #[command(name = "radiosity", version, about)]
@@ -13,11 +17,21 @@ pub struct Cli {
 
 /// The subcommands.
 #[derive(Debug, Subcommand)]
-pub enum Command {}
+pub enum Command {
+    /// Render a solved mesh (PLY) from any camera, without solving again.
+    Render(render::RenderArgs),
+    /// Path-trace a scene: the reference image and per-surface radiance.
+    Reference(reference::ReferenceArgs),
+    /// Compare an image or per-surface radiance with a reference.
+    Compare(compare::CompareArgs),
+}
 
 /// Runs the parsed command line.
 pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
         None => Ok(()),
+        Some(Command::Render(args)) => render::run(&args),
+        Some(Command::Reference(args)) => reference::run(&args),
+        Some(Command::Compare(args)) => compare::run(&args),
     }
 }

@@ -218,6 +218,9 @@ pub struct SaveOptions {
     pub mesh: MeshOptions,
     /// The PLY encoding (default: binary little-endian).
     pub format: ply::PlyFormat,
+    /// The solve's wall-clock seconds, stored as `comment solve_seconds S` so
+    /// that `radiosity render` can report render time against it (default: none).
+    pub solve_seconds: Option<Real>,
 }
 
 /// Why a solution could not be saved.
@@ -245,7 +248,9 @@ pub fn save_solution_ply(
         format: opts.format,
         camera: scene.camera,
         surface_names: scene.surfaces.iter().map(|s| s.name.clone()).collect(),
-        comments: vec![format!("scene {}", scene.name)],
+        comments: std::iter::once(format!("scene {}", scene.name))
+            .chain(opts.solve_seconds.map(|s| format!("solve_seconds {s}")))
+            .collect(),
     };
     ply::write(path, &mesh, &ply_opts)?;
     Ok(mesh)
