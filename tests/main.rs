@@ -1,4 +1,6 @@
 //! Integration tests, one binary (one link); a module per stage.
 
+mod classic;
+mod geometry;
 mod mesh;
 mod render;

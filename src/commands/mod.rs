@@ -1,5 +1,9 @@
 //! Subcommands, one file each; every one parses its options and calls the library.
 
+mod info;
+pub(crate) mod scene_args;
+pub mod solve;
+
 use clap::{Parser, Subcommand};
 
 pub mod compare;
@@ -18,6 +22,10 @@ pub struct Cli {
 /// The subcommands.
 #[derive(Debug, Subcommand)]
 pub enum Command {
+    /// Print a scene's polygon counts, area, bounds, surfaces, materials and emitted power.
+    Info(info::InfoArgs),
+    /// Solve a scene with one method and print per-surface radiance and statistics.
+    Solve(solve::SolveArgs),
     /// Render a solved mesh (PLY) from any camera, without solving again.
     Render(render::RenderArgs),
     /// Path-trace a scene: the reference image and per-surface radiance.
@@ -30,6 +38,8 @@ pub enum Command {
 pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
         None => Ok(()),
+        Some(Command::Info(args)) => info::run(&args),
+        Some(Command::Solve(args)) => solve::run(args),
         Some(Command::Render(args)) => render::run(&args),
         Some(Command::Reference(args)) => reference::run(&args),
         Some(Command::Compare(args)) => compare::run(&args),

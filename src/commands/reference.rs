@@ -1,13 +1,13 @@
 //! `radiosity reference [SCENE]`: the path-traced reference image and per-surface radiance.
 
 use super::render::CameraArgs;
+use super::scene_args::SceneArgs;
 use anyhow::{Context, bail};
 use clap::Args;
 use radiosity::math::Real;
 use radiosity::output::{RunRecord, write_atomic};
 use radiosity::render::ToneMap;
 use radiosity::render::path_tracer::{PathTracer, PathTracerOptions};
-use radiosity::scene::{Scene, presets};
 use radiosity::solve::Stats;
 use std::path::PathBuf;
 use std::time::Instant;
@@ -15,9 +15,9 @@ use std::time::Instant;
 /// Path-trace a scene: an HDR image and each surface's mean radiance.
 #[derive(Debug, Args)]
 pub struct ReferenceArgs {
-    /// The scene: a preset (cornell, furnace, plates).
-    #[arg(default_value = "cornell")]
-    pub scene: String,
+    /// The scene.
+    #[command(flatten)]
+    pub scene: SceneArgs,
     /// Paths per pixel.
     #[arg(long, default_value_t = 64)]
     pub spp: u32,
@@ -41,19 +41,9 @@ pub struct ReferenceArgs {
     pub json: Option<PathBuf>,
 }
 
-/// The preset called `name`.
-pub fn preset(name: &str) -> anyhow::Result<Scene> {
-    Ok(match name {
-        "cornell" => presets::cornell(),
-        "furnace" => presets::furnace(Default::default()),
-        "plates" => presets::plates(Default::default()),
-        _ => bail!("unknown scene `{name}`: use cornell, furnace or plates"),
-    })
-}
-
 /// Runs `radiosity reference`.
 pub fn run(args: &ReferenceArgs) -> anyhow::Result<()> {
-    let scene = preset(&args.scene)?;
+    let scene = args.scene.load()?;
     let opts = PathTracerOptions {
         spp: args.spp,
         seed: args.seed,
