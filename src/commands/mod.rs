@@ -7,6 +7,10 @@ pub mod solve;
 
 use clap::{Parser, Subcommand};
 
+pub mod compare;
+pub mod reference;
+pub mod render;
+
 /// Hierarchical radiosity: solve diffuse global illumination, render it, compare methods.
 #[derive(Debug, Parser)]
 #[command(name = "radiosity", version, about)]
@@ -25,6 +29,12 @@ pub enum Command {
     Info(info::InfoArgs),
     /// Solve a scene with one method and print per-surface radiance and statistics.
     Solve(solve::SolveArgs),
+    /// Render a solved mesh (PLY) from any camera, without solving again.
+    Render(render::RenderArgs),
+    /// Path-trace a scene: the reference image and per-surface radiance.
+    Reference(reference::ReferenceArgs),
+    /// Compare an image or per-surface radiance with a reference.
+    Compare(compare::CompareArgs),
 }
 
 /// Runs the parsed command line.
@@ -34,5 +44,8 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Some(Command::Formfactor(args)) => formfactor::run(&args),
         Some(Command::Info(args)) => info::run(&args),
         Some(Command::Solve(args)) => solve::run(args),
+        Some(Command::Render(args)) => render::run(&args),
+        Some(Command::Reference(args)) => reference::run(&args),
+        Some(Command::Compare(args)) => compare::run(&args),
     }
 }
