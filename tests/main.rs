@@ -1,2 +1,9 @@
 //! Integration tests, one binary (one link); a module per stage.
+
+mod classic;
+mod form_factor;
 mod geometry;
+mod scene;
+mod hierarchy;
+mod mesh;
+mod render;

@@ -1,0 +1,159 @@
+//! Visibility V_ij ∈ [0, 1]: what fraction of the segments between two polygons
+//! is unoccluded? Estimated by casting k × k jittered segments through the BVH
+//! (Wallace, Elmquist & Haines 1989; Hanrahan, Salzman & Aupperle 1991 §4).
+
+use super::Cost;
+use crate::geometry::{Bvh, Polygon, Rng, warp_to_polygon};
+use crate::math::Real;
+use std::cmp::Ordering;
+
+/// How visibility is sampled.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct VisibilityOptions {
+    /// Strata per side k: k × k segments are cast (default: 4; 0 is taken as 1).
+    pub samples: usize,
+    /// Seed of the jitter (default: 0).
+    pub seed: u64,
+}
+
+impl Default for VisibilityOptions {
+    fn default() -> Self {
+        VisibilityOptions {
+            samples: 4,
+            seed: 0,
+        }
+    }
+}
+
+/// The fraction of k × k jittered segments between `a` and `b` that
+/// [`Bvh::occluded`] finds unoccluded, ignoring the BVH primitives `a_id` and
+/// `b_id` (the input patches `a` and `b` lie on; pass
+/// [`crate::geometry::NO_PRIMITIVE`] for none).
+///
+/// Segment s joins stratum s of `a` to stratum π(s) of `b` (π a random
+/// permutation of the k² strata), each point jittered in its stratum; each segment is weighted
+/// by the product of its ends' area weights (1 for triangles and parallelograms).
+/// Deterministic: the jitter comes from `Rng::with_stream(seed, ids)`. Symmetric:
+/// `visibility(a, b) == visibility(b, a)` bit for bit, because the pair is put in
+/// a canonical order first.
+///
+/// Cost: k² rays, added to `cost.rays`. Neutral value: 1 (unoccluded) when every
+/// weight is zero (degenerate polygons).
+pub fn visibility(
+    bvh: &Bvh,
+    a: &Polygon,
+    a_id: u32,
+    b: &Polygon,
+    b_id: u32,
+    opts: &VisibilityOptions,
+    cost: &mut Cost,
+) -> Real {
+    // Put the pair in a canonical order so that V_ab and V_ba cast the same segments.
+    let swap = match a_id.cmp(&b_id) {
+        Ordering::Greater => true,
+        Ordering::Less => false,
+        Ordering::Equal => {
+            let (ca, cb) = (a.centroid().to_array(), b.centroid().to_array());
+            ca.iter()
+                .zip(&cb)
+                .map(|(x, y)| x.total_cmp(y))
+                .find(|o| o.is_ne())
+                == Some(Ordering::Greater)
+        }
+    };
+    let (p, p_id, q, q_id) = if swap {
+        (b, b_id, a, a_id)
+    } else {
+        (a, a_id, b, b_id)
+    };
+    let k = opts.samples.max(1);
+    let count = k * k;
+    let stream = ((p_id as u64) << 32) | q_id as u64;
+    let mut rng = Rng::with_stream(opts.seed, stream);
+    // A random permutation of the strata pairs stratum s of p with stratum
+    // π(s) of q, so that each side is stratified and the pairing is not.
+    let key = rng.next_u32();
+    let inv = 1.0 / k as Real;
+    let (mut seen, mut total) = (0.0, 0.0);
+    for s in 0..count {
+        let t = permute(s as u32, count as u32, key) as usize;
+        let pa = warp_to_polygon(
+            p,
+            ((s % k) as Real + rng.next_real()) * inv,
+            ((s / k) as Real + rng.next_real()) * inv,
+        );
+        let pb = warp_to_polygon(
+            q,
+            ((t % k) as Real + rng.next_real()) * inv,
+            ((t / k) as Real + rng.next_real()) * inv,
+        );
+        let w = pa.weight * pb.weight;
+        total += w;
+        if !bvh.occluded(pa.point, pb.point, [p_id, q_id]) {
+            seen += w;
+        }
+    }
+    cost.rays += count as u64;
+    if total > 0.0 {
+        (seen / total).clamp(0.0, 1.0)
+    } else {
+        1.0
+    }
+}
+
+/// The image of `i` under a random permutation of [0, len) chosen by `key`,
+/// without storage: an invertible hash on the smallest power-of-two domain
+/// that holds `len`, walked until it lands in range (Kensler 2013, Correlated
+/// Multi-Jittered Sampling, §4).
+fn permute(mut i: u32, len: u32, key: u32) -> u32 {
+    let mut w = len.wrapping_sub(1);
+    w |= w >> 1;
+    w |= w >> 2;
+    w |= w >> 4;
+    w |= w >> 8;
+    w |= w >> 16;
+    loop {
+        // Each step is a bijection on the low bits under `w`.
+        i ^= key;
+        i = i.wrapping_mul(0xe170_893d);
+        i ^= key >> 16;
+        i ^= (i & w) >> 4;
+        i ^= key >> 8;
+        i = i.wrapping_mul(0x0929_eb3f);
+        i ^= key >> 23;
+        i ^= (i & w) >> 1;
+        i = i.wrapping_mul(1 | key >> 27);
+        i = i.wrapping_mul(0x6935_fa69);
+        i ^= (i & w) >> 11;
+        i = i.wrapping_mul(0x74dc_b303);
+        i ^= (i & w) >> 2;
+        i = i.wrapping_mul(0x9e50_1cc3);
+        i ^= (i & w) >> 2;
+        i = i.wrapping_mul(0xc860_a3df);
+        i &= w;
+        i ^= i >> 5;
+        if i < len {
+            break;
+        }
+    }
+    (i.wrapping_add(key)) % len
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn permute_is_a_bijection() {
+        for len in [1, 2, 3, 16, 17, 100, 256, 1000] {
+            for key in [0, 1, 0xdead_beef] {
+                let mut seen = vec![false; len as usize];
+                for i in 0..len {
+                    let j = permute(i, len, key) as usize;
+                    assert!(!seen[j], "len {len} key {key}: {j} twice");
+                    seen[j] = true;
+                }
+            }
+        }
+    }
+}
