@@ -20,25 +20,11 @@ fn query_scenes() -> Vec<(&'static str, Vec<Polygon>)> {
 }
 
 fn office(n: usize) -> Vec<Polygon> {
-    soup(n, 1)
-}
-
-/// A seeded soup of n small triangles and parallelograms in a unit cube.
-fn soup(n: usize, seed: u64) -> Vec<Polygon> {
-    let mut rng = Rng::new(seed);
-    (0..n)
-        .map(|i| {
-            let c = Vec3::new(rng.next_real(), rng.next_real(), rng.next_real());
-            let s = 0.002 + 0.018 * rng.next_real();
-            let a = unit(&mut rng) * s;
-            let b = unit(&mut rng) * s;
-            if i % 2 == 0 {
-                Polygon::triangle(c, c + a, c + b)
-            } else {
-                Polygon::quad(c, c + a, c + a + b, c + b)
-            }
-        })
-        .collect()
+    presets::office(presets::OfficeParams {
+        polygons: n,
+        ..Default::default()
+    })
+    .polygons()
 }
 
 fn unit(rng: &mut Rng) -> Vec3 {

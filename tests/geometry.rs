@@ -363,6 +363,28 @@ fn bvh_matches_brute_force_on_cornell() {
 }
 
 #[test]
+fn bvh_matches_brute_force_on_office() {
+    let polys = presets::office(presets::OfficeParams {
+        polygons: 10_000,
+        ..Default::default()
+    })
+    .polygons();
+    // The preset promises the count within 10 %.
+    assert!((9_000..=11_000).contains(&polys.len()), "{}", polys.len());
+    let bvh = Bvh::build(&polys);
+    bvh.assert_well_formed();
+    let segments = random_segments(&polys, 10_000, 5);
+    let blocked = check_occluded("office", &polys, &bvh, &segments);
+    // Desks and chairs hide much of the room from itself, but not all of it.
+    assert!(
+        blocked > 500 && blocked < 9_500,
+        "office: {blocked} of 10⁴ blocked"
+    );
+    let hits = check_closest("office", &polys, &bvh, 10_000, 6);
+    assert!(hits > 7_000, "office: only {hits} rays hit a closed room");
+}
+
+#[test]
 fn bvh_matches_brute_force_on_soup() {
     let polys = soup(10_000, 9);
     let bvh = Bvh::build(&polys);

@@ -3,7 +3,7 @@
 mod classic;
 mod form_factor;
 mod geometry;
-mod scene;
 mod hierarchy;
 mod mesh;
 mod render;
+mod scene;
