@@ -209,6 +209,20 @@ impl Prim {
     /// one side, the computed numerator and determinant are off by less than
     /// m·|N| (their rounding is ≲ 6ε·|p − v0|·|e1||e2| and 6ε·|q − p|·|e1||e2|),
     /// which cannot bring the computed ratio into (0, 1).
+    /// True when the ray origin + t·dir surely meets the primitive's plane only
+    /// at t < 0 (it starts beyond the margin on one side and heads away beyond
+    /// the margin), so that [`Prim::hit`] misses for any t_min ≥ 0;
+    /// `o_scale` ≥ ‖origin‖∞ + max‖vertex‖∞ and `d_scale` ≥ ‖dir‖∞. The same
+    /// argument as [`Prim::segment_misses`]: Möller–Trumbore's numerator and
+    /// determinant keep their signs, so its t is negative.
+    #[inline(always)]
+    fn ray_misses(&self, o: Vec3, d: Vec3, o_scale: Real, d_scale: Real) -> bool {
+        let s = self.normal.dot(o - self.v0);
+        let v = self.normal.dot(d);
+        let (ms, mv) = (self.margin * o_scale, self.margin * d_scale);
+        ((s > ms) & (v > mv)) | ((s < -ms) & (v < -mv))
+    }
+
     #[inline(always)]
     fn segment_misses(&self, p: Vec3, q: Vec3, scale: Real) -> bool {
         let s0 = self.normal.dot(p - self.v0);
@@ -623,14 +637,20 @@ struct Node4 {
 }
 
 impl Node4 {
+    /// The primitive count of child k (0 for an inner node or an unused slot).
+    #[inline(always)]
+    fn count(&self, k: usize) -> u32 {
+        self.count[k]
+    }
+
     /// Bit k set when child k is a leaf (unused slots are not).
     #[cfg(not(target_arch = "x86_64"))]
     #[inline(always)]
     fn leaf_bits(&self) -> u32 {
-        u32::from(self.count[0] != 0)
-            | (u32::from(self.count[1] != 0) << 1)
-            | (u32::from(self.count[2] != 0) << 2)
-            | (u32::from(self.count[3] != 0) << 3)
+        u32::from(self.count(0) != 0)
+            | (u32::from(self.count(1) != 0) << 1)
+            | (u32::from(self.count(2) != 0) << 2)
+            | (u32::from(self.count(3) != 0) << 3)
     }
 
     /// Bit k set when child k is a leaf (unused slots are not).
@@ -656,7 +676,7 @@ impl Node4 {
     fn single_bits(&self, skip: [u32; 2]) -> u32 {
         let mut bits = 0;
         for k in 0..4 {
-            let is = self.count[k] == 1 && (self.child[k] == skip[0] || self.child[k] == skip[1]);
+            let is = self.count(k) == 1 && (self.child[k] == skip[0] || self.child[k] == skip[1]);
             bits |= u32::from(is) << k;
         }
         bits
@@ -883,10 +903,10 @@ impl Bvh {
                 if n.b[0][k] > n.b[3][k] {
                     continue;
                 }
-                if n.count[k] > 0 {
+                if n.count(k) > 0 {
                     s.leaves += 1;
                     s.max_depth = s.max_depth.max(depth + 1);
-                    s.max_leaf_size = s.max_leaf_size.max(n.count[k] as usize);
+                    s.max_leaf_size = s.max_leaf_size.max(n.count(k) as usize);
                 } else {
                     stack.push((n.child[k] as usize, depth + 1));
                 }
@@ -937,7 +957,7 @@ impl Bvh {
                         );
                     }
                 }
-                let count = n.count[k] as usize;
+                let count = n.count(k) as usize;
                 if count == 0 {
                     stack.push((n.child[k] as usize, depth + 1, Some(bx)));
                     continue;
@@ -970,11 +990,17 @@ impl Bvh {
         assert!(seen.iter().all(|&s| s), "a primitive is in no leaf");
     }
 
-    /// The f32 ray for the box tests, or why there is none. The common case
-    /// (origin near the scene, t_min ≥ 0, a finite direction of sane length)
-    /// takes the inlined path; the rest goes to [`Bvh::setup_slow`].
+    /// The common case of the f32 ray setup (origin near the scene, t_min ≥ 0,
+    /// a finite direction of sane length): the power-of-two direction scale and
+    /// its inverse; `None` sends the ray to [`Bvh::setup_slow`].
     #[inline(always)]
-    fn setup(&self, origin: Vec3, dir: Vec3, t_min: Real, t_max: Real) -> Setup {
+    fn fast_scale(
+        &self,
+        origin: Vec3,
+        dir: Vec3,
+        t_min: Real,
+        t_max: Real,
+    ) -> Option<(Real, Real)> {
         let r = self.safe_radius;
         let a = dir.abs();
         // Each comparison fails for NaN, so `fast` implies finite inputs.
@@ -987,22 +1013,11 @@ impl Bvh {
             && t_min >= 0.0
             && t_max >= t_min;
         let m = a.x.max(a.y).max(a.z);
-        if fast && m > 1e-280 {
-            let (scale, inv_scale) = pow2_scale(m);
-            Setup::Ray(Ray32::new(
-                origin,
-                dir * inv_scale,
-                t_min * scale,
-                t_max * scale,
-                0.0,
-                scale,
-            ))
-        } else {
-            self.setup_slow(origin, dir, t_min, t_max)
-        }
+        (fast && m > 1e-280).then(|| pow2_scale(m))
     }
 
-    /// [`Bvh::setup`] for far origins, negative t_min and degenerate rays.
+    /// The f32 ray for far origins, negative t_min and degenerate rays, or why
+    /// there is none.
     #[cold]
     #[inline(never)]
     fn setup_slow(&self, origin: Vec3, dir: Vec3, t_min: Real, t_max: Real) -> Setup {
@@ -1097,17 +1112,36 @@ impl Bvh {
         if self.nodes.is_empty() {
             return false;
         }
-        let ray = match self.setup(origin, dir, t_min, t_max) {
-            Setup::Ray(r) => r,
-            Setup::Miss => return false,
-            Setup::Degenerate => return self.prims.iter().any(&hit),
-        };
+        if let Some((scale, inv_scale)) = self.fast_scale(origin, dir, t_min, t_max) {
+            let ray = Ray32::new(
+                origin,
+                dir * inv_scale,
+                t_min * scale,
+                t_max * scale,
+                0.0,
+                scale,
+            );
+            return self.any_hit_from(&ray, skip, &hit);
+        }
+        match self.setup_slow(origin, dir, t_min, t_max) {
+            Setup::Ray(ray) => self.any_hit_from(&ray, skip, &hit),
+            Setup::Miss => false,
+            Setup::Degenerate => self.prims.iter().any(&hit),
+        }
+    }
+
+    #[inline(always)]
+    fn any_hit_from(&self, ray: &Ray32, skip: [u32; 2], hit: &impl Fn(&Prim) -> bool) -> bool {
         // 256 ≥ STACK + 4 entries, indexed modulo 256 so no bounds check is needed.
         let mut stack = [std::mem::MaybeUninit::<u32>::uninit(); 256];
         let mut sp = 0;
         let mut idx = 0usize;
         loop {
-            let node = &self.nodes[idx];
+            debug_assert!(idx < self.nodes.len());
+            // SAFETY: idx is the root (the tree is not empty) or an inner child
+            // index, which the build sets to a node of `nodes` (checked by
+            // `assert_well_formed`).
+            let node = unsafe { self.nodes.get_unchecked(idx) };
             let (mask, _) = ray.hits4(node);
             let leaves = node.leaf_bits();
             // Leaves first (any hit ends the query), then push the inner nodes;
@@ -1117,13 +1151,17 @@ impl Bvh {
                 let k = hit_leaves.trailing_zeros() as usize;
                 hit_leaves &= hit_leaves - 1;
                 let first = node.child[k] as usize;
-                let count = node.count[k] as usize;
-                if self.prims[first..first + count].iter().any(&hit) {
+                let count = node.count(k) as usize;
+                debug_assert!(first + count <= self.prims.len());
+                // SAFETY: a leaf's primitives first..first + count lie in `prims`
+                // by construction (checked by `assert_well_formed`).
+                let prims = unsafe { self.prims.get_unchecked(first..first + count) };
+                if prims.iter().any(hit) {
                     return true;
                 }
             }
-            // Push the inner children hit, without branches: every child is
-            // written, and the stack top advances past those hit.
+            // Push the inner children hit without branches: every child is
+            // written, and the top advances past those hit.
             let inner = mask & !leaves;
             for k in 0..4 {
                 stack[sp & 255].write(node.child[k]);
@@ -1169,72 +1207,105 @@ impl Bvh {
         if self.nodes.is_empty() {
             return None;
         }
-        let mut best: Option<Hit> = None;
-        let consider = |p: &Prim, best: &mut Option<Hit>| -> bool {
-            if p.id == ignore {
-                return false;
+        let skip = [self.rank_of(ignore), u32::MAX];
+        let o_scale = origin.abs().max_element() + self.max_coordinate;
+        let d_scale = dir.abs().max_element();
+        let forward = t_min >= 0.0;
+        let test = |p: &Prim| {
+            if p.id == ignore || (forward && p.ray_misses(origin, dir, o_scale, d_scale)) {
+                None
+            } else {
+                p.hit(origin, dir, t_min, t_max)
             }
-            let Some((h, sub)) = p.hit(origin, dir, t_min, t_max) else {
-                return false;
-            };
-            let better = match best {
-                None => true,
-                Some(b) => h.t < b.t || (h.t == b.t && p.id < b.primitive),
-            };
-            if better {
-                *best = Some(Hit {
-                    t: h.t,
-                    primitive: p.id,
-                    u: h.u,
-                    v: h.v,
-                    sub,
-                });
-            }
-            better
         };
-        let mut ray = match self.setup(origin, dir, t_min, t_max) {
-            Setup::Ray(r) => r,
-            Setup::Miss => return None,
+        if let Some((scale, inv_scale)) = self.fast_scale(origin, dir, t_min, t_max) {
+            let mut ray = Ray32::new(
+                origin,
+                dir * inv_scale,
+                t_min * scale,
+                t_max * scale,
+                0.0,
+                scale,
+            );
+            return self.closest_from(&mut ray, skip, &test);
+        }
+        match self.setup_slow(origin, dir, t_min, t_max) {
+            Setup::Ray(mut ray) => self.closest_from(&mut ray, skip, &test),
+            Setup::Miss => None,
             Setup::Degenerate => {
+                let mut best = None;
                 for p in &self.prims {
-                    consider(p, &mut best);
+                    if let Some((h, sub)) = test(p) {
+                        keep_nearer(&mut best, p.id, h, sub);
+                    }
                 }
-                return best;
+                best
             }
-        };
+        }
+    }
+
+    #[inline(always)]
+    fn closest_from(
+        &self,
+        ray: &mut Ray32,
+        skip: [u32; 2],
+        test: &impl Fn(&Prim) -> Option<(TriangleHit, u8)>,
+    ) -> Option<Hit> {
+        let mut best: Option<Hit> = None;
         // Stack entries: a node and the f32 entry distance of its box.
-        let mut stack = [(0u32, 0.0f32); STACK];
+        let mut stack = [std::mem::MaybeUninit::<(u32, f32)>::uninit(); 256];
         let mut sp = 0;
         let mut idx = 0usize;
         loop {
-            let node = &self.nodes[idx];
+            debug_assert!(idx < self.nodes.len());
+            // SAFETY: as in `any_hit_from`.
+            let node = unsafe { self.nodes.get_unchecked(idx) };
             let (mask, tn) = ray.hits4(node);
-            // Visit the hit children nearest first: leaves now, nodes via the
-            // stack (pushed farthest first, so the nearest pops next).
-            let mut order = [0usize, 1, 2, 3];
-            order.sort_unstable_by(|&a, &b| tn[a].total_cmp(&tn[b]));
-            for &k in order.iter().rev() {
-                if mask & (1 << k) == 0 || node.count[k] > 0 {
-                    continue;
-                }
-                stack[sp] = (node.child[k], tn[k]);
-                sp += 1;
-            }
-            for &k in &order {
-                let count = node.count[k] as usize;
-                if mask & (1 << k) == 0 || count == 0 || tn[k] > ray.t_max {
+            let leaves = node.leaf_bits();
+            // Test the leaves hit now (each hit lowers the far end)…
+            let mut hit_leaves = mask & leaves & !node.single_bits(skip);
+            while hit_leaves != 0 {
+                let k = hit_leaves.trailing_zeros() as usize;
+                hit_leaves &= hit_leaves - 1;
+                if tn[k] > ray.t_max {
                     continue;
                 }
                 let first = node.child[k] as usize;
-                let mut improved = false;
-                for p in &self.prims[first..first + count] {
-                    improved |= consider(p, &mut best);
-                }
-                if improved {
-                    if let Some(b) = best {
-                        ray.clip(b.t);
+                let count = node.count(k) as usize;
+                debug_assert!(first + count <= self.prims.len());
+                // SAFETY: as in `any_hit_from`.
+                let prims = unsafe { self.prims.get_unchecked(first..first + count) };
+                for p in prims {
+                    if let Some((h, sub)) = test(p) {
+                        if keep_nearer(&mut best, p.id, h, sub) {
+                            ray.clip(h.t);
+                        }
                     }
                 }
+            }
+            // …then stack the inner children that start before it, farthest
+            // first, so that the nearest pops next.
+            let mut inner = mask & !leaves;
+            let mut next = [(0.0f32, 0u32); 4];
+            let mut n = 0;
+            while inner != 0 {
+                let k = inner.trailing_zeros() as usize;
+                inner &= inner - 1;
+                if tn[k] <= ray.t_max {
+                    next[n] = (tn[k], node.child[k]);
+                    n += 1;
+                }
+            }
+            for i in 1..n {
+                let mut j = i;
+                while j > 0 && next[j - 1].0 < next[j].0 {
+                    next.swap(j - 1, j);
+                    j -= 1;
+                }
+            }
+            for &(t, c) in &next[..n] {
+                stack[sp & 255].write((c, t));
+                sp += 1;
             }
             // Pop the next node whose box still starts before the nearest hit.
             loop {
@@ -1242,14 +1313,35 @@ impl Bvh {
                     return best;
                 }
                 sp -= 1;
-                let (n, t) = stack[sp];
+                // SAFETY: entries below `sp` (< STACK) were all written above.
+                let (c, t) = unsafe { stack[sp & 255].assume_init() };
                 if t <= ray.t_max {
-                    idx = n as usize;
+                    idx = c as usize;
                     break;
                 }
             }
         }
     }
+}
+
+/// Makes `best` the hit (id, h, sub) when it is nearer, or as near with a lower
+/// id (the brute-force loop's order); true when it did.
+#[inline(always)]
+fn keep_nearer(best: &mut Option<Hit>, id: u32, h: TriangleHit, sub: u8) -> bool {
+    let better = match best {
+        None => true,
+        Some(b) => h.t < b.t || (h.t == b.t && id < b.primitive),
+    };
+    if better {
+        *best = Some(Hit {
+            t: h.t,
+            primitive: id,
+            u: h.u,
+            v: h.v,
+            sub,
+        });
+    }
+    better
 }
 
 #[cfg(test)]
