@@ -119,7 +119,7 @@ const SLAB_SLACK: f32 = 1.0 + 1.0 / (1u32 << 19) as f32;
 const T_UP: f32 = 1.0 + 1.0 / (1u32 << 18) as f32;
 const T_DOWN: f32 = 1.0 - 1.0 / (1u32 << 18) as f32;
 
-/// A power of two s with m·/s in [1, 2), and 1/s (both exact), for 1e-280 < m < 1e280.
+/// A power of two s with m/s in [1, 2), and 1/s (both exact), for 1e-280 < m < 1e280.
 #[inline(always)]
 fn pow2_scale(m: Real) -> (Real, Real) {
     let exp = ((m.to_bits() >> 52) & 0x7ff) as i64 - 1023;
@@ -367,7 +367,7 @@ impl Ray32 {
         }
     }
 
-    /// The f32 ray from `o` along `d` (largest component in [1, 2)) over the
+    /// The f32 ray from `o` along `d` (largest component in [2⁻¹⁰, 2¹⁰]) over the
     /// parameter range [t0, t1] (t0 ≥ 0); the f64 parameter of the caller's ray
     /// is t_shift + t32 / t_scale.
     #[inline(always)]
@@ -378,8 +378,9 @@ impl Ray32 {
         let mut near = [0usize; 3];
         let mut far = [0usize; 3];
         for a in 0..3 {
-            // Components below 2⁻⁶⁰ become ±2⁻⁶⁰: the ray moves less than
-            // 2⁻⁶⁰·t by that, far below the padding where it can hit anything.
+            // Components below 2⁻⁶⁰ become ±2⁻⁶⁰: relative to the largest
+            // (≥ 2⁻¹⁰) the ray turns by less than 2⁻⁵⁰, far below the padding
+            // over the distances where it can hit anything.
             let c = d[a].abs().max(tiny).copysign(d[a]);
             inv_dir[a] = 1.0 / (c as f32);
             inv_far[a] = inv_dir[a] * SLAB_SLACK;
@@ -1013,7 +1014,12 @@ impl Bvh {
             && t_min >= 0.0
             && t_max >= t_min;
         let m = a.x.max(a.y).max(a.z);
-        (fast && m > 1e-280).then(|| pow2_scale(m))
+        // Directions of moderate length need no rescaling (see `Ray32::new`).
+        if fast && (1.0 / 1024.0..=1024.0).contains(&m) {
+            Some((1.0, 1.0))
+        } else {
+            (fast && m > 1e-280).then(|| pow2_scale(m))
+        }
     }
 
     /// The f32 ray for far origins, negative t_min and degenerate rays, or why
@@ -1156,7 +1162,12 @@ impl Bvh {
                 // SAFETY: a leaf's primitives first..first + count lie in `prims`
                 // by construction (checked by `assert_well_formed`).
                 let prims = unsafe { self.prims.get_unchecked(first..first + count) };
-                if prims.iter().any(hit) {
+                let found = if count == 1 {
+                    hit(&prims[0])
+                } else {
+                    prims.iter().any(hit)
+                };
+                if found {
                     return true;
                 }
             }
