@@ -3,13 +3,54 @@
 //! ignoring the two end patches) on `cornell` and `office` (10⁴ polygons), on one
 //! thread and on all rayon threads; closest-hit rays per second from random
 //! surface points in uniform random directions.
+//!
+//! The `*_cpu` groups repeat the one-thread queries timed by the thread's CPU
+//! time (Linux `/proc/thread-self/schedstat`) rather than the wall clock, so that
+//! a machine shared with other work still gives the per-core rate.
 
+use criterion::measurement::{Measurement, ValueFormatter, WallTime};
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
 use radiosity::geometry::{Bvh, Polygon, Rng, Segment, warp_to_polygon};
 use radiosity::math::{Real, Vec3};
 use radiosity::scene::presets;
 use std::hint::black_box;
 use std::time::Duration;
+
+/// The calling thread's CPU time in nanoseconds (0 where unavailable).
+fn thread_cpu_ns() -> u64 {
+    std::fs::read_to_string("/proc/thread-self/schedstat")
+        .ok()
+        .and_then(|s| s.split_whitespace().next()?.parse().ok())
+        .unwrap_or(0)
+}
+
+/// Criterion measurement: CPU time of the benchmarking thread, in ns.
+struct ThreadCpu;
+
+impl Measurement for ThreadCpu {
+    type Intermediate = u64;
+    type Value = u64;
+    fn start(&self) -> u64 {
+        thread_cpu_ns()
+    }
+    fn end(&self, start: u64) -> u64 {
+        thread_cpu_ns().saturating_sub(start)
+    }
+    fn add(&self, a: &u64, b: &u64) -> u64 {
+        a + b
+    }
+    fn zero(&self) -> u64 {
+        0
+    }
+    fn to_f64(&self, v: &u64) -> f64 {
+        *v as f64
+    }
+    fn formatter(&self) -> &dyn ValueFormatter {
+        // Values are nanoseconds, as the wall clock's.
+        static WALL: WallTime = WallTime;
+        WALL.formatter()
+    }
+}
 
 /// Scenes for the query benchmarks: (name, polygons).
 fn query_scenes() -> Vec<(&'static str, Vec<Polygon>)> {
@@ -89,33 +130,35 @@ fn build(c: &mut Criterion) {
     g.finish();
 }
 
-fn occlusion(c: &mut Criterion) {
-    let mut g = c.benchmark_group("bvh_occluded");
+fn occlusion_group<M: Measurement>(c: &mut Criterion<M>, name: &str, all_threads: bool) {
+    let mut g = c.benchmark_group(name);
     g.sample_size(10).measurement_time(Duration::from_secs(3));
     const N: usize = 1 << 16;
-    for (name, polys) in query_scenes() {
+    for (scene, polys) in query_scenes() {
         let bvh = Bvh::build(&polys);
         let segs = segments(&polys, N);
         g.throughput(Throughput::Elements(N as u64));
-        g.bench_function(BenchmarkId::new(name, "1_thread"), |b| {
+        g.bench_function(BenchmarkId::new(scene, "1_thread"), |b| {
             b.iter(|| {
                 segs.iter()
                     .filter(|s| bvh.occluded(s.p, s.q, s.ignore))
                     .count()
             })
         });
-        g.bench_function(BenchmarkId::new(name, "all_threads"), |b| {
-            b.iter(|| bvh.par_occluded_batch(&segs))
-        });
+        if all_threads {
+            g.bench_function(BenchmarkId::new(scene, "all_threads"), |b| {
+                b.iter(|| bvh.par_occluded_batch(&segs))
+            });
+        }
     }
     g.finish();
 }
 
-fn closest(c: &mut Criterion) {
-    let mut g = c.benchmark_group("bvh_closest_hit");
+fn closest_group<M: Measurement>(c: &mut Criterion<M>, name: &str) {
+    let mut g = c.benchmark_group(name);
     g.sample_size(10).measurement_time(Duration::from_secs(3));
     const N: usize = 1 << 16;
-    for (name, polys) in query_scenes() {
+    for (scene, polys) in query_scenes() {
         let bvh = Bvh::build(&polys);
         let s = Sampler::new(&polys);
         let mut rng = Rng::new(7);
@@ -126,7 +169,7 @@ fn closest(c: &mut Criterion) {
             })
             .collect();
         g.throughput(Throughput::Elements(N as u64));
-        g.bench_function(BenchmarkId::new(name, "1_thread"), |b| {
+        g.bench_function(BenchmarkId::new(scene, "1_thread"), |b| {
             b.iter(|| {
                 rays.iter()
                     .filter_map(|&(o, d, i)| bvh.closest_hit(o, d, 0.0, Real::INFINITY, i))
@@ -137,5 +180,26 @@ fn closest(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, build, occlusion, closest);
-criterion_main!(benches);
+fn occlusion(c: &mut Criterion) {
+    occlusion_group(c, "bvh_occluded", true);
+}
+
+fn closest(c: &mut Criterion) {
+    closest_group(c, "bvh_closest_hit");
+}
+
+fn occlusion_cpu(c: &mut Criterion<ThreadCpu>) {
+    occlusion_group(c, "bvh_occluded_cpu", false);
+}
+
+fn closest_cpu(c: &mut Criterion<ThreadCpu>) {
+    closest_group(c, "bvh_closest_hit_cpu");
+}
+
+criterion_group!(wall, build, occlusion, closest);
+criterion_group! {
+    name = cpu;
+    config = Criterion::default().with_measurement(ThreadCpu);
+    targets = occlusion_cpu, closest_cpu
+}
+criterion_main!(wall, cpu);
