@@ -290,6 +290,9 @@ fn check_closest(name: &str, polys: &[Polygon], bvh: &Bvh, n: usize, seed: u64) 
         };
         let want = brute_closest(polys, o, d, t_min, t_max, ignore);
         let got = bvh.closest_hit(o, d, t_min, t_max, ignore);
+        // The any-hit form of the same ray agrees too.
+        let any = bvh.occluded_ray(o, d, t_min, t_max, [ignore, NO_PRIMITIVE]);
+        assert_eq!(any, want.is_some(), "{name}: ray {k} from {o} along {d}");
         match (want, got) {
             (None, None) => {}
             (Some((t, prim)), Some(h)) => {
@@ -397,6 +400,44 @@ fn bvh_matches_brute_force_on_soup() {
     );
     let hits = check_closest("soup", &polys, &bvh, 4_000, 4);
     assert!(hits > 500, "soup: only {hits} hits");
+}
+
+/// A tilted plane tiled by a 16 × 16 grid of quads and triangles: every segment
+/// between two tiles lies in the plane up to rounding, the case where
+/// Möller–Trumbore's determinant is noise and only exact agreement with the
+/// brute force (not a fixed answer) can be asked for.
+#[test]
+fn bvh_agrees_on_coplanar_segments() {
+    let mut rng = Rng::new(21);
+    let n = random_unit(&mut rng);
+    let (a, b) = (
+        n.any_orthonormal_vector(),
+        n.cross(n.any_orthonormal_vector()),
+    );
+    let origin = Vec3::new(0.3, -1.7, 2.9);
+    let at = |i: usize, j: usize| origin + a * (0.37 * i as Real) + b * (0.41 * j as Real);
+    let mut polys = Vec::new();
+    for i in 0..16 {
+        for j in 0..16 {
+            let (p00, p10, p11, p01) = (at(i, j), at(i + 1, j), at(i + 1, j + 1), at(i, j + 1));
+            if (i + j) % 3 == 0 {
+                polys.push(Polygon::triangle(p00, p10, p11));
+                polys.push(Polygon::triangle(p00, p11, p01));
+            } else {
+                polys.push(Polygon::quad(p00, p10, p11, p01));
+            }
+        }
+    }
+    let bvh = Bvh::build(&polys);
+    bvh.assert_well_formed();
+    let mut segments = random_segments(&polys, 4_000, 22);
+    // And segments just off the plane (a few ulps to 1e-9 of the tile size).
+    for (k, s) in segments.iter_mut().enumerate().skip(2_000) {
+        let lift = [1e-15, 1e-13, 1e-11, 1e-9][k % 4] * if k % 8 < 4 { 1.0 } else { -1.0 };
+        s.q += n * lift;
+    }
+    check_occluded("coplanar", &polys, &bvh, &segments);
+    check_closest("coplanar", &polys, &bvh, 2_000, 23);
 }
 
 #[test]

@@ -4,26 +4,36 @@
 //!
 //! Build: binned surface-area heuristic (Wald 2007, "On fast Construction of
 //! SAH-based Bounding Volume Hierarchies"), 16 bins per axis by default, on
-//! primitive centroids; subtrees of large nodes are built in parallel with
+//! primitive centroids, into a binary tree (32-byte nodes: an `f32` box, an
+//! offset, a count); subtrees of large nodes are built in parallel with
 //! `rayon::join` and concatenated in a fixed order, so the tree is the same on
-//! any thread count. Nodes are flattened depth first into one `Vec` (the left
-//! child follows its parent; 32 bytes a node: an `f32` box, a child or first
-//! primitive offset and a count), and primitives are reordered into leaf order
-//! with their edges precomputed (a quad keeps its two fan triangles together).
+//! any thread count. The binary tree is then collapsed into a 4-wide one
+//! (Dammertz et al. 2008, "Shallow Bounding Volume Hierarchies for Fast SIMD Ray
+//! Tracing of Incoherent Rays"): 128-byte nodes holding their four children's
+//! boxes as `f32` rows (32 bytes a child), flattened depth first into one `Vec`.
+//! Primitives are reordered into leaf order with their edges and plane
+//! precomputed (a quad keeps its two fan triangles together).
 //!
-//! Traversal: a stack on the stack, near child first by the sign of the ray
-//! direction on the node's split axis; any-hit exits at the first hit.
+//! Traversal: one SSE slab test per node for its four children; a fixed stack
+//! on the stack, pushed without branches; any-hit tests hit leaves first and
+//! exits at the first hit; closest-hit visits the children nearest first and
+//! culls by the nearest hit so far. Leaves of one primitive that is an ignored
+//! end patch are dropped in the SIMD mask. Before Möller–Trumbore, a plane test
+//! rejects a primitive whose plane the segment (or ray) surely does not cross.
 //!
 //! Robustness: boxes are tested in `f32` and primitives in `f64`, with the very
 //! arithmetic of [`super::intersect::ray_polygon`], so both queries return what a
 //! brute-force loop over all polygons returns. The `f32` box test is conservative:
 //! every node box is padded by δ = 10⁻⁵·R (R the scene's largest coordinate or
 //! diagonal) and rounded outward, which covers the rounding of the ray origin to
-//! `f32`; the slab interval is compared with a relative slack of 2⁻¹⁹, which
-//! covers the rounding of the slab distances (Ize 2013, "Robust BVH Ray
-//! Traversal"). Origins far from the scene (|x| > 32·R) and negative `t_min` first
-//! move the ray origin onto the scene box in `f64`. Non-finite or degenerate rays
-//! fall back to the brute-force loop.
+//! `f32`; the far slab distances and the ray's far end are scaled by 1 + 2⁻¹⁹,
+//! which covers the rounding of the slab distances (Ize 2013, "Robust BVH Ray
+//! Traversal"). The plane pre-test rejects only beyond a margin that bounds the
+//! rounding of Möller–Trumbore's numerator and determinant, so it never rejects
+//! what the exact test accepts (see `Prim::segment_misses`). Origins far from
+//! the scene (|x| > 32·R) and negative `t_min` first move the ray origin onto the
+//! scene box in `f64`. Non-finite or degenerate rays fall back to the
+//! brute-force loop.
 
 use super::intersect::{TriangleHit, ray_triangle_edges};
 use super::polygon::{Aabb, Polygon};

@@ -1,5 +1,12 @@
 //! Ray–polygon intersection (Möller & Trumbore 1997), the primitive test under
 //! the BVH's queries.
+//!
+//! Grazing rays miss: a ray whose determinant |det| = |e1 · (dir × e2)| is at most
+//! [`GRAZING`]·|dir|·|e1|·|e2| (it runs within about 10⁻⁸ rad of the triangle's
+//! plane, for a well-shaped triangle) is treated as parallel. There t, u and v
+//! are rounding noise, and a reported hit could lie anywhere; above it they are
+//! accurate to ~10⁻⁷ of the scene size, which is what lets the BVH cull by
+//! boxes and still return exactly what a loop over all polygons returns.
 
 use super::polygon::Polygon;
 use crate::math::{Real, Vec3};
@@ -15,7 +22,11 @@ pub struct TriangleHit {
     pub v: Real,
 }
 
-/// Ray (origin, dir) against triangle (a, b, c), two-sided, for t in (t_min, t_max).
+/// The relative determinant below which a ray grazes a triangle (see the module doc).
+pub const GRAZING: Real = 1e-8;
+
+/// Ray (origin, dir) against triangle (a, b, c), two-sided, for t in (t_min, t_max);
+/// grazing rays miss.
 #[inline]
 pub fn ray_triangle(
     origin: Vec3,
@@ -44,7 +55,10 @@ pub fn ray_triangle_edges(
     // Möller–Trumbore: Cramer's rule on origin + t·dir = a + u·e1 + v·e2.
     let pvec = dir.cross(e2);
     let det = e1.dot(pvec);
-    if det == 0.0 || !det.is_finite() {
+    // Grazing or degenerate (this also rejects det = 0 and NaN): compared in
+    // squares, so coordinates must stay within about 1e±70.
+    let size2 = dir.length_squared() * e1.length_squared() * e2.length_squared();
+    if !(det * det > (GRAZING * GRAZING) * size2) {
         return None;
     }
     let inv_det = 1.0 / det;
@@ -100,5 +114,23 @@ mod tests {
         assert!((hit.0.t - 1.0).abs() < 1e-15);
         assert!(ray_polygon(Vec3::new(1.2, 0.7, 0.0), Vec3::Z, &q, 0.0, 10.0).is_none());
         assert!(ray_polygon(Vec3::new(0.2, 0.7, 0.0), Vec3::Z, &q, 0.0, 0.5).is_none());
+    }
+
+    #[test]
+    fn grazing_rays_miss() {
+        // The unit square at z = 0; rays from (-1, 0.5, h) towards (+x, dz):
+        // a slope of 1e-6 crosses it, 1e-10 (below GRAZING) grazes it.
+        let q = Polygon::quad(Vec3::ZERO, Vec3::X, Vec3::new(1.0, 1.0, 0.0), Vec3::Y);
+        let hit = |slope: Real| {
+            let o = Vec3::new(-1.0, 0.5, 1.5 * slope);
+            ray_polygon(o, Vec3::new(1.0, 0.0, -slope), &q, 0.0, 10.0)
+        };
+        let h = hit(1e-6).expect("a slope of 1e-6 is well above the grazing limit");
+        assert!((h.0.t - 1.5).abs() < 1e-9, "{h:?}");
+        assert!(hit(1e-10).is_none());
+        assert!(
+            ray_polygon(Vec3::Z, Vec3::X, &q, 0.0, 10.0).is_none(),
+            "parallel"
+        );
     }
 }
