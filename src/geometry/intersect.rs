@@ -58,7 +58,8 @@ pub fn ray_triangle_edges(
     // Grazing or degenerate (this also rejects det = 0 and NaN): compared in
     // squares, so coordinates must stay within about 1e±70.
     let size2 = dir.length_squared() * e1.length_squared() * e2.length_squared();
-    if !(det * det > (GRAZING * GRAZING) * size2) {
+    let det2 = det * det;
+    if det2.is_nan() || det2 <= (GRAZING * GRAZING) * size2 {
         return None;
     }
     let inv_det = 1.0 / det;
