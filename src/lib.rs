@@ -18,6 +18,7 @@
 
 #![warn(missing_docs)]
 
+pub mod experiment;
 pub mod form_factor;
 pub mod geometry;
 pub mod math;

@@ -1,5 +1,7 @@
 //! Subcommands, one file each; every one parses its options and calls the library.
 
+pub mod experiment;
+
 use clap::{Parser, Subcommand};
 
 /// Hierarchical radiosity: solve diffuse global illumination, render it, compare methods.
@@ -13,11 +15,15 @@ pub struct Cli {
 
 /// The subcommands.
 #[derive(Debug, Subcommand)]
-pub enum Command {}
+pub enum Command {
+    /// Run an experiment spec (or one shard of it), resume it, or merge shards.
+    Experiment(experiment::ExperimentArgs),
+}
 
 /// Runs the parsed command line.
 pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
         None => Ok(()),
+        Some(Command::Experiment(args)) => experiment::run(args),
     }
 }

@@ -1,0 +1,358 @@
+//! How does one run go? [`run_cell`] turns a grid point into a solver call and
+//! its report into a [`CellResult`]; [`compute_reference`] makes the per-scene
+//! reference the errors are measured against. This file is the only part of the
+//! experiment machinery that knows the solvers.
+
+use super::ExperimentError;
+use super::spec::{Cell, MethodKind, ParamValue, ReferenceSpec, SceneEntry, SceneSource, Spec};
+use crate::form_factor::{analytic, disk};
+use crate::geometry::Polygon;
+use crate::math::{Real, Rgb, Vec3};
+use crate::scene::{Scene, presets};
+use crate::solution::{SurfaceRadiance, max_surface_relative_error, surface_error};
+use crate::solve::{IterationRecord, Seconds, Stats};
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::time::Instant;
+
+/// The closed-form view factors (Howell's catalogue), the form-factor experiments' truth.
+pub const VIEW_FACTORS_JSON: &str = include_str!("../../experiments/data/view_factors.json");
+
+/// What one cell produced: `cells/<id>.json` holds one of these.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct CellResult {
+    /// The cell's grid index.
+    pub index: usize,
+    /// The cell's stable id.
+    pub id: String,
+    /// The scene's name (`closed_forms` for form-factor cells).
+    pub scene: String,
+    /// The method's label.
+    pub method: String,
+    /// The method's kind.
+    pub kind: MethodKind,
+    /// Every parameter of the run.
+    pub params: BTreeMap<String, ParamValue>,
+    /// The solver's statistics.
+    pub stats: Stats,
+    /// Whether the stopping tolerance was met.
+    pub converged: bool,
+    /// The last relative residual (`None` when the method has none).
+    pub final_residual: Option<Real>,
+    /// Relative L2 error against the reference (area-weighted over surfaces;
+    /// RMS relative error over the closed-form cases for form-factor cells).
+    pub error: Option<Real>,
+    /// Largest relative error of any surface channel (or closed-form case).
+    pub max_relative_error: Option<Real>,
+    /// Bytes of links (or matrix entries): links × bytes per link.
+    pub memory_bytes: u64,
+    /// First iteration whose error against the reference was at most the
+    /// spec's `error_target`.
+    pub iterations_to_target: Option<u64>,
+    /// Seconds of solving until then.
+    pub seconds_to_target: Option<Real>,
+    /// The convergence history.
+    pub history: Vec<IterationRecord>,
+    /// Mean radiance per surface (empty for form-factor cells).
+    pub surfaces: Vec<SurfaceRadiance>,
+    /// Warnings the scene loader or solver returned.
+    pub warnings: Vec<String>,
+    /// Why the run failed (the solver's error), if it did; its other columns are empty.
+    pub failure: Option<String>,
+}
+
+impl CellResult {
+    /// An empty result for `cell`.
+    pub fn empty(spec: &Spec, cell: &Cell) -> CellResult {
+        let method = &spec.methods[cell.method];
+        CellResult {
+            index: cell.index,
+            id: cell.id.clone(),
+            scene: spec.scene_name(cell).to_string(),
+            method: method.name.clone(),
+            kind: method.kind,
+            params: cell.params.clone(),
+            stats: Stats::default(),
+            converged: false,
+            final_residual: None,
+            error: None,
+            max_relative_error: None,
+            memory_bytes: 0,
+            iterations_to_target: None,
+            seconds_to_target: None,
+            history: Vec::new(),
+            surfaces: Vec::new(),
+            warnings: Vec::new(),
+            failure: None,
+        }
+    }
+}
+
+/// A per-scene reference: mean radiance per surface.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Reference {
+    /// The scene's name.
+    pub scene: String,
+    /// How it was computed.
+    pub spec: ReferenceSpec,
+    /// Seconds it took.
+    pub seconds: Real,
+    /// Mean radiance per surface, in scene surface order.
+    pub surfaces: Vec<SurfaceRadiance>,
+}
+
+/// What a cell runs on besides its parameters.
+pub struct CellInput<'a> {
+    /// The experiment.
+    pub spec: &'a Spec,
+    /// The loaded scene (`None` for kinds that need none).
+    pub scene: Option<&'a Scene>,
+    /// The scene's reference, when the spec asks for one.
+    pub reference: Option<&'a Reference>,
+}
+
+/// Builds the scene of `entry`; warnings are returned, not printed.
+pub fn load_scene(entry: &SceneEntry) -> Result<(Scene, Vec<String>), ExperimentError> {
+    let fail = |message: String| ExperimentError::Cell {
+        label: format!("scene {}", entry.name),
+        message,
+    };
+    match &entry.source {
+        SceneSource::Preset { preset, params } => {
+            let get = |k: &str, d: Real| params.get(k).copied().unwrap_or(d);
+            let scene = match preset.as_str() {
+                "cornell" => presets::cornell(),
+                "furnace" => {
+                    let d = presets::FurnaceParams::default();
+                    presets::furnace(presets::FurnaceParams {
+                        side: get("side", d.side),
+                        reflectance: get("reflectance", d.reflectance),
+                        emission: get("emission", d.emission),
+                    })
+                }
+                "plates" => {
+                    let d = presets::PlatesParams::default();
+                    presets::plates(presets::PlatesParams {
+                        side: get("side", d.side),
+                        distance: get("distance", d.distance),
+                    })
+                }
+                other => return Err(fail(format!("unknown preset `{other}`"))),
+            };
+            Ok((scene, Vec::new()))
+        }
+        SceneSource::Obj { path } => Err(fail(format!(
+            "OBJ scenes ({}) need the OBJ loader, which this build lacks",
+            path.display()
+        ))),
+    }
+}
+
+/// Computes the reference of `scene` as `spec.reference` asks (`None` for
+/// `kind = "none"`).
+pub fn compute_reference(
+    spec: &Spec,
+    entry: &SceneEntry,
+    scene: &Scene,
+) -> Result<Option<Reference>, ExperimentError> {
+    let start = Instant::now();
+    let surfaces = match &spec.reference {
+        ReferenceSpec::None => return Ok(None),
+        ReferenceSpec::ClosedForm => furnace_closed_form(entry, scene)?,
+        other => {
+            return Err(ExperimentError::Cell {
+                label: format!("reference for {}", entry.name),
+                message: format!("reference {other:?} is not available in this build"),
+            });
+        }
+    };
+    Ok(Some(Reference {
+        scene: entry.name.clone(),
+        spec: spec.reference.clone(),
+        seconds: start.elapsed().as_secs_f64(),
+        surfaces,
+    }))
+}
+
+/// The furnace's exact answer L = Le / (1 − ρ) on every surface.
+fn furnace_closed_form(
+    entry: &SceneEntry,
+    scene: &Scene,
+) -> Result<Vec<SurfaceRadiance>, ExperimentError> {
+    let m = scene
+        .materials
+        .first()
+        .ok_or_else(|| ExperimentError::Cell {
+            label: format!("reference for {}", entry.name),
+            message: "the scene has no material".to_string(),
+        })?;
+    let l = m.emission.zip(m.reflectance, |e, r| e / (1.0 - r));
+    Ok(scene
+        .surfaces
+        .iter()
+        .zip(scene.surface_areas())
+        .map(|(s, area)| SurfaceRadiance {
+            name: s.name.clone(),
+            area,
+            radiance: l,
+        })
+        .collect())
+}
+
+/// Runs one cell. The only function that dispatches on the method kind.
+pub fn run_cell(cell: &Cell, input: &CellInput) -> Result<CellResult, ExperimentError> {
+    let spec = input.spec;
+    let method = &spec.methods[cell.method];
+    let mut result = CellResult::empty(spec, cell);
+    match method.kind {
+        MethodKind::FormFactor => run_form_factor(cell, &mut result)?,
+    }
+    if let (Some(reference), false) = (input.reference, result.surfaces.is_empty()) {
+        result.error = Some(surface_error(&result.surfaces, &reference.surfaces));
+        // Floor: 1e-3 of the brightest reference surface, so black surfaces do not divide by 0.
+        let floor = 1e-3
+            * reference
+                .surfaces
+                .iter()
+                .map(|s| s.radiance.max_channel())
+                .fold(0.0, Real::max);
+        result.max_relative_error = Some(max_surface_relative_error(
+            &result.surfaces,
+            &reference.surfaces,
+            floor.max(Real::MIN_POSITIVE),
+        ));
+    }
+    if let Some(hit) = result
+        .history
+        .iter()
+        .find(|h| h.error.is_some_and(|e| e <= spec.error_target))
+    {
+        result.iterations_to_target = Some(hit.iteration as u64);
+        result.seconds_to_target = Some(hit.seconds);
+    }
+    result.memory_bytes = result.stats.links * result.stats.link_bytes;
+    Ok(result)
+}
+
+/// One closed-form case: a point or a polygon to a polygon, and its exact F.
+struct Case {
+    receiver: Receiver,
+    source: Polygon,
+    exact: Real,
+}
+
+enum Receiver {
+    Point(Vec3, Vec3),
+    Polygon(Polygon),
+}
+
+fn read_cases() -> Result<Vec<Case>, ExperimentError> {
+    let bad = |m: String| ExperimentError::Corrupt {
+        path: "experiments/data/view_factors.json".into(),
+        message: m,
+    };
+    let doc: serde_json::Value =
+        serde_json::from_str(VIEW_FACTORS_JSON).map_err(|e| bad(e.to_string()))?;
+    let vec3 = |v: &serde_json::Value| -> Option<Vec3> {
+        let a = v.as_array()?;
+        Some(Vec3::new(
+            a.first()?.as_f64()?,
+            a.get(1)?.as_f64()?,
+            a.get(2)?.as_f64()?,
+        ))
+    };
+    let poly = |v: &serde_json::Value| -> Option<Polygon> {
+        let pts: Option<Vec<Vec3>> = v.as_array()?.iter().map(vec3).collect();
+        Polygon::from_vertices(&pts?)
+    };
+    let mut cases = Vec::new();
+    for c in doc["point_to_polygon"].as_array().into_iter().flatten() {
+        let case = (|| {
+            Some(Case {
+                receiver: Receiver::Point(vec3(&c["point"])?, vec3(&c["normal"])?.normalize()),
+                source: poly(&c["polygon"])?,
+                exact: c["F"].as_f64()?,
+            })
+        })()
+        .ok_or_else(|| bad(format!("malformed point_to_polygon case {c}")))?;
+        cases.push(case);
+    }
+    for c in doc["polygon_to_polygon"].as_array().into_iter().flatten() {
+        let case = (|| {
+            Some(Case {
+                receiver: Receiver::Polygon(poly(&c["poly_i"])?),
+                source: poly(&c["poly_j"])?,
+                exact: c["F_ij"].as_f64()?,
+            })
+        })()
+        .ok_or_else(|| bad(format!("malformed polygon_to_polygon case {c}")))?;
+        cases.push(case);
+    }
+    Ok(cases)
+}
+
+fn run_form_factor(cell: &Cell, result: &mut CellResult) -> Result<(), ExperimentError> {
+    let kernel = cell
+        .params
+        .get("kernel")
+        .and_then(ParamValue::as_text)
+        .unwrap_or("exact")
+        .to_string();
+    let samples = cell
+        .params
+        .get("samples")
+        .and_then(ParamValue::as_real)
+        .unwrap_or(8.0) as usize;
+    let point_kernel: fn(Vec3, Vec3, &Polygon) -> Real = match kernel.as_str() {
+        "disk" => disk::point_to_polygon,
+        _ => analytic::point_to_polygon,
+    };
+    let cases = read_cases()?;
+    let start = Instant::now();
+    let mut evals = 0u64;
+    let mut sum_sq = 0.0;
+    let mut max_rel: Real = 0.0;
+    for case in &cases {
+        let f = match &case.receiver {
+            Receiver::Point(x, n) => {
+                evals += 1;
+                point_kernel(*x, *n, &case.source)
+            }
+            Receiver::Polygon(p) => {
+                // Midpoint rule over a samples × samples grid of the receiver's
+                // parameter square: F_ij = (1/A_i) ∫ F(x → A_j) dA_i.
+                let n = p.normal();
+                let h = 1.0 / samples as Real;
+                let mut acc = 0.0;
+                for a in 0..samples {
+                    for b in 0..samples {
+                        let (u, v) = ((a as Real + 0.5) * h, (b as Real + 0.5) * h);
+                        acc +=
+                            p.jacobian_at(u, v) * point_kernel(p.point_at(u, v), n, &case.source);
+                    }
+                }
+                evals += (samples * samples) as u64;
+                acc * h * h / p.area()
+            }
+        };
+        let rel = (f - case.exact).abs() / case.exact;
+        sum_sq += rel * rel;
+        max_rel = max_rel.max(rel);
+    }
+    let seconds = start.elapsed().as_secs_f64();
+    result.stats = Stats {
+        form_factor_evals: evals,
+        seconds: Seconds {
+            setup: 0.0,
+            refine: 0.0,
+            solve: seconds,
+            total: seconds,
+        },
+        ..Stats::default()
+    };
+    result.converged = true;
+    result.error = Some((sum_sq / cases.len().max(1) as Real).sqrt());
+    result.max_relative_error = Some(max_rel);
+    let _ = Rgb::ZERO;
+    Ok(())
+}

@@ -1,0 +1,375 @@
+//! How do the methods compare, at a glance? Line charts with `plotters`, as SVG
+//! and PNG, with linear or logarithmic axes, labelled axes and a legend: the
+//! convergence plots (residual against iteration or seconds), error against
+//! links or elements, iterations against ω, form-factor error against hemicube
+//! resolution. [`convergence`] is the one-call form the command line reuses.
+
+use super::ExperimentError;
+use crate::output::write_atomic;
+use plotters::coord::Shift;
+use plotters::coord::ranged1d::{AsRangedCoord, ValueFormatter};
+use plotters::prelude::*;
+use std::path::Path;
+
+/// One named line of points.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Series {
+    /// The legend entry.
+    pub label: String,
+    /// The points, drawn in order.
+    pub points: Vec<(f64, f64)>,
+}
+
+/// A chart: title, axes and series.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Chart {
+    /// The caption.
+    pub title: String,
+    /// The x axis label, with its unit.
+    pub x_label: String,
+    /// The y axis label, with its unit.
+    pub y_label: String,
+    /// Logarithmic x axis (non-positive x are left out).
+    pub log_x: bool,
+    /// Logarithmic y axis (non-positive y are left out).
+    pub log_y: bool,
+    /// The series, one legend entry each.
+    pub series: Vec<Series>,
+    /// Image size in pixels (default: 800 × 560).
+    pub size: (u32, u32),
+}
+
+impl Chart {
+    /// A chart with no series, 800 × 560 pixels.
+    pub fn new(title: &str, x_label: &str, y_label: &str, log_x: bool, log_y: bool) -> Chart {
+        Chart {
+            title: title.to_string(),
+            x_label: x_label.to_string(),
+            y_label: y_label.to_string(),
+            log_x,
+            log_y,
+            series: Vec::new(),
+            size: (800, 560),
+        }
+    }
+
+    /// The drawable points of each series: finite, and positive on log axes.
+    fn clean(&self) -> Vec<(String, Vec<(f64, f64)>)> {
+        self.series
+            .iter()
+            .map(|s| {
+                let pts = s
+                    .points
+                    .iter()
+                    .copied()
+                    .filter(|&(x, y)| {
+                        x.is_finite()
+                            && y.is_finite()
+                            && (!self.log_x || x > 0.0)
+                            && (!self.log_y || y > 0.0)
+                    })
+                    .collect();
+                (s.label.clone(), pts)
+            })
+            .collect()
+    }
+}
+
+/// Ten distinguishable colours (the "tab10" palette), cycled.
+const PALETTE: [RGBColor; 10] = [
+    RGBColor(31, 119, 180),
+    RGBColor(255, 127, 14),
+    RGBColor(44, 160, 44),
+    RGBColor(214, 39, 40),
+    RGBColor(148, 103, 189),
+    RGBColor(140, 86, 75),
+    RGBColor(227, 119, 194),
+    RGBColor(127, 127, 127),
+    RGBColor(188, 189, 34),
+    RGBColor(23, 190, 207),
+];
+
+/// The axis range covering `values`, padded; `(1, 10)` or `(0, 1)` when empty.
+fn axis_range(values: impl Iterator<Item = f64>, log: bool) -> (f64, f64) {
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for v in values {
+        lo = lo.min(v);
+        hi = hi.max(v);
+    }
+    if !lo.is_finite() || !hi.is_finite() {
+        return if log { (1.0, 10.0) } else { (0.0, 1.0) };
+    }
+    if log {
+        // Pad by a fifth of a decade on each side; widen a single value to a decade.
+        let (a, b) = (lo.log10(), hi.log10());
+        let pad = if b - a < 1e-9 {
+            0.5
+        } else {
+            0.05 * (b - a).max(0.4)
+        };
+        (10f64.powf(a - pad), 10f64.powf(b + pad))
+    } else {
+        let span = hi - lo;
+        let pad = if span < 1e-12 * lo.abs().max(1.0) {
+            0.5 * lo.abs().max(1.0)
+        } else {
+            0.05 * span
+        };
+        (lo - pad, hi + pad)
+    }
+}
+
+/// A tick label: up to four significant digits, exponent form outside [1e-3, 1e5).
+fn tick(v: f64) -> String {
+    let a = v.abs();
+    if v == 0.0 {
+        "0".to_string()
+    } else if !(1e-3..1e5).contains(&a) {
+        let s = format!("{v:.1e}");
+        s.replace(".0e", "e")
+    } else {
+        let digits = (3 - a.log10().floor() as i32).max(0) as usize;
+        let s = format!("{v:.digits$}");
+        if s.contains('.') {
+            s.trim_end_matches('0').trim_end_matches('.').to_string()
+        } else {
+            s
+        }
+    }
+}
+
+fn draw_on<DB, X, Y>(
+    root: &DrawingArea<DB, Shift>,
+    chart: &Chart,
+    data: &[(String, Vec<(f64, f64)>)],
+    x: X,
+    y: Y,
+) -> Result<(), String>
+where
+    DB: DrawingBackend,
+    X: AsRangedCoord<Value = f64>,
+    Y: AsRangedCoord<Value = f64>,
+    X::CoordDescType: ValueFormatter<f64>,
+    Y::CoordDescType: ValueFormatter<f64>,
+{
+    let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+    root.fill(&WHITE).map_err(e)?;
+    let mut ctx = ChartBuilder::on(root)
+        .caption(&chart.title, ("sans-serif", 24))
+        .margin(14)
+        .x_label_area_size(52)
+        .y_label_area_size(78)
+        .build_cartesian_2d(x, y)
+        .map_err(e)?;
+    ctx.configure_mesh()
+        .x_labels(10)
+        .y_labels(10)
+        .x_label_formatter(&|v| tick(*v))
+        .y_label_formatter(&|v| tick(*v))
+        .x_desc(&chart.x_label)
+        .y_desc(&chart.y_label)
+        .label_style(("sans-serif", 15))
+        .axis_desc_style(("sans-serif", 17))
+        .light_line_style(RGBColor(235, 235, 235))
+        .draw()
+        .map_err(e)?;
+    for (i, (label, pts)) in data.iter().enumerate() {
+        let color = PALETTE[i % PALETTE.len()];
+        ctx.draw_series(LineSeries::new(pts.iter().copied(), color.stroke_width(2)))
+            .map_err(e)?
+            .label(label)
+            .legend(move |(x, y)| {
+                PathElement::new(vec![(x, y), (x + 22, y)], color.stroke_width(3))
+            });
+        // Mark the points of short series, where a line alone hides them.
+        if pts.len() <= 40 {
+            ctx.draw_series(pts.iter().map(|&p| Circle::new(p, 3, color.filled())))
+                .map_err(e)?;
+        }
+    }
+    if !data.is_empty() {
+        ctx.configure_series_labels()
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .label_font(("sans-serif", 14))
+            .position(SeriesLabelPosition::UpperRight)
+            .draw()
+            .map_err(e)?;
+    }
+    root.present().map_err(e)?;
+    Ok(())
+}
+
+fn draw<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, chart: &Chart) -> Result<(), String> {
+    let data = chart.clean();
+    let (x0, x1) = axis_range(
+        data.iter().flat_map(|s| s.1.iter().map(|p| p.0)),
+        chart.log_x,
+    );
+    let (y0, y1) = axis_range(
+        data.iter().flat_map(|s| s.1.iter().map(|p| p.1)),
+        chart.log_y,
+    );
+    match (chart.log_x, chart.log_y) {
+        (false, false) => draw_on(&root, chart, &data, x0..x1, y0..y1),
+        (true, false) => draw_on(&root, chart, &data, (x0..x1).log_scale(), y0..y1),
+        (false, true) => draw_on(&root, chart, &data, x0..x1, (y0..y1).log_scale()),
+        (true, true) => draw_on(
+            &root,
+            chart,
+            &data,
+            (x0..x1).log_scale(),
+            (y0..y1).log_scale(),
+        ),
+    }
+}
+
+/// The chart as an SVG document.
+pub fn render_svg(chart: &Chart) -> Result<String, ExperimentError> {
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, chart.size).into_drawing_area();
+        draw(root, chart).map_err(|message| ExperimentError::Plot {
+            name: chart.title.clone(),
+            message,
+        })?;
+    }
+    Ok(svg)
+}
+
+/// The chart as PNG bytes.
+pub fn render_png(chart: &Chart) -> Result<Vec<u8>, ExperimentError> {
+    let (w, h) = chart.size;
+    let mut rgb = vec![255u8; (w * h * 3) as usize];
+    let fail = |message: String| ExperimentError::Plot {
+        name: chart.title.clone(),
+        message,
+    };
+    {
+        let root = BitMapBackend::with_buffer(&mut rgb, (w, h)).into_drawing_area();
+        draw(root, chart).map_err(fail)?;
+    }
+    let mut png = Vec::new();
+    image::ImageEncoder::write_image(
+        image::codecs::png::PngEncoder::new(&mut png),
+        &rgb,
+        w,
+        h,
+        image::ExtendedColorType::Rgb8,
+    )
+    .map_err(|e| fail(e.to_string()))?;
+    Ok(png)
+}
+
+/// Writes the chart to `stem.svg` and `stem.png` (atomically); returns both paths.
+pub fn write(chart: &Chart, stem: &Path) -> Result<[std::path::PathBuf; 2], ExperimentError> {
+    let svg_path = stem.with_extension("svg");
+    let png_path = stem.with_extension("png");
+    let svg = render_svg(chart)?;
+    write_atomic(&svg_path, svg.as_bytes()).map_err(|e| ExperimentError::io(&svg_path, e))?;
+    let png = render_png(chart)?;
+    write_atomic(&png_path, &png).map_err(|e| ExperimentError::io(&png_path, e))?;
+    Ok([svg_path, png_path])
+}
+
+/// Draws `series` (label, points) as one chart at `path`: SVG when the path
+/// ends in `.svg`, PNG when it ends in `.png`, both (`stem.svg`, `stem.png`)
+/// otherwise. The usual convergence plot is `log_y = true` with x = iteration
+/// or seconds and y = relative residual.
+pub fn convergence(
+    path: &Path,
+    series: &[(&str, Vec<(f64, f64)>)],
+    x_label: &str,
+    y_label: &str,
+    log_x: bool,
+    log_y: bool,
+) -> Result<(), ExperimentError> {
+    let title = path.file_stem().map_or("convergence".to_string(), |s| {
+        s.to_string_lossy().replace('_', " ")
+    });
+    let mut chart = Chart::new(&title, x_label, y_label, log_x, log_y);
+    chart.series = series
+        .iter()
+        .map(|(l, p)| Series {
+            label: l.to_string(),
+            points: p.clone(),
+        })
+        .collect();
+    match path.extension().and_then(|e| e.to_str()) {
+        Some("svg") => {
+            let svg = render_svg(&chart)?;
+            write_atomic(path, svg.as_bytes()).map_err(|e| ExperimentError::io(path, e))
+        }
+        Some("png") => {
+            let png = render_png(&chart)?;
+            write_atomic(path, &png).map_err(|e| ExperimentError::io(path, e))
+        }
+        _ => write(&chart, path).map(|_| ()),
+    }
+}
+
+/// The axis label, with its unit, of a table column.
+pub fn column_label(column: &str) -> String {
+    match column {
+        "iteration" => "iteration".into(),
+        "seconds" => "solve time (s)".into(),
+        "residual" => "relative residual ‖E + ρFB − B‖ / ‖E‖".into(),
+        "error" => "relative L2 error vs reference".into(),
+        "max_relative_error" => "largest relative error".into(),
+        "unshot" => "unshot power fraction".into(),
+        "elements" => "elements".into(),
+        "leaves" => "leaf elements".into(),
+        "links" => "links (or matrix entries)".into(),
+        "link_bytes" => "bytes per link".into(),
+        "memory_bytes" => "link memory (bytes)".into(),
+        "form_factor_evals" => "form-factor evaluations".into(),
+        "rays" => "visibility rays".into(),
+        "iterations" => "iterations".into(),
+        "iterations_to_target" => "iterations to target error".into(),
+        "seconds_to_target" => "seconds to target error (s)".into(),
+        "final_residual" => "final relative residual".into(),
+        "seconds_setup" => "setup time (s)".into(),
+        "seconds_refine" => "refinement time (s)".into(),
+        "seconds_solve" => "solve time (s)".into(),
+        "seconds_total" => "total time (s)".into(),
+        "omega" => "relaxation factor ω".into(),
+        "eps" => "refinement threshold ε".into(),
+        "resolution" => "hemicube resolution (pixels per side)".into(),
+        "max_edge" => "longest element edge (scene units)".into(),
+        "samples" => "samples per side".into(),
+        "tolerance" => "residual tolerance".into(),
+        "min_area" => "smallest element area (scene units²)".into(),
+        "visibility_samples" => "visibility rays per link".into(),
+        other => other.replace('_', " "),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn log_range_pads_a_single_value_to_a_decade() {
+        let (a, b) = axis_range([5.0].into_iter(), true);
+        assert!(
+            (b / a - 10.0).abs() < 1e-9,
+            "a single value spans one decade: {a}..{b}"
+        );
+    }
+
+    #[test]
+    fn both_formats_render() {
+        let mut c = Chart::new("t", "x (s)", "y", false, true);
+        c.series.push(Series {
+            label: "a".into(),
+            points: vec![(0.0, 1.0), (1.0, 0.1), (2.0, -1.0)],
+        });
+        let svg = render_svg(&c).unwrap();
+        assert!(
+            svg.starts_with("<svg") && svg.contains("x (s)"),
+            "{svg:.200}"
+        );
+        let png = render_png(&c).unwrap();
+        assert_eq!(&png[1..4], b"PNG");
+    }
+}

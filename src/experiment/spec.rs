@@ -1,0 +1,1482 @@
+//! What does an experiment ask for? The TOML spec: scenes, a reference, methods
+//! with fixed and swept parameters, and plots, read from `toml`'s spanned
+//! document tree so that every error names the file, the line and the key; and
+//! the grid those sweeps span, one [`Cell`] per point with a stable id.
+//!
+//! ```toml
+//! name = "solvers"
+//! error_target = 0.01                     # "seconds to 1% error" columns
+//! [defaults]                              # applied to every method that takes the key
+//! tolerance = 1e-4
+//! [[scene]]
+//! name = "cornell"
+//! preset = "cornell"                      # or obj = "room.obj"; params = { ... }
+//! [reference]
+//! kind = "direct"                         # direct | classic | path_tracer | closed_form | none
+//! [[method]]
+//! name = "sor"
+//! kind = "sor"
+//! sweep.omega = { from = 1.1, to = 1.9, steps = 9 }   # or a list [1.2, 1.5]
+//! [[plot]]
+//! name = "iterations_vs_omega"
+//! table = "runs"                          # runs | history
+//! x = "omega"
+//! y = "iterations"
+//! [quick]                                 # merged over the file by --quick
+//! method.sor.sweep.omega = [1.5]
+//! ```
+//!
+//! Tables in `[quick]` merge key by key (tables recursively, other values
+//! replace); `quick.method.NAME` and `quick.scene.NAME` merge into the
+//! `[[method]]` / `[[scene]]` entry of that name.
+
+use super::ExperimentError;
+use crate::math::Real;
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::ops::Range;
+use std::path::{Path, PathBuf};
+use toml::de::{DeTable, DeValue};
+
+// ---------------------------------------------------------------------------
+// The resolved spec.
+
+/// A validated experiment.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Spec {
+    /// The experiment's name (default: the file's stem).
+    pub name: String,
+    /// A sentence saying what it measures (default: empty).
+    pub description: String,
+    /// The spec file it was read from.
+    pub source: PathBuf,
+    /// Whether the `[quick]` overrides were applied.
+    pub quick: bool,
+    /// The error against the reference that the `*_to_target` columns time (default: 0.01).
+    pub error_target: Real,
+    /// The scenes, in file order.
+    pub scenes: Vec<SceneEntry>,
+    /// What errors are measured against (default: none).
+    pub reference: ReferenceSpec,
+    /// The methods, in file order.
+    pub methods: Vec<MethodSpec>,
+    /// The charts to draw.
+    pub plots: Vec<PlotSpec>,
+}
+
+/// A named scene.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SceneEntry {
+    /// The name the tables use.
+    pub name: String,
+    /// Where it comes from.
+    pub source: SceneSource,
+}
+
+/// A built-in preset or an OBJ file.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SceneSource {
+    /// A preset (`cornell`, `furnace`, `plates`) and its numeric parameters.
+    Preset {
+        /// The preset's name.
+        preset: String,
+        /// Its parameters by name (see [`PRESETS`]).
+        params: BTreeMap<String, Real>,
+    },
+    /// An OBJ file (with its MTL), resolved against the spec file's folder.
+    Obj {
+        /// The resolved path.
+        path: PathBuf,
+    },
+}
+
+/// The presets and the numeric parameters each accepts.
+pub const PRESETS: &[(&str, &[&str])] = &[
+    ("cornell", &[]),
+    ("furnace", &["side", "reflectance", "emission"]),
+    ("plates", &["side", "distance"]),
+];
+
+/// What errors are measured against, computed once per scene.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case", tag = "kind")]
+pub enum ReferenceSpec {
+    /// No reference: the error columns stay empty.
+    None,
+    /// A direct (LU) solve of the dense system with elements no longer than `max_edge`.
+    Direct {
+        /// Longest element edge in scene units (default: none, the input patches).
+        max_edge: Option<Real>,
+    },
+    /// A fine classical iterative solve.
+    Classic {
+        /// Longest element edge in scene units (default: none).
+        max_edge: Option<Real>,
+        /// Relative residual to stop at (default: 1e-9).
+        tolerance: Real,
+    },
+    /// The Monte Carlo path tracer, per-surface radiance from `spp` paths per
+    /// sample point.
+    PathTracer {
+        /// Samples per point (default: 256).
+        spp: u64,
+        /// The seed (default: 0).
+        seed: u64,
+    },
+    /// The scene's closed form (the furnace: L = Le / (1 − ρ) everywhere).
+    ClosedForm,
+}
+
+/// The method kinds a spec may name.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum MethodKind {
+    /// Form-factor kernels against the closed forms of `view_factors.json`.
+    FormFactor,
+}
+
+impl MethodKind {
+    /// Every kind, for error messages and parsing.
+    pub const ALL: &'static [MethodKind] = &[MethodKind::FormFactor];
+
+    /// The name in spec files and tables.
+    pub fn name(self) -> &'static str {
+        match self {
+            MethodKind::FormFactor => "form_factor",
+        }
+    }
+
+    /// Whether cells of this kind run on the spec's scenes (false: on the
+    /// closed-form catalogue).
+    pub fn needs_scene(self) -> bool {
+        !matches!(self, MethodKind::FormFactor)
+    }
+
+    fn parse(s: &str) -> Option<MethodKind> {
+        Self::ALL.iter().copied().find(|k| k.name() == s)
+    }
+}
+
+/// One value of a parameter.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum ParamValue {
+    /// A boolean.
+    Bool(bool),
+    /// An integer.
+    Int(i64),
+    /// A real number.
+    Real(Real),
+    /// A choice among names.
+    Text(String),
+}
+
+impl ParamValue {
+    /// The value as a number (integers widen; text and booleans are `None`).
+    pub fn as_real(&self) -> Option<Real> {
+        match self {
+            ParamValue::Int(i) => Some(*i as Real),
+            ParamValue::Real(r) => Some(*r),
+            _ => None,
+        }
+    }
+
+    /// The value as text.
+    pub fn as_text(&self) -> Option<&str> {
+        match self {
+            ParamValue::Text(s) => Some(s),
+            _ => None,
+        }
+    }
+
+    /// The canonical text of the value, as tables and cell ids write it
+    /// (reals in shortest round-trip form).
+    pub fn canonical(&self) -> String {
+        match self {
+            ParamValue::Bool(b) => b.to_string(),
+            ParamValue::Int(i) => i.to_string(),
+            ParamValue::Real(r) => format!("{r:?}"),
+            ParamValue::Text(s) => s.clone(),
+        }
+    }
+}
+
+/// The type and admissible range of a parameter.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum ParamType {
+    /// A real number in an interval; `open` excludes the ends.
+    Real {
+        /// Lower end.
+        min: Real,
+        /// Upper end.
+        max: Real,
+        /// Whether the ends are excluded.
+        open: bool,
+    },
+    /// An integer in `[min, max]`.
+    Int {
+        /// Smallest value.
+        min: i64,
+        /// Largest value.
+        max: i64,
+    },
+    /// One of these names.
+    Choice(&'static [&'static str]),
+}
+
+/// A parameter a method kind accepts.
+#[derive(Clone, Copy, Debug)]
+pub struct ParamDef {
+    /// The key in spec files and the column in `runs.csv`.
+    pub name: &'static str,
+    /// Its type and range.
+    pub ty: ParamType,
+    /// The kinds that accept it.
+    pub kinds: &'static [MethodKind],
+    /// What it means, with units.
+    pub doc: &'static str,
+}
+
+const FF: &[MethodKind] = &[MethodKind::FormFactor];
+
+/// Every parameter any method kind accepts.
+pub const PARAMS: &[ParamDef] = &[
+    ParamDef {
+        name: "kernel",
+        ty: ParamType::Choice(&["exact", "disk"]),
+        kinds: FF,
+        doc: "form-factor kernel",
+    },
+    ParamDef {
+        name: "resolution",
+        ty: ParamType::Int { min: 2, max: 8192 },
+        kinds: FF,
+        doc: "hemicube resolution, pixels per full-face side",
+    },
+    ParamDef {
+        name: "samples",
+        ty: ParamType::Int { min: 1, max: 4096 },
+        kinds: FF,
+        doc: "receiver sample points per side for area-to-area integration",
+    },
+];
+
+/// The definition of parameter `name`.
+pub fn param_def(name: &str) -> Option<&'static ParamDef> {
+    PARAMS.iter().find(|p| p.name == name)
+}
+
+/// A method with its fixed parameters and sweeps.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct MethodSpec {
+    /// The label the tables and legends use (unique in the spec).
+    pub name: String,
+    /// What runs.
+    pub kind: MethodKind,
+    /// Parameters with one value (defaults included).
+    pub fixed: BTreeMap<String, ParamValue>,
+    /// Swept parameters, outermost first, each with its values in order.
+    pub sweep: Vec<(String, Vec<ParamValue>)>,
+}
+
+/// Which table a chart reads.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PlotTable {
+    /// One point per cell, one series per value of `series`.
+    Runs,
+    /// One point per iteration, one series per cell.
+    History,
+}
+
+/// A chart.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PlotSpec {
+    /// File stem under `plots/` (unique in the spec).
+    pub name: String,
+    /// The chart's title (default: the name).
+    pub title: String,
+    /// Which table (default: runs).
+    pub table: PlotTable,
+    /// The x column.
+    pub x: String,
+    /// The y column.
+    pub y: String,
+    /// The column that splits points into series (runs only; default: `method`).
+    pub series: String,
+    /// Only these methods (default: all).
+    pub methods: Vec<String>,
+    /// Logarithmic x axis (default: false).
+    pub log_x: bool,
+    /// Logarithmic y axis (default: false).
+    pub log_y: bool,
+    /// x axis label (default: the column's name with its unit).
+    pub x_label: Option<String>,
+    /// y axis label (default: the column's name with its unit).
+    pub y_label: Option<String>,
+}
+
+/// The numeric columns of `runs.csv` a chart may use besides the parameters.
+pub const RUN_COLUMNS: &[&str] = &[
+    "elements",
+    "leaves",
+    "links",
+    "link_bytes",
+    "memory_bytes",
+    "form_factor_evals",
+    "rays",
+    "iterations",
+    "final_residual",
+    "error",
+    "max_relative_error",
+    "iterations_to_target",
+    "seconds_to_target",
+    "seconds_setup",
+    "seconds_refine",
+    "seconds_solve",
+    "seconds_total",
+];
+
+/// The numeric columns of `history.csv` a chart may use.
+pub const HISTORY_COLUMNS: &[&str] = &["iteration", "seconds", "residual", "error", "unshot"];
+
+/// A point of the grid: one run.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Cell {
+    /// Position in grid order (scene, then method, then sweeps, outermost first).
+    pub index: usize,
+    /// Stable id: a 64-bit FNV-1a hash of scene, method, kind, parameters and
+    /// reference, in hex; unchanged when unrelated cells are added.
+    pub id: String,
+    /// Index into [`Spec::scenes`] (`None` for kinds that run on closed forms).
+    pub scene: Option<usize>,
+    /// Index into [`Spec::methods`].
+    pub method: usize,
+    /// Every parameter of the run, fixed and swept.
+    pub params: BTreeMap<String, ParamValue>,
+}
+
+impl Spec {
+    /// Reads and validates `path`, applying the `[quick]` overrides when `quick`.
+    pub fn load(path: &Path, quick: bool) -> Result<Spec, ExperimentError> {
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| ExperimentError::io(path.to_path_buf(), e))?;
+        Spec::parse(&text, path, quick)
+    }
+
+    /// Validates the spec text `text`, read from `path` (used for messages and to
+    /// resolve OBJ paths).
+    pub fn parse(text: &str, path: &Path, quick: bool) -> Result<Spec, ExperimentError> {
+        let src = Src { path, text };
+        let root = DeTable::parse(text).map_err(|e| {
+            let span = e.span().unwrap_or(0..0);
+            let key = key_at(text, span.start);
+            ExperimentError::Spec {
+                path: path.to_path_buf(),
+                line: line_of(text, span.start),
+                key,
+                message: e.message().trim().to_string(),
+            }
+        })?;
+        let mut root = Node::from_table(root.span(), root.get_ref());
+        let quick_node = root.remove("quick");
+        if quick {
+            if let Some(q) = quick_node {
+                apply_quick(&src, &mut root, q)?;
+            }
+        }
+        read_spec(&src, root, quick)
+    }
+
+    /// The grid, in order: for each scene, each method, each combination of
+    /// swept values (the first sweep outermost). Kinds that need no scene appear
+    /// once, under the first scene's turn.
+    pub fn cells(&self) -> Vec<Cell> {
+        let mut cells = Vec::new();
+        let scene_slots: Vec<Option<usize>> = if self.scenes.is_empty() {
+            vec![None]
+        } else {
+            (0..self.scenes.len()).map(Some).collect()
+        };
+        for (slot, scene) in scene_slots.iter().enumerate() {
+            for (m, method) in self.methods.iter().enumerate() {
+                let scene = if method.kind.needs_scene() {
+                    *scene
+                } else if slot == 0 {
+                    None
+                } else {
+                    continue;
+                };
+                let mut counters = vec![0usize; method.sweep.len()];
+                loop {
+                    let mut params = method.fixed.clone();
+                    for (k, (name, values)) in method.sweep.iter().enumerate() {
+                        params.insert(name.clone(), values[counters[k]].clone());
+                    }
+                    let id = self.cell_id(scene, m, &params);
+                    cells.push(Cell {
+                        index: cells.len(),
+                        id,
+                        scene,
+                        method: m,
+                        params,
+                    });
+                    // Advance the odometer, innermost (last) sweep fastest.
+                    let mut k = method.sweep.len();
+                    loop {
+                        if k == 0 {
+                            break;
+                        }
+                        k -= 1;
+                        counters[k] += 1;
+                        if counters[k] < method.sweep[k].1.len() {
+                            break;
+                        }
+                        counters[k] = 0;
+                        if k == 0 {
+                            k = usize::MAX;
+                            break;
+                        }
+                    }
+                    if method.sweep.is_empty() || k == usize::MAX {
+                        break;
+                    }
+                }
+            }
+        }
+        cells
+    }
+
+    /// The scene's name of `cell`, or `closed_forms` for kinds that need none.
+    pub fn scene_name(&self, cell: &Cell) -> &str {
+        cell.scene
+            .map_or("closed_forms", |s| self.scenes[s].name.as_str())
+    }
+
+    fn cell_id(
+        &self,
+        scene: Option<usize>,
+        method: usize,
+        params: &BTreeMap<String, ParamValue>,
+    ) -> String {
+        let m = &self.methods[method];
+        let mut key = String::new();
+        match scene {
+            Some(s) => {
+                key.push_str(&format!("scene={:?};", self.scenes[s]));
+                key.push_str(&format!("reference={:?};", self.reference));
+            }
+            None => key.push_str("scene=closed_forms;"),
+        }
+        key.push_str(&format!("method={};kind={};", m.name, m.kind.name()));
+        for (k, v) in params {
+            key.push_str(&format!("{k}={};", v.canonical()));
+        }
+        format!("{:016x}", fnv1a(key.as_bytes()))
+    }
+}
+
+/// 64-bit FNV-1a: a stable hash (unlike `std`'s, fixed across releases).
+pub fn fnv1a(bytes: &[u8]) -> u64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for &b in bytes {
+        h ^= b as u64;
+        h = h.wrapping_mul(0x0000_0100_0000_01b3);
+    }
+    h
+}
+
+// ---------------------------------------------------------------------------
+// A spanned, owned document tree, tables in source order.
+
+#[derive(Clone, Debug)]
+enum Value {
+    Str(String),
+    Int(i64),
+    Float(Real),
+    Bool(bool),
+    Array(Vec<Node>),
+    /// Entries in source order: key, the key's span, the value.
+    Table(Vec<(String, Range<usize>, Node)>),
+    Other,
+}
+
+#[derive(Clone, Debug)]
+struct Node {
+    span: Range<usize>,
+    value: Value,
+}
+
+impl Node {
+    fn from_table(span: Range<usize>, t: &DeTable<'_>) -> Node {
+        let mut entries: Vec<(String, Range<usize>, Node)> = t
+            .iter()
+            .map(|(k, v)| {
+                (
+                    k.get_ref().to_string(),
+                    k.span(),
+                    Node::from_value(v.span(), v.get_ref()),
+                )
+            })
+            .collect();
+        // Restore source order (the map sorts by key).
+        entries.sort_by_key(|(_, ks, _)| ks.start);
+        Node {
+            span,
+            value: Value::Table(entries),
+        }
+    }
+
+    fn from_value(span: Range<usize>, v: &DeValue<'_>) -> Node {
+        let value = match v {
+            DeValue::String(s) => Value::Str(s.to_string()),
+            DeValue::Integer(i) => match i64::from_str_radix(i.as_str(), i.radix()) {
+                Ok(i) => Value::Int(i),
+                Err(_) => Value::Other,
+            },
+            DeValue::Float(f) => match f.as_str().parse::<Real>() {
+                Ok(f) => Value::Float(f),
+                Err(_) => Value::Other,
+            },
+            DeValue::Boolean(b) => Value::Bool(*b),
+            DeValue::Datetime(_) => Value::Other,
+            DeValue::Array(a) => Value::Array(
+                a.iter()
+                    .map(|x| Node::from_value(x.span(), x.get_ref()))
+                    .collect(),
+            ),
+            DeValue::Table(t) => return Node::from_table(span, t),
+        };
+        Node { span, value }
+    }
+
+    fn remove(&mut self, key: &str) -> Option<Node> {
+        if let Value::Table(entries) = &mut self.value {
+            let i = entries.iter().position(|(k, _, _)| k == key)?;
+            Some(entries.remove(i).2)
+        } else {
+            None
+        }
+    }
+
+    fn type_name(&self) -> &'static str {
+        match self.value {
+            Value::Str(_) => "a string",
+            Value::Int(_) => "an integer",
+            Value::Float(_) => "a float",
+            Value::Bool(_) => "a boolean",
+            Value::Array(_) => "an array",
+            Value::Table(_) => "a table",
+            Value::Other => "a date or out-of-range number",
+        }
+    }
+}
+
+/// Merges `over` into `base`: tables key by key, recursively; anything else replaces.
+fn merge(base: &mut Node, over: Node) {
+    match (&mut base.value, over.value) {
+        (Value::Table(b), Value::Table(o)) => {
+            for (k, ks, v) in o {
+                if let Some(slot) = b.iter_mut().find(|(bk, _, _)| *bk == k) {
+                    merge(&mut slot.2, v);
+                } else {
+                    b.push((k, ks, v));
+                }
+            }
+        }
+        (_, value) => {
+            base.value = value;
+            base.span = over.span;
+        }
+    }
+}
+
+fn apply_quick(src: &Src, root: &mut Node, quick: Node) -> Result<(), ExperimentError> {
+    let Value::Table(entries) = quick.value else {
+        return Err(src.err(&quick.span, "quick", "must be a table of overrides"));
+    };
+    for (key, kspan, value) in entries {
+        let array_key = match key.as_str() {
+            "method" => Some("method"),
+            "scene" => Some("scene"),
+            _ => None,
+        };
+        match array_key {
+            Some(ak) => {
+                let Value::Table(named) = value.value else {
+                    return Err(src.err(
+                        &value.span,
+                        &format!("quick.{ak}"),
+                        &format!(
+                            "must be a table keyed by {ak} name (quick.{ak}.NAME.key = value)"
+                        ),
+                    ));
+                };
+                for (name, nspan, over) in named {
+                    let path = format!("quick.{ak}.{name}");
+                    let target = match root.value {
+                        Value::Table(ref mut r) => r.iter_mut().find(|(k, _, _)| k == ak),
+                        _ => None,
+                    };
+                    let Some((
+                        _,
+                        _,
+                        Node {
+                            value: Value::Array(items),
+                            ..
+                        },
+                    )) = target
+                    else {
+                        return Err(src.err(
+                            &nspan,
+                            &path,
+                            &format!("the spec has no [[{ak}]] entries"),
+                        ));
+                    };
+                    let item = items.iter_mut().find(|it| match &it.value {
+                        Value::Table(t) => t.iter().any(|(k, _, v)| {
+                            k == "name" && matches!(&v.value, Value::Str(s) if *s == name)
+                        }),
+                        _ => false,
+                    });
+                    let Some(item) = item else {
+                        return Err(src.err(
+                            &nspan,
+                            &path,
+                            &format!("no [[{ak}]] is named `{name}`"),
+                        ));
+                    };
+                    merge(item, over);
+                }
+            }
+            None => {
+                let over_root = Node {
+                    span: root.span.clone(),
+                    value: Value::Table(vec![(key, kspan, value)]),
+                };
+                merge(root, over_root);
+            }
+        }
+    }
+    Ok(())
+}
+
+// ---------------------------------------------------------------------------
+// Reading with positions.
+
+struct Src<'a> {
+    path: &'a Path,
+    text: &'a str,
+}
+
+impl Src<'_> {
+    fn err(&self, span: &Range<usize>, key: &str, message: &str) -> ExperimentError {
+        ExperimentError::Spec {
+            path: self.path.to_path_buf(),
+            line: line_of(self.text, span.start),
+            key: key.to_string(),
+            message: message.to_string(),
+        }
+    }
+}
+
+/// 1-based line of byte `offset`.
+fn line_of(text: &str, offset: usize) -> usize {
+    let end = offset.min(text.len());
+    1 + text.as_bytes()[..end]
+        .iter()
+        .filter(|&&b| b == b'\n')
+        .count()
+}
+
+/// The key written on the line of `offset`, for parse errors (empty if none).
+fn key_at(text: &str, offset: usize) -> String {
+    let end = offset.min(text.len());
+    let start = text[..end].rfind('\n').map_or(0, |i| i + 1);
+    let line = text[start..].lines().next().unwrap_or("");
+    match line.split_once('=') {
+        Some((k, _)) => k.trim().to_string(),
+        None => line.trim().to_string(),
+    }
+}
+
+/// A table being read: keys are taken one by one; `finish` refuses the rest.
+struct Fields<'s, 'a> {
+    src: &'s Src<'a>,
+    path: String,
+    span: Range<usize>,
+    entries: Vec<(String, Range<usize>, Node)>,
+}
+
+impl<'s, 'a> Fields<'s, 'a> {
+    fn new(src: &'s Src<'a>, path: &str, node: Node) -> Result<Self, ExperimentError> {
+        match node.value {
+            Value::Table(entries) => Ok(Fields {
+                src,
+                path: path.to_string(),
+                span: node.span,
+                entries,
+            }),
+            _ => Err(src.err(
+                &node.span,
+                path,
+                &format!("expected a table, found {}", node.type_name()),
+            )),
+        }
+    }
+
+    fn key(&self, k: &str) -> String {
+        if self.path.is_empty() {
+            k.to_string()
+        } else {
+            format!("{}.{k}", self.path)
+        }
+    }
+
+    fn take(&mut self, k: &str) -> Option<Item<'s, 'a>> {
+        let i = self.entries.iter().position(|(key, _, _)| key == k)?;
+        let (key, kspan, node) = self.entries.remove(i);
+        Some(Item {
+            src: self.src,
+            key: self.key(&key),
+            key_span: kspan,
+            node,
+        })
+    }
+
+    fn required(&mut self, k: &str) -> Result<Item<'s, 'a>, ExperimentError> {
+        let key = self.key(k);
+        let span = self.span.clone();
+        self.take(k)
+            .ok_or_else(|| self.src.err(&span, &key, "missing required key"))
+    }
+
+    /// Everything left, as items (for open-ended tables: params, sweeps).
+    fn rest(&mut self) -> Vec<Item<'s, 'a>> {
+        std::mem::take(&mut self.entries)
+            .into_iter()
+            .map(|(key, kspan, node)| Item {
+                src: self.src,
+                key: self.key(&key),
+                key_span: kspan,
+                node,
+            })
+            .collect()
+    }
+
+    fn finish(self, allowed: &[&str]) -> Result<(), ExperimentError> {
+        if let Some((k, kspan, _)) = self.entries.first() {
+            return Err(self.src.err(
+                kspan,
+                &self.key(k),
+                &format!("unknown key; expected one of: {}", allowed.join(", ")),
+            ));
+        }
+        Ok(())
+    }
+}
+
+struct Item<'s, 'a> {
+    src: &'s Src<'a>,
+    key: String,
+    key_span: Range<usize>,
+    node: Node,
+}
+
+impl<'s, 'a> Item<'s, 'a> {
+    fn err(&self, message: &str) -> ExperimentError {
+        self.src.err(&self.node.span, &self.key, message)
+    }
+
+    fn key_err(&self, message: &str) -> ExperimentError {
+        self.src.err(&self.key_span, &self.key, message)
+    }
+
+    fn expected(&self, what: &str) -> ExperimentError {
+        self.err(&format!("expected {what}, found {}", self.node.type_name()))
+    }
+
+    fn string(&self) -> Result<String, ExperimentError> {
+        match &self.node.value {
+            Value::Str(s) => Ok(s.clone()),
+            _ => Err(self.expected("a string")),
+        }
+    }
+
+    fn real(&self) -> Result<Real, ExperimentError> {
+        match self.node.value {
+            Value::Float(f) => Ok(f),
+            Value::Int(i) => Ok(i as Real),
+            _ => Err(self.expected("a number")),
+        }
+    }
+
+    fn positive(&self) -> Result<Real, ExperimentError> {
+        let v = self.real()?;
+        if v.is_finite() && v > 0.0 {
+            Ok(v)
+        } else {
+            Err(self.err(&format!("must be a positive number, got {v}")))
+        }
+    }
+
+    fn uint(&self) -> Result<u64, ExperimentError> {
+        match self.node.value {
+            Value::Int(i) if i >= 0 => Ok(i as u64),
+            _ => Err(self.expected("a non-negative integer")),
+        }
+    }
+
+    fn bool(&self) -> Result<bool, ExperimentError> {
+        match self.node.value {
+            Value::Bool(b) => Ok(b),
+            _ => Err(self.expected("true or false")),
+        }
+    }
+
+    fn fields(self) -> Result<Fields<'s, 'a>, ExperimentError> {
+        Fields::new(self.src, &self.key, self.node)
+    }
+
+    fn array(self) -> Result<Vec<Item<'s, 'a>>, ExperimentError> {
+        match self.node.value {
+            Value::Array(items) => Ok(items
+                .into_iter()
+                .enumerate()
+                .map(|(i, node)| Item {
+                    src: self.src,
+                    key: format!("{}[{i}]", self.key),
+                    key_span: node.span.clone(),
+                    node,
+                })
+                .collect()),
+            _ => Err(self.expected("an array")),
+        }
+    }
+}
+
+// ---------------------------------------------------------------------------
+// The schema.
+
+fn read_spec(src: &Src, root: Node, quick: bool) -> Result<Spec, ExperimentError> {
+    let mut top = Fields::new(src, "", root)?;
+    let name = match top.take("name") {
+        Some(i) => i.string()?,
+        None => src.path.file_stem().map_or("experiment".to_string(), |s| {
+            s.to_string_lossy().into_owned()
+        }),
+    };
+    let description = match top.take("description") {
+        Some(i) => i.string()?,
+        None => String::new(),
+    };
+    let error_target = match top.take("error_target") {
+        Some(i) => i.positive()?,
+        None => 0.01,
+    };
+    let defaults = match top.take("defaults") {
+        Some(i) => Some(i.fields()?.rest()),
+        None => None,
+    };
+    let scenes = match top.take("scene") {
+        Some(i) => i
+            .array()?
+            .into_iter()
+            .map(|it| read_scene(src, it))
+            .collect::<Result<Vec<_>, _>>()?,
+        None => Vec::new(),
+    };
+    for (i, s) in scenes.iter().enumerate() {
+        if scenes[..i].iter().any(|o| o.0.name == s.0.name) {
+            return Err(src.err(&s.1, &format!("scene[{i}].name"), "duplicate scene name"));
+        }
+    }
+    let reference = match top.take("reference") {
+        Some(i) => read_reference(i)?,
+        None => (ReferenceSpec::None, 0..0),
+    };
+    let method_item = top.required("method")?;
+    let method_items = method_item.array()?;
+    if method_items.is_empty() {
+        return Err(src.err(&(0..0), "method", "no methods: add a [[method]] table"));
+    }
+
+    // Defaults: each key must be a parameter some method kind accepts.
+    let mut default_values: Vec<(String, ParamValue, &'static ParamDef)> = Vec::new();
+    if let Some(items) = defaults {
+        for item in items {
+            let pname = item.key.rsplit('.').next().unwrap_or("").to_string();
+            let Some(def) = param_def(&pname) else {
+                return Err(item.key_err(&format!(
+                    "unknown parameter; expected one of: {}",
+                    PARAMS.iter().map(|p| p.name).collect::<Vec<_>>().join(", ")
+                )));
+            };
+            let v = read_param(&item, def)?;
+            default_values.push((pname, v, def));
+        }
+    }
+
+    let mut methods = Vec::new();
+    let mut method_spans = Vec::new();
+    for item in method_items {
+        let (m, span) = read_method(src, item, &default_values)?;
+        if methods.iter().any(|o: &MethodSpec| o.name == m.name) {
+            return Err(src.err(
+                &span,
+                &format!("method[{}].name", methods.len()),
+                "duplicate method name",
+            ));
+        }
+        methods.push(m);
+        method_spans.push(span);
+    }
+    if methods.iter().any(|m| m.kind.needs_scene()) && scenes.is_empty() {
+        return Err(src.err(
+            &(0..0),
+            "scene",
+            "these methods need a scene: add a [[scene]] table",
+        ));
+    }
+    if let (ReferenceSpec::ClosedForm, span) = &reference {
+        if let Some((s, _)) = scenes.iter().find(|(s, _)| {
+            !matches!(&s.source, SceneSource::Preset { preset, .. } if preset == "furnace")
+        }) {
+            return Err(src.err(
+                span,
+                "reference.kind",
+                &format!("closed_form exists only for the furnace preset, not scene `{}`", s.name),
+            ));
+        }
+    }
+
+    let plots = match top.take("plot") {
+        Some(i) => {
+            let items = i.array()?;
+            let mut plots = Vec::new();
+            for it in items {
+                let p = read_plot(it, &methods)?;
+                plots.push(p);
+            }
+            plots
+        }
+        None => Vec::new(),
+    };
+    for (i, p) in plots.iter().enumerate() {
+        if plots[..i].iter().any(|o: &PlotSpec| o.name == p.name) {
+            return Err(src.err(&(0..0), &format!("plot[{i}].name"), "duplicate plot name"));
+        }
+    }
+    top.finish(&[
+        "name",
+        "description",
+        "error_target",
+        "defaults",
+        "scene",
+        "reference",
+        "method",
+        "plot",
+        "quick",
+    ])?;
+    Ok(Spec {
+        name,
+        description,
+        source: src.path.to_path_buf(),
+        quick,
+        error_target,
+        scenes: scenes.into_iter().map(|s| s.0).collect(),
+        reference: reference.0,
+        methods,
+        plots,
+    })
+}
+
+fn read_scene(src: &Src, item: Item) -> Result<(SceneEntry, Range<usize>), ExperimentError> {
+    let mut f = item.fields()?;
+    let name_item = f.required("name")?;
+    let name = name_item.string()?;
+    let span = name_item.node.span.clone();
+    let preset = f.take("preset");
+    let obj = f.take("obj");
+    let params = f.take("params");
+    let source = match (preset, obj) {
+        (Some(p), None) => {
+            let preset = p.string()?;
+            let Some((_, allowed)) = PRESETS.iter().find(|(n, _)| *n == preset) else {
+                return Err(p.err(&format!(
+                    "unknown preset `{preset}`; expected one of: {}",
+                    PRESETS.iter().map(|p| p.0).collect::<Vec<_>>().join(", ")
+                )));
+            };
+            let mut values = BTreeMap::new();
+            if let Some(params) = params {
+                let mut pf = params.fields()?;
+                for it in pf.rest() {
+                    let k = it.key.rsplit('.').next().unwrap_or("").to_string();
+                    if !allowed.contains(&k.as_str()) {
+                        return Err(it.key_err(&format!(
+                            "preset `{preset}` has no parameter `{k}`; it takes: {}",
+                            if allowed.is_empty() {
+                                "none".to_string()
+                            } else {
+                                allowed.join(", ")
+                            }
+                        )));
+                    }
+                    values.insert(k, it.real()?);
+                }
+            }
+            SceneSource::Preset {
+                preset,
+                params: values,
+            }
+        }
+        (None, Some(o)) => {
+            if let Some(p) = params {
+                return Err(p.key_err("an OBJ scene takes no params"));
+            }
+            let rel = PathBuf::from(o.string()?);
+            let base = src.path.parent().unwrap_or(Path::new(""));
+            let path = if rel.is_absolute() {
+                rel.clone()
+            } else {
+                base.join(&rel)
+            };
+            if !path.is_file() {
+                return Err(o.err(&format!(
+                    "OBJ file {} not found (paths are relative to the spec's folder)",
+                    path.display()
+                )));
+            }
+            SceneSource::Obj { path }
+        }
+        (Some(p), Some(_)) => return Err(p.key_err("give either preset or obj, not both")),
+        (None, None) => {
+            return Err(f.src.err(
+                &f.span,
+                &f.key("preset"),
+                "give preset = \"…\" or obj = \"…\"",
+            ));
+        }
+    };
+    f.finish(&["name", "preset", "obj", "params"])?;
+    Ok((SceneEntry { name, source }, span))
+}
+
+fn read_reference(item: Item) -> Result<(ReferenceSpec, Range<usize>), ExperimentError> {
+    let mut f = item.fields()?;
+    let kind_item = f.required("kind")?;
+    let kind = kind_item.string()?;
+    let span = kind_item.node.span.clone();
+    let opt_positive = |f: &mut Fields, k: &str| -> Result<Option<Real>, ExperimentError> {
+        f.take(k).map(|i| i.positive()).transpose()
+    };
+    let (spec, allowed): (ReferenceSpec, &[&str]) = match kind.as_str() {
+        "none" => (ReferenceSpec::None, &["kind"]),
+        "direct" => (
+            ReferenceSpec::Direct {
+                max_edge: opt_positive(&mut f, "max_edge")?,
+            },
+            &["kind", "max_edge"],
+        ),
+        "classic" => (
+            ReferenceSpec::Classic {
+                max_edge: opt_positive(&mut f, "max_edge")?,
+                tolerance: opt_positive(&mut f, "tolerance")?.unwrap_or(1e-9),
+            },
+            &["kind", "max_edge", "tolerance"],
+        ),
+        "path_tracer" => {
+            let spp = match f.take("spp") {
+                Some(i) => {
+                    let v = i.uint()?;
+                    if v == 0 {
+                        return Err(i.err("spp must be at least 1"));
+                    }
+                    v
+                }
+                None => 256,
+            };
+            let seed = match f.take("seed") {
+                Some(i) => i.uint()?,
+                None => 0,
+            };
+            (
+                ReferenceSpec::PathTracer { spp, seed },
+                &["kind", "spp", "seed"],
+            )
+        }
+        "closed_form" => (ReferenceSpec::ClosedForm, &["kind"]),
+        _ => {
+            return Err(kind_item.err(&format!(
+                "unknown reference kind `{kind}`; expected one of: {}",
+                REFERENCE_KINDS.join(", ")
+            )));
+        }
+    };
+    f.finish(allowed)?;
+    Ok((spec, span))
+}
+
+/// The reference kinds available in this build.
+pub const REFERENCE_KINDS: &[&str] = &["none", "closed_form"];
+
+fn read_param(item: &Item, def: &ParamDef) -> Result<ParamValue, ExperimentError> {
+    match def.ty {
+        ParamType::Real { min, max, open } => {
+            let v = item.real()?;
+            let ok = if open {
+                v > min && v < max
+            } else {
+                v >= min && v <= max
+            };
+            if !ok || !v.is_finite() {
+                let (l, r) = if open { ("(", ")") } else { ("[", "]") };
+                let range = if max.is_finite() {
+                    format!("{l}{min}, {max}{r}")
+                } else {
+                    format!("{l}{min}, ∞)")
+                };
+                return Err(item.err(&format!("{} must lie in {range}, got {v}", def.name)));
+            }
+            Ok(ParamValue::Real(v))
+        }
+        ParamType::Int { min, max } => {
+            let v = match item.node.value {
+                Value::Int(i) => i,
+                Value::Float(f) if f.fract() == 0.0 && f.abs() < 9e15 => f as i64,
+                _ => return Err(item.expected("an integer")),
+            };
+            if v < min || v > max {
+                return Err(item.err(&format!("{} must lie in [{min}, {max}], got {v}", def.name)));
+            }
+            Ok(ParamValue::Int(v))
+        }
+        ParamType::Choice(choices) => {
+            let v = item.string()?;
+            if !choices.contains(&v.as_str()) {
+                return Err(item.err(&format!(
+                    "unknown {} `{v}`; expected one of: {}",
+                    def.name,
+                    choices.join(", ")
+                )));
+            }
+            Ok(ParamValue::Text(v))
+        }
+    }
+}
+
+/// The values of one sweep: a non-empty list, or `{ from, to, steps, scale }`.
+fn read_sweep(item: Item, def: &ParamDef) -> Result<Vec<ParamValue>, ExperimentError> {
+    let values = match item.node.value {
+        Value::Array(_) => {
+            let key = item.key.clone();
+            let span = item.node.span.clone();
+            let src = item.src;
+            let items = item.array()?;
+            if items.is_empty() {
+                return Err(src.err(&span, &key, "empty sweep: give at least one value"));
+            }
+            items
+                .iter()
+                .map(|it| read_param(it, def))
+                .collect::<Result<Vec<_>, _>>()?
+        }
+        Value::Table(_) => {
+            let src = item.src;
+            let key = item.key.clone();
+            let span = item.node.span.clone();
+            let mut f = item.fields()?;
+            let from = f.required("from")?;
+            let to = f.required("to")?;
+            let steps = f.required("steps")?;
+            let n = steps.uint()?;
+            if n == 0 {
+                return Err(steps.err("empty sweep: steps must be at least 1"));
+            }
+            let scale = match f.take("scale") {
+                Some(s) => {
+                    let v = s.string()?;
+                    if v != "linear" && v != "log" {
+                        return Err(
+                            s.err(&format!("scale must be \"linear\" or \"log\", got `{v}`"))
+                        );
+                    }
+                    v
+                }
+                None => "linear".to_string(),
+            };
+            let (a, b) = (from.real()?, to.real()?);
+            // Validate the ends as values of the parameter, naming their own lines.
+            read_param(&from, def)?;
+            read_param(&to, def)?;
+            if n == 1 && a != b {
+                return Err(steps.err("steps = 1 needs from = to"));
+            }
+            if scale == "log" && (a <= 0.0 || b <= 0.0) {
+                return Err(from.err("a log sweep needs positive ends"));
+            }
+            f.finish(&["from", "to", "steps", "scale"])?;
+            let mut values = Vec::new();
+            for k in 0..n {
+                let t = if n == 1 {
+                    0.0
+                } else {
+                    k as Real / (n - 1) as Real
+                };
+                let v = if scale == "log" {
+                    (a.ln() + t * (b.ln() - a.ln())).exp()
+                } else {
+                    a + t * (b - a)
+                };
+                let v = match def.ty {
+                    ParamType::Int { .. } => ParamValue::Int(v.round() as i64),
+                    // Round to 12 significant digits so tables read 1.1, not 1.1000000000000001.
+                    _ => ParamValue::Real(round_sig(v, 12)),
+                };
+                if values.last() != Some(&v) {
+                    values.push(v);
+                }
+            }
+            let _ = (src, key, span);
+            values
+        }
+        _ => {
+            return Err(item.expected("a list of values or { from, to, steps, scale }"));
+        }
+    };
+    Ok(values)
+}
+
+fn round_sig(v: Real, digits: i32) -> Real {
+    if v == 0.0 || !v.is_finite() {
+        return v;
+    }
+    let mag = v.abs().log10().floor() as i32;
+    let scale = 10f64.powi(digits - 1 - mag);
+    (v * scale).round() / scale
+}
+
+fn read_method(
+    src: &Src,
+    item: Item,
+    defaults: &[(String, ParamValue, &'static ParamDef)],
+) -> Result<(MethodSpec, Range<usize>), ExperimentError> {
+    let mut f = item.fields()?;
+    let name_item = f.required("name")?;
+    let name = name_item.string()?;
+    let span = name_item.node.span.clone();
+    let kind_item = f.required("kind")?;
+    let kind_name = kind_item.string()?;
+    let Some(kind) = MethodKind::parse(&kind_name) else {
+        return Err(kind_item.err(&format!(
+            "unknown method `{kind_name}`; expected one of: {}",
+            MethodKind::ALL
+                .iter()
+                .map(|k| k.name())
+                .collect::<Vec<_>>()
+                .join(", ")
+        )));
+    };
+    let accepted = |def: &ParamDef| def.kinds.contains(&kind);
+    let mut fixed = BTreeMap::new();
+    for (k, v, def) in defaults {
+        if accepted(def) {
+            fixed.insert(k.clone(), v.clone());
+        }
+    }
+    let mut sweep: Vec<(String, Vec<ParamValue>)> = Vec::new();
+    if let Some(s) = f.take("sweep") {
+        let mut sf = s.fields()?;
+        for it in sf.rest() {
+            let pname = it.key.rsplit('.').next().unwrap_or("").to_string();
+            let def = method_param(&it, &pname, kind)?;
+            let values = read_sweep(it, def)?;
+            fixed.remove(&pname);
+            sweep.push((pname, values));
+        }
+    }
+    for it in f.rest() {
+        let pname = it.key.rsplit('.').next().unwrap_or("").to_string();
+        let def = method_param(&it, &pname, kind)?;
+        if sweep.iter().any(|(n, _)| *n == pname) {
+            return Err(it.key_err("this parameter is also swept; give it in one place"));
+        }
+        fixed.insert(pname, read_param(&it, def)?);
+    }
+    let _ = src;
+    Ok((
+        MethodSpec {
+            name,
+            kind,
+            fixed,
+            sweep,
+        },
+        span,
+    ))
+}
+
+fn method_param(
+    item: &Item,
+    pname: &str,
+    kind: MethodKind,
+) -> Result<&'static ParamDef, ExperimentError> {
+    let takes: Vec<&str> = PARAMS
+        .iter()
+        .filter(|p| p.kinds.contains(&kind))
+        .map(|p| p.name)
+        .collect();
+    match param_def(pname) {
+        Some(def) if def.kinds.contains(&kind) => Ok(def),
+        _ => Err(item.key_err(&format!(
+            "unknown key for method kind `{}`; expected name, kind, sweep or one of: {}",
+            kind.name(),
+            takes.join(", ")
+        ))),
+    }
+}
+
+fn read_plot(item: Item, methods: &[MethodSpec]) -> Result<PlotSpec, ExperimentError> {
+    let mut f = item.fields()?;
+    let name = f.required("name")?.string()?;
+    let title = match f.take("title") {
+        Some(i) => i.string()?,
+        None => name.replace('_', " "),
+    };
+    let table = match f.take("table") {
+        Some(i) => match i.string()?.as_str() {
+            "runs" => PlotTable::Runs,
+            "history" => PlotTable::History,
+            other => {
+                return Err(i.err(&format!(
+                    "unknown table `{other}`; expected runs or history"
+                )));
+            }
+        },
+        None => PlotTable::Runs,
+    };
+    let params: Vec<&str> = methods
+        .iter()
+        .flat_map(|m| m.fixed.keys().chain(m.sweep.iter().map(|s| &s.0)))
+        .map(|s| s.as_str())
+        .collect();
+    let column = |it: Item| -> Result<String, ExperimentError> {
+        let c = it.string()?;
+        let ok = match table {
+            PlotTable::Runs => RUN_COLUMNS.contains(&c.as_str()) || params.contains(&c.as_str()),
+            PlotTable::History => HISTORY_COLUMNS.contains(&c.as_str()),
+        };
+        if !ok {
+            let choices = match table {
+                PlotTable::Runs => RUN_COLUMNS
+                    .iter()
+                    .copied()
+                    .chain(params.iter().copied())
+                    .collect::<Vec<_>>(),
+                PlotTable::History => HISTORY_COLUMNS.to_vec(),
+            };
+            return Err(it.err(&format!(
+                "unknown column `{c}`; expected one of: {}",
+                choices.join(", ")
+            )));
+        }
+        Ok(c)
+    };
+    let x = column(f.required("x")?)?;
+    let y = column(f.required("y")?)?;
+    let series = match f.take("series") {
+        Some(i) => {
+            let s = i.string()?;
+            if table == PlotTable::History {
+                return Err(i.key_err("history charts draw one series per cell; remove series"));
+            }
+            if s != "method" && s != "scene" && !params.contains(&s.as_str()) {
+                return Err(i.err(&format!(
+                    "unknown series column `{s}`; expected method, scene or a parameter"
+                )));
+            }
+            s
+        }
+        None => "method".to_string(),
+    };
+    let plot_methods = match f.take("methods") {
+        Some(i) => {
+            let span_item_key = i.key.clone();
+            let items = i.array()?;
+            let mut names = Vec::new();
+            for it in items {
+                let n = it.string()?;
+                if !methods.iter().any(|m| m.name == n) {
+                    return Err(it.err(&format!("no method is named `{n}` ({span_item_key})")));
+                }
+                names.push(n);
+            }
+            names
+        }
+        None => Vec::new(),
+    };
+    let log_x = f
+        .take("log_x")
+        .map(|i| i.bool())
+        .transpose()?
+        .unwrap_or(false);
+    let log_y = f
+        .take("log_y")
+        .map(|i| i.bool())
+        .transpose()?
+        .unwrap_or(false);
+    let x_label = f.take("x_label").map(|i| i.string()).transpose()?;
+    let y_label = f.take("y_label").map(|i| i.string()).transpose()?;
+    f.finish(&[
+        "name", "title", "table", "x", "y", "series", "methods", "log_x", "log_y", "x_label",
+        "y_label",
+    ])?;
+    Ok(PlotSpec {
+        name,
+        title,
+        table,
+        x,
+        y,
+        series,
+        methods: plot_methods,
+        log_x,
+        log_y,
+        x_label,
+        y_label,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn lines_are_one_based() {
+        assert_eq!(line_of("a\nb\nc", 0), 1);
+        assert_eq!(line_of("a\nb\nc", 2), 2);
+        assert_eq!(line_of("a\nb\nc", 4), 3);
+    }
+
+    #[test]
+    fn fnv_is_the_published_function() {
+        // FNV-1a 64 test vectors (Fowler, Noll & Vo): "" and "a".
+        assert_eq!(fnv1a(b""), 0xcbf29ce484222325);
+        assert_eq!(fnv1a(b"a"), 0xaf63dc4c8601ec8c);
+    }
+
+    #[test]
+    fn log_range_hits_powers_of_two() {
+        let text = "[[method]]\nname = \"ff\"\nkind = \"form_factor\"\nsweep.resolution = { from = 16, to = 1024, steps = 7, scale = \"log\" }\n";
+        let spec = Spec::parse(text, Path::new("t.toml"), false).unwrap();
+        let cells = spec.cells();
+        let res: Vec<i64> = cells
+            .iter()
+            .map(|c| match c.params["resolution"] {
+                ParamValue::Int(i) => i,
+                _ => -1,
+            })
+            .collect();
+        assert_eq!(res, vec![16, 32, 64, 128, 256, 512, 1024]);
+    }
+}

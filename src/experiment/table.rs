@@ -1,0 +1,438 @@
+//! What did the grid produce? The cells' results as tables: `runs.csv` (one row
+//! per cell), `history.csv` (one row per iteration of every cell) and
+//! `summary.json`, plus the charts the spec names, all rebuilt from the
+//! per-cell results so that resumed, sharded and merged runs agree.
+//!
+//! Timing columns (every column whose name starts with `seconds`) differ from
+//! run to run; all other columns are deterministic, and "the same table" means
+//! equal non-timing columns ([`TIMING_PREFIX`]).
+
+use super::ExperimentError;
+use super::cell::{CellResult, Reference};
+use super::plot::{self, Chart, Series};
+use super::spec::{MethodSpec, PlotSpec, PlotTable, Spec};
+use crate::math::Real;
+use crate::output::write_atomic;
+use serde_json::{Value, json};
+use std::path::{Path, PathBuf};
+
+/// Columns whose name starts with this hold wall-clock times.
+pub const TIMING_PREFIX: &str = "seconds";
+
+/// The parameter columns of the spec's methods: for each method in order, its
+/// sweeps then its fixed parameters, each name once.
+pub fn param_columns(methods: &[MethodSpec]) -> Vec<String> {
+    let mut cols: Vec<String> = Vec::new();
+    for m in methods {
+        for name in m.sweep.iter().map(|s| &s.0).chain(m.fixed.keys()) {
+            if !cols.contains(name) {
+                cols.push(name.clone());
+            }
+        }
+    }
+    cols
+}
+
+fn num(v: Option<Real>) -> String {
+    match v {
+        Some(x) if x.is_finite() => format!("{x:?}"),
+        Some(x) => x.to_string(),
+        None => String::new(),
+    }
+}
+
+/// The value of a numeric column of `runs.csv` for `r` (parameters included).
+pub fn run_value(r: &CellResult, column: &str) -> Option<Real> {
+    let s = &r.stats;
+    Some(match column {
+        "elements" => s.elements as Real,
+        "leaves" => s.leaves as Real,
+        "links" => s.links as Real,
+        "link_bytes" => s.link_bytes as Real,
+        "memory_bytes" => r.memory_bytes as Real,
+        "form_factor_evals" => s.form_factor_evals as Real,
+        "rays" => s.rays as Real,
+        "iterations" => s.iterations as Real,
+        "final_residual" => return r.final_residual,
+        "error" => return r.error,
+        "max_relative_error" => return r.max_relative_error,
+        "iterations_to_target" => return r.iterations_to_target.map(|i| i as Real),
+        "seconds_to_target" => return r.seconds_to_target,
+        "seconds_setup" => s.seconds.setup,
+        "seconds_refine" => s.seconds.refine,
+        "seconds_solve" => s.seconds.solve,
+        "seconds_total" => s.seconds.total,
+        other => return r.params.get(other).and_then(|v| v.as_real()),
+    })
+}
+
+/// `runs.csv` as bytes: header, then one row per result in the given order.
+pub fn runs_csv(spec: &Spec, results: &[CellResult]) -> Result<Vec<u8>, ExperimentError> {
+    let params = param_columns(&spec.methods);
+    let mut w = csv::Writer::from_writer(Vec::new());
+    let mut header: Vec<String> = ["index", "id", "scene", "method", "kind"]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+    header.extend(params.iter().cloned());
+    header.extend(
+        [
+            "status",
+            "elements",
+            "leaves",
+            "links",
+            "link_bytes",
+            "memory_bytes",
+            "form_factor_evals",
+            "rays",
+            "iterations",
+            "converged",
+            "final_residual",
+            "error",
+            "max_relative_error",
+            "iterations_to_target",
+            "seconds_to_target",
+            "seconds_setup",
+            "seconds_refine",
+            "seconds_solve",
+            "seconds_total",
+        ]
+        .iter()
+        .map(|s| s.to_string()),
+    );
+    let csv_err = |e: csv::Error| ExperimentError::Usage(format!("writing runs.csv: {e}"));
+    w.write_record(&header).map_err(csv_err)?;
+    for r in results {
+        let s = &r.stats;
+        let mut row = vec![
+            r.index.to_string(),
+            r.id.clone(),
+            r.scene.clone(),
+            r.method.clone(),
+            r.kind.name().to_string(),
+        ];
+        row.extend(
+            params
+                .iter()
+                .map(|p| r.params.get(p).map_or(String::new(), |v| v.canonical())),
+        );
+        row.push(match &r.failure {
+            Some(f) => format!("failed: {f}"),
+            None => "ok".to_string(),
+        });
+        row.extend([
+            s.elements.to_string(),
+            s.leaves.to_string(),
+            s.links.to_string(),
+            s.link_bytes.to_string(),
+            r.memory_bytes.to_string(),
+            s.form_factor_evals.to_string(),
+            s.rays.to_string(),
+            s.iterations.to_string(),
+            r.converged.to_string(),
+            num(r.final_residual),
+            num(r.error),
+            num(r.max_relative_error),
+            r.iterations_to_target
+                .map_or(String::new(), |i| i.to_string()),
+            num(r.seconds_to_target),
+            num(Some(s.seconds.setup)),
+            num(Some(s.seconds.refine)),
+            num(Some(s.seconds.solve)),
+            num(Some(s.seconds.total)),
+        ]);
+        w.write_record(&row).map_err(csv_err)?;
+    }
+    w.into_inner()
+        .map_err(|e| ExperimentError::Usage(format!("writing runs.csv: {e}")))
+}
+
+/// `history.csv` as bytes: every iteration of every result.
+pub fn history_csv(results: &[CellResult]) -> Result<Vec<u8>, ExperimentError> {
+    let mut w = csv::Writer::from_writer(Vec::new());
+    let csv_err = |e: csv::Error| ExperimentError::Usage(format!("writing history.csv: {e}"));
+    w.write_record([
+        "index",
+        "id",
+        "scene",
+        "method",
+        "iteration",
+        "seconds",
+        "residual",
+        "error",
+        "unshot",
+    ])
+    .map_err(csv_err)?;
+    for r in results {
+        for h in &r.history {
+            w.write_record([
+                r.index.to_string(),
+                r.id.clone(),
+                r.scene.clone(),
+                r.method.clone(),
+                h.iteration.to_string(),
+                num(Some(h.seconds)),
+                num(Some(h.residual)),
+                num(h.error),
+                num(h.unshot),
+            ])
+            .map_err(csv_err)?;
+        }
+    }
+    w.into_inner()
+        .map_err(|e| ExperimentError::Usage(format!("writing history.csv: {e}")))
+}
+
+/// A short label of a result for legends: the method and its swept values.
+pub fn cell_label(spec: &Spec, r: &CellResult) -> String {
+    let mut label = r.method.clone();
+    if spec.scenes.len() > 1 && r.kind.needs_scene() {
+        label = format!("{} {label}", r.scene);
+    }
+    if let Some(m) = spec.methods.iter().find(|m| m.name == r.method) {
+        for (name, _) in &m.sweep {
+            if let Some(v) = r.params.get(name) {
+                let short = match name.as_str() {
+                    "omega" => "ω",
+                    "eps" => "ε",
+                    other => other,
+                };
+                label.push_str(&format!(" {short}={}", v.canonical()));
+            }
+        }
+    }
+    label
+}
+
+/// The chart `p` asks for, drawn from `results`.
+pub fn chart_for(spec: &Spec, p: &PlotSpec, results: &[CellResult]) -> Chart {
+    let mut chart = Chart::new(
+        &p.title,
+        &p.x_label
+            .clone()
+            .unwrap_or_else(|| plot::column_label(&p.x)),
+        &p.y_label
+            .clone()
+            .unwrap_or_else(|| plot::column_label(&p.y)),
+        p.log_x,
+        p.log_y,
+    );
+    let wanted = |r: &&CellResult| {
+        r.failure.is_none() && (p.methods.is_empty() || p.methods.contains(&r.method))
+    };
+    match p.table {
+        PlotTable::Runs => {
+            for r in results.iter().filter(wanted) {
+                let key = match p.series.as_str() {
+                    "method" => r.method.clone(),
+                    "scene" => r.scene.clone(),
+                    param => format!(
+                        "{param}={}",
+                        r.params
+                            .get(param)
+                            .map_or("-".to_string(), |v| v.canonical())
+                    ),
+                };
+                let (Some(x), Some(y)) = (run_value(r, &p.x), run_value(r, &p.y)) else {
+                    continue;
+                };
+                match chart.series.iter_mut().find(|s| s.label == key) {
+                    Some(s) => s.points.push((x, y)),
+                    None => chart.series.push(Series {
+                        label: key,
+                        points: vec![(x, y)],
+                    }),
+                }
+            }
+            for s in &mut chart.series {
+                s.points.sort_by(|a, b| a.0.total_cmp(&b.0));
+            }
+        }
+        PlotTable::History => {
+            for r in results.iter().filter(wanted) {
+                let points: Vec<(f64, f64)> = r
+                    .history
+                    .iter()
+                    .filter_map(|h| {
+                        let x = match p.x.as_str() {
+                            "iteration" => Some(h.iteration as Real),
+                            "seconds" => Some(h.seconds),
+                            "residual" => Some(h.residual),
+                            "error" => h.error,
+                            _ => h.unshot,
+                        }?;
+                        let y = match p.y.as_str() {
+                            "iteration" => Some(h.iteration as Real),
+                            "seconds" => Some(h.seconds),
+                            "residual" => Some(h.residual),
+                            "error" => h.error,
+                            _ => h.unshot,
+                        }?;
+                        Some((x, y))
+                    })
+                    .collect();
+                if !points.is_empty() {
+                    chart.series.push(Series {
+                        label: cell_label(spec, r),
+                        points,
+                    });
+                }
+            }
+        }
+    }
+    chart
+}
+
+/// Writes `runs.csv`, `history.csv`, `summary.json` and the charts under `dir`;
+/// returns the chart files written. `grid` is the number of cells in the whole
+/// grid, `missing` the ids of cells without a result.
+pub fn write_all(
+    spec: &Spec,
+    results: &[CellResult],
+    references: &[Reference],
+    dir: &Path,
+    shard: Option<String>,
+    missing: &[String],
+) -> Result<Vec<PathBuf>, ExperimentError> {
+    let put = |name: &str, bytes: &[u8]| {
+        let p = dir.join(name);
+        write_atomic(&p, bytes).map_err(|e| ExperimentError::io(&p, e))
+    };
+    put("runs.csv", &runs_csv(spec, results)?)?;
+    put("history.csv", &history_csv(results)?)?;
+    let mut plots = Vec::new();
+    for p in &spec.plots {
+        let chart = chart_for(spec, p, results);
+        let files = plot::write(&chart, &dir.join("plots").join(&p.name))?;
+        plots.extend(files);
+    }
+    let summary = summary_json(spec, results, references, shard, missing, &plots, dir);
+    let text = serde_json::to_string_pretty(&summary)
+        .map_err(|e| ExperimentError::Usage(format!("summary.json: {e}")))?;
+    put("summary.json", text.as_bytes())?;
+    Ok(plots)
+}
+
+fn opt(v: Option<Real>) -> Value {
+    match v {
+        Some(x) if x.is_finite() => json!(x),
+        _ => Value::Null,
+    }
+}
+
+fn run_brief(spec: &Spec, r: &CellResult) -> Value {
+    json!({
+        "index": r.index,
+        "id": r.id,
+        "label": cell_label(spec, r),
+        "scene": r.scene,
+        "method": r.method,
+        "params": r.params,
+        "converged": r.converged,
+        "failure": r.failure,
+        "iterations": r.stats.iterations,
+        "leaves": r.stats.leaves,
+        "links": r.stats.links,
+        "memory_bytes": r.memory_bytes,
+        "seconds_total": r.stats.seconds.total,
+        "final_residual": opt(r.final_residual),
+        "error": opt(r.error),
+        "seconds_to_target": opt(r.seconds_to_target),
+    })
+}
+
+/// The `summary.json` object: the experiment, completeness, references, and per
+/// method the fastest converged run, the best ω where ω was swept, and the
+/// fastest run to the target error; then every run in brief.
+pub fn summary_json(
+    spec: &Spec,
+    results: &[CellResult],
+    references: &[Reference],
+    shard: Option<String>,
+    missing: &[String],
+    plots: &[PathBuf],
+    dir: &Path,
+) -> Value {
+    let ok = |r: &&CellResult| r.failure.is_none();
+    let methods: Vec<Value> = spec
+        .methods
+        .iter()
+        .map(|m| {
+            let rs: Vec<&CellResult> = results.iter().filter(|r| r.method == m.name).collect();
+            let converged: Vec<&CellResult> = rs
+                .iter()
+                .copied()
+                .filter(ok)
+                .filter(|r| r.converged)
+                .collect();
+            let fastest = converged
+                .iter()
+                .min_by(|a, b| a.stats.seconds.total.total_cmp(&b.stats.seconds.total))
+                .map(|r| run_brief(spec, r));
+            let best_omega = if m.sweep.iter().any(|s| s.0 == "omega") {
+                converged
+                    .iter()
+                    .min_by_key(|r| r.stats.iterations)
+                    .map(|r| {
+                        json!({ "omega": r.params.get("omega"), "iterations": r.stats.iterations,
+                                "seconds_total": r.stats.seconds.total })
+                    })
+            } else {
+                None
+            };
+            let to_target = rs
+                .iter()
+                .filter(|r| r.seconds_to_target.is_some())
+                .min_by(|a, b| {
+                    a.seconds_to_target
+                        .unwrap()
+                        .total_cmp(&b.seconds_to_target.unwrap())
+                })
+                .map(|r| run_brief(spec, r));
+            json!({
+                "name": m.name,
+                "kind": m.kind.name(),
+                "cells": rs.len(),
+                "converged": converged.len(),
+                "failed": rs.iter().filter(|r| r.failure.is_some()).count(),
+                "fastest_converged": fastest,
+                "best_omega": best_omega,
+                "fastest_to_target": to_target,
+                "smallest_error": rs.iter().copied().filter(ok).filter(|r| r.error.is_some())
+                    .min_by(|a, b| a.error.unwrap().total_cmp(&b.error.unwrap()))
+                    .map(|r| run_brief(spec, r)),
+            })
+        })
+        .collect();
+    let fastest_to_target = results
+        .iter()
+        .filter(|r| r.seconds_to_target.is_some())
+        .min_by(|a, b| {
+            a.seconds_to_target
+                .unwrap()
+                .total_cmp(&b.seconds_to_target.unwrap())
+        })
+        .map(|r| run_brief(spec, r));
+    let warnings: Vec<String> = results
+        .iter()
+        .flat_map(|r| r.warnings.iter().map(move |w| format!("{}: {w}", r.id)))
+        .collect();
+    json!({
+        "name": spec.name,
+        "description": spec.description,
+        "source": spec.source,
+        "quick": spec.quick,
+        "shard": shard,
+        "error_target": spec.error_target,
+        "timing_columns": "every column whose name starts with `seconds` is wall-clock time; all others are deterministic",
+        "cells": { "grid": spec.cells().len(), "done": results.len(), "missing": missing },
+        "references": references.iter().map(|r| json!({
+            "scene": r.scene, "spec": r.spec, "seconds": r.seconds, "surfaces": r.surfaces,
+        })).collect::<Vec<_>>(),
+        "methods": methods,
+        "fastest_to_target": fastest_to_target,
+        "plots": plots.iter().map(|p| p.strip_prefix(dir).unwrap_or(p).to_string_lossy().into_owned()).collect::<Vec<_>>(),
+        "warnings": warnings,
+        "runs": results.iter().map(|r| run_brief(spec, r)).collect::<Vec<_>>(),
+    })
+}
