@@ -1,1 +1,2 @@
 //! Integration tests, one binary (one link); a module per stage.
+mod experiment;

@@ -271,9 +271,15 @@ pub fn run(
                 result.warnings.splice(0..0, w.iter().cloned());
             }
         }
-        write_json(&cell_path(out, &c.id), &result)?;
+        let path = cell_path(out, &c.id);
+        write_json(&path, &result)?;
         on_event(Event::Done { result: &result });
-        *slot = Some(result);
+        // Tables are built from the files, never from memory: a float read back
+        // from JSON may differ in its last bit, and resumed or merged runs read files.
+        *slot = Some(read_cell(out, c)?.ok_or_else(|| ExperimentError::Corrupt {
+            path,
+            message: "vanished after writing".into(),
+        })?);
         ran += 1;
     }
 

@@ -381,10 +381,15 @@ impl Spec {
         })?;
         let mut root = Node::from_table(root.span(), root.get_ref());
         let quick_node = root.remove("quick");
-        if quick {
-            if let Some(q) = quick_node {
-                apply_quick(&src, &mut root, q)?;
+        match quick_node {
+            Some(q) if quick => apply_quick(&src, &mut root, q)?,
+            Some(q) => {
+                // Validate the quick variant too, so a full run reports a broken [quick].
+                let mut variant = root.clone();
+                apply_quick(&src, &mut variant, q)?;
+                read_spec(&src, variant, true)?;
             }
+            None => {}
         }
         read_spec(&src, root, quick)
     }
