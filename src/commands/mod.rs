@@ -1,6 +1,8 @@
 //! Subcommands, one file each; every one parses its options and calls the library.
 
-pub mod experiment;
+mod experiment;
+mod info;
+pub(crate) mod scene_args;
 
 use clap::{Parser, Subcommand};
 
@@ -18,6 +20,8 @@ pub struct Cli {
 pub enum Command {
     /// Run an experiment spec (or one shard of it), resume it, or merge shards.
     Experiment(experiment::ExperimentArgs),
+    /// Print a scene's polygon counts, area, bounds, surfaces, materials and emitted power.
+    Info(info::InfoArgs),
 }
 
 /// Runs the parsed command line.
@@ -25,5 +29,6 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
         None => Ok(()),
         Some(Command::Experiment(args)) => experiment::run(args),
+        Some(Command::Info(args)) => info::run(&args),
     }
 }

@@ -4,11 +4,15 @@
 //! experiment machinery that knows the solvers.
 
 use super::ExperimentError;
-use super::spec::{Cell, MethodKind, ParamValue, ReferenceSpec, SceneEntry, SceneSource, Spec};
-use crate::form_factor::{analytic, disk};
+use super::spec::{Cell, MethodKind, ParamValue, ReferenceSpec, SceneEntry, Spec};
+use crate::form_factor::hemicube::NO_SKIP;
+use crate::form_factor::{
+    Cost, DEFAULT_HEMICUBE_RESOLUTION, DEFAULT_QUADRATURE_ORDER, Hemicube, HemicubeScratch, Kernel,
+    analytic, disk, estimate,
+};
 use crate::geometry::Polygon;
-use crate::math::{Real, Rgb, Vec3};
-use crate::scene::{Scene, presets};
+use crate::math::{Real, Vec3};
+use crate::scene::Scene;
 use crate::solution::{SurfaceRadiance, max_surface_relative_error, surface_error};
 use crate::solve::{IterationRecord, Seconds, Stats};
 use serde::{Deserialize, Serialize};
@@ -111,41 +115,16 @@ pub struct CellInput<'a> {
     pub reference: Option<&'a Reference>,
 }
 
-/// Builds the scene of `entry`; warnings are returned, not printed.
+/// Builds (or reads) and validates the scene of `entry`; warnings are returned, not printed.
 pub fn load_scene(entry: &SceneEntry) -> Result<(Scene, Vec<String>), ExperimentError> {
-    let fail = |message: String| ExperimentError::Cell {
+    let loaded = crate::scene::load(&entry.spec).map_err(|e| ExperimentError::Cell {
         label: format!("scene {}", entry.name),
-        message,
-    };
-    match &entry.source {
-        SceneSource::Preset { preset, params } => {
-            let get = |k: &str, d: Real| params.get(k).copied().unwrap_or(d);
-            let scene = match preset.as_str() {
-                "cornell" => presets::cornell(),
-                "furnace" => {
-                    let d = presets::FurnaceParams::default();
-                    presets::furnace(presets::FurnaceParams {
-                        side: get("side", d.side),
-                        reflectance: get("reflectance", d.reflectance),
-                        emission: get("emission", d.emission),
-                    })
-                }
-                "plates" => {
-                    let d = presets::PlatesParams::default();
-                    presets::plates(presets::PlatesParams {
-                        side: get("side", d.side),
-                        distance: get("distance", d.distance),
-                    })
-                }
-                other => return Err(fail(format!("unknown preset `{other}`"))),
-            };
-            Ok((scene, Vec::new()))
-        }
-        SceneSource::Obj { path } => Err(fail(format!(
-            "OBJ scenes ({}) need the OBJ loader, which this build lacks",
-            path.display()
-        ))),
-    }
+        message: e.to_string(),
+    })?;
+    Ok((
+        loaded.scene,
+        loaded.warnings.iter().map(|w| w.to_string()).collect(),
+    ))
 }
 
 /// Computes the reference of `scene` as `spec.reference` asks (`None` for
@@ -291,34 +270,83 @@ fn read_cases() -> Result<Vec<Case>, ExperimentError> {
     Ok(cases)
 }
 
-fn run_form_factor(cell: &Cell, result: &mut CellResult) -> Result<(), ExperimentError> {
-    let kernel = cell
-        .params
-        .get("kernel")
-        .and_then(ParamValue::as_text)
-        .unwrap_or("exact")
-        .to_string();
-    let samples = cell
-        .params
-        .get("samples")
+fn int_param(cell: &Cell, name: &str, default: usize) -> usize {
+    cell.params
+        .get(name)
         .and_then(ParamValue::as_real)
-        .unwrap_or(8.0) as usize;
-    let point_kernel: fn(Vec3, Vec3, &Polygon) -> Real = match kernel.as_str() {
-        "disk" => disk::point_to_polygon,
-        _ => analytic::point_to_polygon,
+        .map_or(default, |v| v as usize)
+}
+
+fn run_form_factor(cell: &Cell, result: &mut CellResult) -> Result<(), ExperimentError> {
+    let text = |name: &str, default: &str| -> String {
+        cell.params
+            .get(name)
+            .and_then(ParamValue::as_text)
+            .unwrap_or(default)
+            .to_string()
     };
-    let cases = read_cases()?;
+    let kernel_name = text("kernel", "exact");
+    let which = text("cases", "all");
+    let order = int_param(cell, "order", DEFAULT_QUADRATURE_ORDER);
+    let resolution = int_param(cell, "resolution", DEFAULT_HEMICUBE_RESOLUTION);
+    let samples = int_param(cell, "samples", 1).max(1);
+    let kernel = match kernel_name.as_str() {
+        "quadrature" => Kernel::Quadrature { order },
+        "disk" => Kernel::Disk,
+        "hemicube" => Kernel::Hemicube { resolution },
+        _ => Kernel::Exact,
+    };
+    let cases: Vec<Case> = read_cases()?
+        .into_iter()
+        .filter(|c| match which.as_str() {
+            "point" => matches!(c.receiver, Receiver::Point(..)),
+            "polygon" => matches!(c.receiver, Receiver::Polygon(_)),
+            _ => true,
+        })
+        .collect();
     let start = Instant::now();
-    let mut evals = 0u64;
+    // The hemicube's delta form factors are computed once per cell (setup).
+    let cube = matches!(kernel, Kernel::Hemicube { .. }).then(|| Hemicube::new(resolution));
+    let setup = start.elapsed().as_secs_f64();
+    let mut scratch = HemicubeScratch::default();
+    let mut cost = Cost::default();
+    let mut row = [0.0];
+    // The kernel's point form: F(x, n → source).
+    let mut at_point = |x: Vec3, n: Vec3, source: &Polygon, cost: &mut Cost| -> Real {
+        match (&kernel, &cube) {
+            (Kernel::Disk, _) => {
+                cost.form_factor_evals += 1;
+                disk::point_to_polygon(x, n, source)
+            }
+            (Kernel::Hemicube { .. }, Some(cube)) => {
+                cube.row_into(
+                    std::slice::from_ref(source),
+                    x,
+                    n,
+                    NO_SKIP,
+                    &mut scratch,
+                    &mut row,
+                    cost,
+                );
+                row[0]
+            }
+            // Exact, and quadrature's inner kernel, at a point.
+            _ => {
+                cost.form_factor_evals += 1;
+                analytic::point_to_polygon(x, n, source)
+            }
+        }
+    };
     let mut sum_sq = 0.0;
     let mut max_rel: Real = 0.0;
     for case in &cases {
-        let f = match &case.receiver {
-            Receiver::Point(x, n) => {
-                evals += 1;
-                point_kernel(*x, *n, &case.source)
+        let f = match (&case.receiver, &kernel) {
+            (Receiver::Point(x, n), _) => at_point(*x, *n, &case.source, &mut cost),
+            (Receiver::Polygon(p), Kernel::Quadrature { .. }) => {
+                cost += kernel.cost();
+                estimate(p, &case.source, &kernel)
             }
-            Receiver::Polygon(p) => {
+            (Receiver::Polygon(p), _) => {
                 // Midpoint rule over a samples × samples grid of the receiver's
                 // parameter square: F_ij = (1/A_i) ∫ F(x → A_j) dA_i.
                 let n = p.normal();
@@ -327,11 +355,10 @@ fn run_form_factor(cell: &Cell, result: &mut CellResult) -> Result<(), Experimen
                 for a in 0..samples {
                     for b in 0..samples {
                         let (u, v) = ((a as Real + 0.5) * h, (b as Real + 0.5) * h);
-                        acc +=
-                            p.jacobian_at(u, v) * point_kernel(p.point_at(u, v), n, &case.source);
+                        acc += p.jacobian_at(u, v)
+                            * at_point(p.point_at(u, v), n, &case.source, &mut cost);
                     }
                 }
-                evals += (samples * samples) as u64;
                 acc * h * h / p.area()
             }
         };
@@ -339,20 +366,20 @@ fn run_form_factor(cell: &Cell, result: &mut CellResult) -> Result<(), Experimen
         sum_sq += rel * rel;
         max_rel = max_rel.max(rel);
     }
-    let seconds = start.elapsed().as_secs_f64();
+    let total = start.elapsed().as_secs_f64();
     result.stats = Stats {
-        form_factor_evals: evals,
+        form_factor_evals: cost.form_factor_evals,
+        rays: cost.rays,
         seconds: Seconds {
-            setup: 0.0,
+            setup,
             refine: 0.0,
-            solve: seconds,
-            total: seconds,
+            solve: total - setup,
+            total,
         },
         ..Stats::default()
     };
     result.converged = true;
     result.error = Some((sum_sq / cases.len().max(1) as Real).sqrt());
     result.max_relative_error = Some(max_rel);
-    let _ = Rgb::ZERO;
     Ok(())
 }

@@ -32,6 +32,7 @@
 
 use super::ExperimentError;
 use crate::math::Real;
+use crate::scene::SceneSpec;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::ops::Range;
@@ -69,34 +70,10 @@ pub struct Spec {
 pub struct SceneEntry {
     /// The name the tables use.
     pub name: String,
-    /// Where it comes from.
-    pub source: SceneSource,
+    /// The preset with its parameters, or the OBJ file (resolved against the
+    /// spec file's folder).
+    pub spec: SceneSpec,
 }
-
-/// A built-in preset or an OBJ file.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum SceneSource {
-    /// A preset (`cornell`, `furnace`, `plates`) and its numeric parameters.
-    Preset {
-        /// The preset's name.
-        preset: String,
-        /// Its parameters by name (see [`PRESETS`]).
-        params: BTreeMap<String, Real>,
-    },
-    /// An OBJ file (with its MTL), resolved against the spec file's folder.
-    Obj {
-        /// The resolved path.
-        path: PathBuf,
-    },
-}
-
-/// The presets and the numeric parameters each accepts.
-pub const PRESETS: &[(&str, &[&str])] = &[
-    ("cornell", &[]),
-    ("furnace", &["side", "reflectance", "emission"]),
-    ("plates", &["side", "distance"]),
-];
 
 /// What errors are measured against, computed once per scene.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -244,21 +221,33 @@ const FF: &[MethodKind] = &[MethodKind::FormFactor];
 pub const PARAMS: &[ParamDef] = &[
     ParamDef {
         name: "kernel",
-        ty: ParamType::Choice(&["exact", "disk"]),
+        ty: ParamType::Choice(&["exact", "quadrature", "disk", "hemicube"]),
         kinds: FF,
-        doc: "form-factor kernel",
+        doc: "form-factor kernel (form_factor default: exact)",
+    },
+    ParamDef {
+        name: "order",
+        ty: ParamType::Int { min: 1, max: 64 },
+        kinds: FF,
+        doc: "Gauss-Legendre points per direction of the quadrature kernel (default: 4)",
     },
     ParamDef {
         name: "resolution",
         ty: ParamType::Int { min: 2, max: 8192 },
         kinds: FF,
-        doc: "hemicube resolution, pixels per full-face side",
+        doc: "hemicube resolution, pixels along the top face's side (default: 256)",
     },
     ParamDef {
         name: "samples",
-        ty: ParamType::Int { min: 1, max: 4096 },
+        ty: ParamType::Int { min: 1, max: 1024 },
         kinds: FF,
-        doc: "receiver sample points per side for area-to-area integration",
+        doc: "receiver points per side for the point kernels on area-to-area cases (default: 1, the centre)",
+    },
+    ParamDef {
+        name: "cases",
+        ty: ParamType::Choice(&["all", "point", "polygon"]),
+        kinds: FF,
+        doc: "which closed forms: point-to-polygon, polygon-to-polygon or all (default: all)",
     },
 ];
 
@@ -945,13 +934,17 @@ fn read_spec(src: &Src, root: Node, quick: bool) -> Result<Spec, ExperimentError
         ));
     }
     if let (ReferenceSpec::ClosedForm, span) = &reference {
-        if let Some((s, _)) = scenes.iter().find(|(s, _)| {
-            !matches!(&s.source, SceneSource::Preset { preset, .. } if preset == "furnace")
-        }) {
+        if let Some((s, _)) = scenes
+            .iter()
+            .find(|(s, _)| !matches!(s.spec, SceneSpec::Furnace(_)))
+        {
             return Err(src.err(
                 span,
                 "reference.kind",
-                &format!("closed_form exists only for the furnace preset, not scene `{}`", s.name),
+                &format!(
+                    "closed_form exists only for the furnace preset, not scene `{}`",
+                    s.name
+                ),
             ));
         }
     }
@@ -1005,37 +998,39 @@ fn read_scene(src: &Src, item: Item) -> Result<(SceneEntry, Range<usize>), Exper
     let preset = f.take("preset");
     let obj = f.take("obj");
     let params = f.take("params");
-    let source = match (preset, obj) {
+    let spec = match (preset, obj) {
         (Some(p), None) => {
             let preset = p.string()?;
-            let Some((_, allowed)) = PRESETS.iter().find(|(n, _)| *n == preset) else {
+            if !SceneSpec::PRESETS.contains(&preset.as_str()) {
                 return Err(p.err(&format!(
                     "unknown preset `{preset}`; expected one of: {}",
-                    PRESETS.iter().map(|p| p.0).collect::<Vec<_>>().join(", ")
+                    SceneSpec::PRESETS.join(", ")
                 )));
-            };
-            let mut values = BTreeMap::new();
+            }
+            // The preset's own serde form, `{ kind = preset, params… }`, refuses
+            // unknown and mistyped parameters; `scene::load` checks their values.
+            let mut table = toml::Table::new();
+            table.insert("kind".into(), toml::Value::String(preset.clone()));
+            let mut at = p.node.span.clone();
+            let mut at_key = p.key.clone();
             if let Some(params) = params {
+                at = params.key_span.clone();
+                at_key = params.key.clone();
                 let mut pf = params.fields()?;
                 for it in pf.rest() {
                     let k = it.key.rsplit('.').next().unwrap_or("").to_string();
-                    if !allowed.contains(&k.as_str()) {
-                        return Err(it.key_err(&format!(
-                            "preset `{preset}` has no parameter `{k}`; it takes: {}",
-                            if allowed.is_empty() {
-                                "none".to_string()
-                            } else {
-                                allowed.join(", ")
-                            }
-                        )));
-                    }
-                    values.insert(k, it.real()?);
+                    let v = match it.node.value {
+                        Value::Int(i) => toml::Value::Integer(i),
+                        Value::Float(x) => toml::Value::Float(x),
+                        _ => return Err(it.expected("a number")),
+                    };
+                    table.insert(k, v);
                 }
             }
-            SceneSource::Preset {
-                preset,
-                params: values,
-            }
+            let spec = SceneSpec::deserialize(toml::Value::Table(table))
+                .map_err(|e| f.src.err(&at, &at_key, &format!("{e}")))?;
+            crate::scene::load(&spec).map_err(|e| f.src.err(&at, &at_key, &e.to_string()))?;
+            spec
         }
         (None, Some(o)) => {
             if let Some(p) = params {
@@ -1054,7 +1049,7 @@ fn read_scene(src: &Src, item: Item) -> Result<(SceneEntry, Range<usize>), Exper
                     path.display()
                 )));
             }
-            SceneSource::Obj { path }
+            SceneSpec::Obj { path }
         }
         (Some(p), Some(_)) => return Err(p.key_err("give either preset or obj, not both")),
         (None, None) => {
@@ -1066,7 +1061,7 @@ fn read_scene(src: &Src, item: Item) -> Result<(SceneEntry, Range<usize>), Exper
         }
     };
     f.finish(&["name", "preset", "obj", "params"])?;
-    Ok((SceneEntry { name, source }, span))
+    Ok((SceneEntry { name, spec }, span))
 }
 
 fn read_reference(item: Item) -> Result<(ReferenceSpec, Range<usize>), ExperimentError> {
