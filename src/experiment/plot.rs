@@ -138,12 +138,52 @@ fn tick(v: f64) -> String {
     }
 }
 
+/// The corner of the plot with the fewest data points near it, for the legend.
+fn legend_corner(
+    data: &[(String, Vec<(f64, f64)>)],
+    chart: &Chart,
+    x_span: (f64, f64),
+    y_span: (f64, f64),
+) -> SeriesLabelPosition {
+    let unit = |v: f64, (a, b): (f64, f64), log: bool| {
+        if log {
+            (v.ln() - a.ln()) / (b.ln() - a.ln())
+        } else {
+            (v - a) / (b - a)
+        }
+    };
+    // Corners in order of preference, with their region in unit coordinates.
+    let corners = [
+        (SeriesLabelPosition::UpperRight, true, true),
+        (SeriesLabelPosition::UpperLeft, false, true),
+        (SeriesLabelPosition::LowerLeft, false, false),
+        (SeriesLabelPosition::LowerRight, true, false),
+    ];
+    let count = |right: bool, upper: bool| {
+        data.iter()
+            .flat_map(|s| s.1.iter())
+            .filter(|&&(x, y)| {
+                let (u, v) = (unit(x, x_span, chart.log_x), unit(y, y_span, chart.log_y));
+                (if right { u > 0.55 } else { u < 0.45 }) && (if upper { v > 0.55 } else { v < 0.45 })
+            })
+            .count()
+    };
+    let mut best = (usize::MAX, SeriesLabelPosition::UpperRight);
+    for (pos, right, upper) in corners {
+        let n = count(right, upper);
+        if n < best.0 {
+            best = (n, pos);
+        }
+    }
+    best.1
+}
+
 fn draw_on<DB, X, Y>(
     root: &DrawingArea<DB, Shift>,
     chart: &Chart,
     data: &[(String, Vec<(f64, f64)>)],
-    x: X,
-    y: Y,
+    (x, x_span): (X, (f64, f64)),
+    (y, y_span): (Y, (f64, f64)),
 ) -> Result<(), String>
 where
     DB: DrawingBackend,
@@ -192,7 +232,7 @@ where
             .background_style(WHITE.mix(0.85))
             .border_style(BLACK)
             .label_font(("sans-serif", 14))
-            .position(SeriesLabelPosition::UpperRight)
+            .position(legend_corner(data, chart, x_span, y_span))
             .draw()
             .map_err(e)?;
     }
@@ -210,16 +250,17 @@ fn draw<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, chart: &Chart) -> Resu
         data.iter().flat_map(|s| s.1.iter().map(|p| p.1)),
         chart.log_y,
     );
+    let (xs, ys) = ((x0, x1), (y0, y1));
     match (chart.log_x, chart.log_y) {
-        (false, false) => draw_on(&root, chart, &data, x0..x1, y0..y1),
-        (true, false) => draw_on(&root, chart, &data, (x0..x1).log_scale(), y0..y1),
-        (false, true) => draw_on(&root, chart, &data, x0..x1, (y0..y1).log_scale()),
+        (false, false) => draw_on(&root, chart, &data, (x0..x1, xs), (y0..y1, ys)),
+        (true, false) => draw_on(&root, chart, &data, ((x0..x1).log_scale(), xs), (y0..y1, ys)),
+        (false, true) => draw_on(&root, chart, &data, (x0..x1, xs), ((y0..y1).log_scale(), ys)),
         (true, true) => draw_on(
             &root,
             chart,
             &data,
-            (x0..x1).log_scale(),
-            (y0..y1).log_scale(),
+            ((x0..x1).log_scale(), xs),
+            ((y0..y1).log_scale(), ys),
         ),
     }
 }
