@@ -119,7 +119,7 @@ const SLAB_SLACK: f32 = 1.0 + 1.0 / (1u32 << 19) as f32;
 const T_UP: f32 = 1.0 + 1.0 / (1u32 << 18) as f32;
 const T_DOWN: f32 = 1.0 - 1.0 / (1u32 << 18) as f32;
 
-/// A power of two s with m·/s in [1, 2), and 1/s (both exact), for 1e-280 < m < 1e280.
+/// A power of two s with m/s in [1, 2), and 1/s (both exact), for 1e-280 < m < 1e280.
 #[inline(always)]
 fn pow2_scale(m: Real) -> (Real, Real) {
     let exp = ((m.to_bits() >> 52) & 0x7ff) as i64 - 1023;
@@ -209,12 +209,26 @@ impl Prim {
     /// one side, the computed numerator and determinant are off by less than
     /// m·|N| (their rounding is ≲ 6ε·|p − v0|·|e1||e2| and 6ε·|q − p|·|e1||e2|),
     /// which cannot bring the computed ratio into (0, 1).
+    /// True when the ray origin + t·dir surely meets the primitive's plane only
+    /// at t < 0 (it starts beyond the margin on one side and heads away beyond
+    /// the margin), so that [`Prim::hit`] misses for any t_min ≥ 0;
+    /// `o_scale` ≥ ‖origin‖∞ + max‖vertex‖∞ and `d_scale` ≥ ‖dir‖∞. The same
+    /// argument as [`Prim::segment_misses`]: Möller–Trumbore's numerator and
+    /// determinant keep their signs, so its t is negative.
+    #[inline(always)]
+    fn ray_misses(&self, o: Vec3, d: Vec3, o_scale: Real, d_scale: Real) -> bool {
+        let s = self.normal.dot(o - self.v0);
+        let v = self.normal.dot(d);
+        let (ms, mv) = (self.margin * o_scale, self.margin * d_scale);
+        ((s > ms) & (v > mv)) | ((s < -ms) & (v < -mv))
+    }
+
     #[inline(always)]
     fn segment_misses(&self, p: Vec3, q: Vec3, scale: Real) -> bool {
         let s0 = self.normal.dot(p - self.v0);
         let s1 = self.normal.dot(q - self.v0);
         let m = self.margin * scale;
-        (s0 > m && s1 > m) || (s0 < -m && s1 < -m)
+        ((s0 > m) & (s1 > m)) | ((s0 < -m) & (s1 < -m))
     }
 
     /// Exactly [`super::intersect::ray_polygon`]: fan triangle 0 first.
@@ -291,8 +305,9 @@ impl Ray32 {
     #[cfg(not(target_arch = "x86_64"))]
     #[inline(always)]
     fn hits4(&self, n: &Node4) -> (u32, [f32; 4]) {
-        let (nx, ny, nz) = (&n.b[self.near[0]], &n.b[self.near[1]], &n.b[self.near[2]]);
-        let (fx, fy, fz) = (&n.b[self.far[0]], &n.b[self.far[1]], &n.b[self.far[2]]);
+        let row = |r: usize| &n.b[r];
+        let (nx, ny, nz) = (row(self.near[0]), row(self.near[1]), row(self.near[2]));
+        let (fx, fy, fz) = (row(self.far[0]), row(self.far[1]), row(self.far[2]));
         let mut tn = [0.0f32; 4];
         let mut mask = 0;
         for k in 0..4 {
@@ -352,7 +367,7 @@ impl Ray32 {
         }
     }
 
-    /// The f32 ray from `o` along `d` (largest component in [1, 2)) over the
+    /// The f32 ray from `o` along `d` (largest component in [2⁻¹⁰, 2¹⁰]) over the
     /// parameter range [t0, t1] (t0 ≥ 0); the f64 parameter of the caller's ray
     /// is t_shift + t32 / t_scale.
     #[inline(always)]
@@ -363,13 +378,14 @@ impl Ray32 {
         let mut near = [0usize; 3];
         let mut far = [0usize; 3];
         for a in 0..3 {
-            // Components below 2⁻⁶⁰ become ±2⁻⁶⁰: the ray moves less than
-            // 2⁻⁶⁰·t by that, far below the padding where it can hit anything.
+            // Components below 2⁻⁶⁰ become ±2⁻⁶⁰: relative to the largest
+            // (≥ 2⁻¹⁰) the ray turns by less than 2⁻⁵⁰, far below the padding
+            // over the distances where it can hit anything.
             let c = d[a].abs().max(tiny).copysign(d[a]);
             inv_dir[a] = 1.0 / (c as f32);
             inv_far[a] = inv_dir[a] * SLAB_SLACK;
-            let neg = usize::from(c < 0.0);
-            (near[a], far[a]) = (a + 3 * neg, a + 3 - 3 * neg);
+            let neg = 3 * usize::from(c < 0.0);
+            (near[a], far[a]) = (a + neg, a + 3 - neg);
         }
         Ray32 {
             origin: [o.x as f32, o.y as f32, o.z as f32],
@@ -416,6 +432,8 @@ pub struct Bvh {
     safe_radius: Real,
     /// The largest |coordinate| of any vertex.
     max_coordinate: Real,
+    /// Leaf-order position of each primitive id.
+    rank: Vec<u32>,
 }
 
 /// A primitive during the build.
@@ -620,14 +638,20 @@ struct Node4 {
 }
 
 impl Node4 {
+    /// The primitive count of child k (0 for an inner node or an unused slot).
+    #[inline(always)]
+    fn count(&self, k: usize) -> u32 {
+        self.count[k]
+    }
+
     /// Bit k set when child k is a leaf (unused slots are not).
     #[cfg(not(target_arch = "x86_64"))]
     #[inline(always)]
     fn leaf_bits(&self) -> u32 {
-        u32::from(self.count[0] != 0)
-            | (u32::from(self.count[1] != 0) << 1)
-            | (u32::from(self.count[2] != 0) << 2)
-            | (u32::from(self.count[3] != 0) << 3)
+        u32::from(self.count(0) != 0)
+            | (u32::from(self.count(1) != 0) << 1)
+            | (u32::from(self.count(2) != 0) << 2)
+            | (u32::from(self.count(3) != 0) << 3)
     }
 
     /// Bit k set when child k is a leaf (unused slots are not).
@@ -641,6 +665,41 @@ impl Node4 {
             let c = _mm_load_si128(self.count.as_ptr().cast());
             let zero = _mm_cmpeq_epi32(c, _mm_setzero_si128());
             (!_mm_movemask_ps(_mm_castsi128_ps(zero)) & 0xf) as u32
+        }
+    }
+}
+
+impl Node4 {
+    /// Bit k set when child k is a one-primitive leaf whose primitive (in leaf
+    /// order) is `skip[0]` or `skip[1]`.
+    #[cfg(not(target_arch = "x86_64"))]
+    #[inline(always)]
+    fn single_bits(&self, skip: [u32; 2]) -> u32 {
+        let mut bits = 0;
+        for k in 0..4 {
+            let is = self.count(k) == 1 && (self.child[k] == skip[0] || self.child[k] == skip[1]);
+            bits |= u32::from(is) << k;
+        }
+        bits
+    }
+
+    /// Bit k set when child k is a one-primitive leaf whose primitive (in leaf
+    /// order) is `skip[0]` or `skip[1]`.
+    #[cfg(target_arch = "x86_64")]
+    #[inline(always)]
+    fn single_bits(&self, skip: [u32; 2]) -> u32 {
+        use std::arch::x86_64::*;
+        // SAFETY: SSE2 is part of every x86-64 target; `child` and `count` are
+        // 16 bytes each at 16-byte aligned offsets of the 64-byte aligned node.
+        unsafe {
+            let c = _mm_load_si128(self.child.as_ptr().cast());
+            let n = _mm_load_si128(self.count.as_ptr().cast());
+            let same = _mm_or_si128(
+                _mm_cmpeq_epi32(c, _mm_set1_epi32(skip[0] as i32)),
+                _mm_cmpeq_epi32(c, _mm_set1_epi32(skip[1] as i32)),
+            );
+            let single = _mm_cmpeq_epi32(n, _mm_set1_epi32(1));
+            _mm_movemask_ps(_mm_castsi128_ps(_mm_and_si128(same, single))) as u32
         }
     }
 }
@@ -778,6 +837,10 @@ impl Bvh {
         };
         let nodes = widen(&binary);
         let prims_empty = items.is_empty();
+        let mut rank = vec![u32::MAX; items.len()];
+        for (pos, it) in items.iter().enumerate() {
+            rank[it.index as usize] = pos as u32;
+        }
         let prims = items
             .par_iter()
             .map(|it| Prim::new(&polygons[it.index as usize], it.index))
@@ -791,12 +854,19 @@ impl Bvh {
                 max: hi + Vec3::splat(pad),
             },
             safe_radius: 32.0 * scale,
+            rank,
             max_coordinate: if prims_empty {
                 0.0
             } else {
                 lo.abs().max(hi.abs()).max_element()
             },
         }
+    }
+
+    /// The leaf-order position of primitive `id` (u32::MAX when out of range).
+    #[inline(always)]
+    fn rank_of(&self, id: u32) -> u32 {
+        self.rank.get(id as usize).copied().unwrap_or(u32::MAX)
     }
 
     /// The number of primitives.
@@ -834,10 +904,10 @@ impl Bvh {
                 if n.b[0][k] > n.b[3][k] {
                     continue;
                 }
-                if n.count[k] > 0 {
+                if n.count(k) > 0 {
                     s.leaves += 1;
                     s.max_depth = s.max_depth.max(depth + 1);
-                    s.max_leaf_size = s.max_leaf_size.max(n.count[k] as usize);
+                    s.max_leaf_size = s.max_leaf_size.max(n.count(k) as usize);
                 } else {
                     stack.push((n.child[k] as usize, depth + 1));
                 }
@@ -888,7 +958,7 @@ impl Bvh {
                         );
                     }
                 }
-                let count = n.count[k] as usize;
+                let count = n.count(k) as usize;
                 if count == 0 {
                     stack.push((n.child[k] as usize, depth + 1, Some(bx)));
                     continue;
@@ -921,11 +991,17 @@ impl Bvh {
         assert!(seen.iter().all(|&s| s), "a primitive is in no leaf");
     }
 
-    /// The f32 ray for the box tests, or why there is none. The common case
-    /// (origin near the scene, t_min ≥ 0, a finite direction of sane length)
-    /// takes the inlined path; the rest goes to [`Bvh::setup_slow`].
+    /// The common case of the f32 ray setup (origin near the scene, t_min ≥ 0,
+    /// a finite direction of sane length): the power-of-two direction scale and
+    /// its inverse; `None` sends the ray to [`Bvh::setup_slow`].
     #[inline(always)]
-    fn setup(&self, origin: Vec3, dir: Vec3, t_min: Real, t_max: Real) -> Setup {
+    fn fast_scale(
+        &self,
+        origin: Vec3,
+        dir: Vec3,
+        t_min: Real,
+        t_max: Real,
+    ) -> Option<(Real, Real)> {
         let r = self.safe_radius;
         let a = dir.abs();
         // Each comparison fails for NaN, so `fast` implies finite inputs.
@@ -938,22 +1014,16 @@ impl Bvh {
             && t_min >= 0.0
             && t_max >= t_min;
         let m = a.x.max(a.y).max(a.z);
-        if fast && m > 1e-280 {
-            let (scale, inv_scale) = pow2_scale(m);
-            Setup::Ray(Ray32::new(
-                origin,
-                dir * inv_scale,
-                t_min * scale,
-                t_max * scale,
-                0.0,
-                scale,
-            ))
+        // Directions of moderate length need no rescaling (see `Ray32::new`).
+        if fast && (1.0 / 1024.0..=1024.0).contains(&m) {
+            Some((1.0, 1.0))
         } else {
-            self.setup_slow(origin, dir, t_min, t_max)
+            (fast && m > 1e-280).then(|| pow2_scale(m))
         }
     }
 
-    /// [`Bvh::setup`] for far origins, negative t_min and degenerate rays.
+    /// The f32 ray for far origins, negative t_min and degenerate rays, or why
+    /// there is none.
     #[cold]
     #[inline(never)]
     fn setup_slow(&self, origin: Vec3, dir: Vec3, t_min: Real, t_max: Real) -> Setup {
@@ -1009,10 +1079,10 @@ impl Bvh {
         let scale = p.abs().max_element() + q.abs().max_element() + self.max_coordinate;
         let (t_min, t_max) = SEGMENT_T_RANGE;
         let d = q - p;
-        self.any_hit(p, d, t_min, t_max, |pr: &Prim| {
-            pr.id != ignore[0]
-                && pr.id != ignore[1]
-                && !pr.segment_misses(p, q, scale)
+        let skip = [self.rank_of(ignore[0]), self.rank_of(ignore[1])];
+        self.any_hit(p, d, t_min, t_max, skip, |pr: &Prim| {
+            // One branch for the cheap tests (`&`, not `&&`), then the exact one.
+            (pr.id != ignore[0]) & (pr.id != ignore[1]) & !pr.segment_misses(p, q, scale)
                 && pr.hit(p, d, t_min, t_max).is_some()
         })
     }
@@ -1027,7 +1097,8 @@ impl Bvh {
         t_max: Real,
         ignore: [u32; 2],
     ) -> bool {
-        self.any_hit(origin, dir, t_min, t_max, |p: &Prim| {
+        let skip = [self.rank_of(ignore[0]), self.rank_of(ignore[1])];
+        self.any_hit(origin, dir, t_min, t_max, skip, |p: &Prim| {
             p.id != ignore[0] && p.id != ignore[1] && p.hit(origin, dir, t_min, t_max).is_some()
         })
     }
@@ -1041,37 +1112,67 @@ impl Bvh {
         dir: Vec3,
         t_min: Real,
         t_max: Real,
+        skip: [u32; 2],
         hit: impl Fn(&Prim) -> bool,
     ) -> bool {
         if self.nodes.is_empty() {
             return false;
         }
-        let ray = match self.setup(origin, dir, t_min, t_max) {
-            Setup::Ray(r) => r,
-            Setup::Miss => return false,
-            Setup::Degenerate => return self.prims.iter().any(&hit),
-        };
+        if let Some((scale, inv_scale)) = self.fast_scale(origin, dir, t_min, t_max) {
+            let ray = Ray32::new(
+                origin,
+                dir * inv_scale,
+                t_min * scale,
+                t_max * scale,
+                0.0,
+                scale,
+            );
+            return self.any_hit_from(&ray, skip, &hit);
+        }
+        match self.setup_slow(origin, dir, t_min, t_max) {
+            Setup::Ray(ray) => self.any_hit_from(&ray, skip, &hit),
+            Setup::Miss => false,
+            Setup::Degenerate => self.prims.iter().any(&hit),
+        }
+    }
+
+    #[inline(always)]
+    fn any_hit_from(&self, ray: &Ray32, skip: [u32; 2], hit: &impl Fn(&Prim) -> bool) -> bool {
         // 256 ≥ STACK + 4 entries, indexed modulo 256 so no bounds check is needed.
         let mut stack = [std::mem::MaybeUninit::<u32>::uninit(); 256];
         let mut sp = 0;
         let mut idx = 0usize;
         loop {
-            let node = &self.nodes[idx];
+            debug_assert!(idx < self.nodes.len());
+            // SAFETY: idx is the root (the tree is not empty) or an inner child
+            // index, which the build sets to a node of `nodes` (checked by
+            // `assert_well_formed`).
+            let node = unsafe { self.nodes.get_unchecked(idx) };
             let (mask, _) = ray.hits4(node);
             let leaves = node.leaf_bits();
-            // Leaves first (any hit ends the query), then push the inner nodes.
-            let mut hit_leaves = mask & leaves;
+            // Leaves first (any hit ends the query), then push the inner nodes;
+            // one-primitive leaves holding an ignored primitive are dropped here.
+            let mut hit_leaves = mask & leaves & !node.single_bits(skip);
             while hit_leaves != 0 {
                 let k = hit_leaves.trailing_zeros() as usize;
                 hit_leaves &= hit_leaves - 1;
                 let first = node.child[k] as usize;
-                let count = node.count[k] as usize;
-                if self.prims[first..first + count].iter().any(&hit) {
+                let count = node.count(k) as usize;
+                debug_assert!(first + count <= self.prims.len());
+                // SAFETY: a leaf's primitives first..first + count lie in `prims`
+                // by construction (checked by `assert_well_formed`).
+                let prims = unsafe { self.prims.get_unchecked(first..first + count) };
+                let found = if count == 1 {
+                    hit(&prims[0])
+                } else {
+                    prims.iter().any(hit)
+                };
+                if found {
                     return true;
                 }
             }
-            // Push the inner children hit, without branches: every child is
-            // written, and the stack top advances past those hit.
+            // Push the inner children hit without branches: every child is
+            // written, and the top advances past those hit.
             let inner = mask & !leaves;
             for k in 0..4 {
                 stack[sp & 255].write(node.child[k]);
@@ -1117,72 +1218,105 @@ impl Bvh {
         if self.nodes.is_empty() {
             return None;
         }
-        let mut best: Option<Hit> = None;
-        let consider = |p: &Prim, best: &mut Option<Hit>| -> bool {
-            if p.id == ignore {
-                return false;
+        let skip = [self.rank_of(ignore), u32::MAX];
+        let o_scale = origin.abs().max_element() + self.max_coordinate;
+        let d_scale = dir.abs().max_element();
+        let forward = t_min >= 0.0;
+        let test = |p: &Prim| {
+            if p.id == ignore || (forward && p.ray_misses(origin, dir, o_scale, d_scale)) {
+                None
+            } else {
+                p.hit(origin, dir, t_min, t_max)
             }
-            let Some((h, sub)) = p.hit(origin, dir, t_min, t_max) else {
-                return false;
-            };
-            let better = match best {
-                None => true,
-                Some(b) => h.t < b.t || (h.t == b.t && p.id < b.primitive),
-            };
-            if better {
-                *best = Some(Hit {
-                    t: h.t,
-                    primitive: p.id,
-                    u: h.u,
-                    v: h.v,
-                    sub,
-                });
-            }
-            better
         };
-        let mut ray = match self.setup(origin, dir, t_min, t_max) {
-            Setup::Ray(r) => r,
-            Setup::Miss => return None,
+        if let Some((scale, inv_scale)) = self.fast_scale(origin, dir, t_min, t_max) {
+            let mut ray = Ray32::new(
+                origin,
+                dir * inv_scale,
+                t_min * scale,
+                t_max * scale,
+                0.0,
+                scale,
+            );
+            return self.closest_from(&mut ray, skip, &test);
+        }
+        match self.setup_slow(origin, dir, t_min, t_max) {
+            Setup::Ray(mut ray) => self.closest_from(&mut ray, skip, &test),
+            Setup::Miss => None,
             Setup::Degenerate => {
+                let mut best = None;
                 for p in &self.prims {
-                    consider(p, &mut best);
+                    if let Some((h, sub)) = test(p) {
+                        keep_nearer(&mut best, p.id, h, sub);
+                    }
                 }
-                return best;
+                best
             }
-        };
+        }
+    }
+
+    #[inline(always)]
+    fn closest_from(
+        &self,
+        ray: &mut Ray32,
+        skip: [u32; 2],
+        test: &impl Fn(&Prim) -> Option<(TriangleHit, u8)>,
+    ) -> Option<Hit> {
+        let mut best: Option<Hit> = None;
         // Stack entries: a node and the f32 entry distance of its box.
-        let mut stack = [(0u32, 0.0f32); STACK];
+        let mut stack = [std::mem::MaybeUninit::<(u32, f32)>::uninit(); 256];
         let mut sp = 0;
         let mut idx = 0usize;
         loop {
-            let node = &self.nodes[idx];
+            debug_assert!(idx < self.nodes.len());
+            // SAFETY: as in `any_hit_from`.
+            let node = unsafe { self.nodes.get_unchecked(idx) };
             let (mask, tn) = ray.hits4(node);
-            // Visit the hit children nearest first: leaves now, nodes via the
-            // stack (pushed farthest first, so the nearest pops next).
-            let mut order = [0usize, 1, 2, 3];
-            order.sort_unstable_by(|&a, &b| tn[a].total_cmp(&tn[b]));
-            for &k in order.iter().rev() {
-                if mask & (1 << k) == 0 || node.count[k] > 0 {
-                    continue;
-                }
-                stack[sp] = (node.child[k], tn[k]);
-                sp += 1;
-            }
-            for &k in &order {
-                let count = node.count[k] as usize;
-                if mask & (1 << k) == 0 || count == 0 || tn[k] > ray.t_max {
+            let leaves = node.leaf_bits();
+            // Test the leaves hit now (each hit lowers the far end)…
+            let mut hit_leaves = mask & leaves & !node.single_bits(skip);
+            while hit_leaves != 0 {
+                let k = hit_leaves.trailing_zeros() as usize;
+                hit_leaves &= hit_leaves - 1;
+                if tn[k] > ray.t_max {
                     continue;
                 }
                 let first = node.child[k] as usize;
-                let mut improved = false;
-                for p in &self.prims[first..first + count] {
-                    improved |= consider(p, &mut best);
-                }
-                if improved {
-                    if let Some(b) = best {
-                        ray.clip(b.t);
+                let count = node.count(k) as usize;
+                debug_assert!(first + count <= self.prims.len());
+                // SAFETY: as in `any_hit_from`.
+                let prims = unsafe { self.prims.get_unchecked(first..first + count) };
+                for p in prims {
+                    if let Some((h, sub)) = test(p) {
+                        if keep_nearer(&mut best, p.id, h, sub) {
+                            ray.clip(h.t);
+                        }
                     }
                 }
+            }
+            // …then stack the inner children that start before it, farthest
+            // first, so that the nearest pops next.
+            let mut inner = mask & !leaves;
+            let mut next = [(0.0f32, 0u32); 4];
+            let mut n = 0;
+            while inner != 0 {
+                let k = inner.trailing_zeros() as usize;
+                inner &= inner - 1;
+                if tn[k] <= ray.t_max {
+                    next[n] = (tn[k], node.child[k]);
+                    n += 1;
+                }
+            }
+            for i in 1..n {
+                let mut j = i;
+                while j > 0 && next[j - 1].0 < next[j].0 {
+                    next.swap(j - 1, j);
+                    j -= 1;
+                }
+            }
+            for &(t, c) in &next[..n] {
+                stack[sp & 255].write((c, t));
+                sp += 1;
             }
             // Pop the next node whose box still starts before the nearest hit.
             loop {
@@ -1190,14 +1324,35 @@ impl Bvh {
                     return best;
                 }
                 sp -= 1;
-                let (n, t) = stack[sp];
+                // SAFETY: entries below `sp` (< STACK) were all written above.
+                let (c, t) = unsafe { stack[sp & 255].assume_init() };
                 if t <= ray.t_max {
-                    idx = n as usize;
+                    idx = c as usize;
                     break;
                 }
             }
         }
     }
+}
+
+/// Makes `best` the hit (id, h, sub) when it is nearer, or as near with a lower
+/// id (the brute-force loop's order); true when it did.
+#[inline(always)]
+fn keep_nearer(best: &mut Option<Hit>, id: u32, h: TriangleHit, sub: u8) -> bool {
+    let better = match best {
+        None => true,
+        Some(b) => h.t < b.t || (h.t == b.t && id < b.primitive),
+    };
+    if better {
+        *best = Some(Hit {
+            t: h.t,
+            primitive: id,
+            u: h.u,
+            v: h.v,
+            sub,
+        });
+    }
+    better
 }
 
 #[cfg(test)]
