@@ -19,11 +19,9 @@ use crate::math::{Real, Vec3};
 /// `skip` value for [`Hemicube::row`] that skips no polygon.
 pub const NO_SKIP: u32 = u32::MAX;
 
-/// Item-buffer value of a pixel that shows nothing.
-const EMPTY: u32 = u32::MAX;
-/// Item-buffer value of a pixel that shows the back of a polygon (an occluder
-/// that receives nothing from the front).
-const BACK: u32 = u32::MAX - 1;
+/// Tag of a pixel that shows the back of a polygon (an occluder that receives
+/// nothing from the front). Polygon j's tag is j + 1; an empty pixel's word is 0.
+const BACK: u32 = u32::MAX;
 
 /// The most vertices a triangle or quad has after clipping by five planes.
 const MAX_CLIPPED: usize = 12;
@@ -38,6 +36,11 @@ pub struct Hemicube {
     /// One side face, `resolution × resolution/2` deltas, row 0 at the horizon;
     /// the four sides share it by symmetry.
     side: Vec<Real>,
+    /// Running sums of `top` along each row, `resolution + 1` per row from 0,
+    /// so that a run of pixels showing one polygon adds its deltas in O(1).
+    top_prefix: Vec<Real>,
+    /// The same for `side`.
+    side_prefix: Vec<Real>,
 }
 
 /// Reusable buffers for [`Hemicube::row_into`]: the item and depth buffers and
@@ -45,8 +48,11 @@ pub struct Hemicube {
 /// are kept between rows.
 #[derive(Clone, Debug, Default)]
 pub struct HemicubeScratch {
-    item: Vec<u32>,
-    depth: Vec<Real>,
+    /// The z-buffer and item buffer in one word per pixel: the inverse depth as
+    /// f32 bits (normalised, positive, so it orders like the integer) above the
+    /// polygon's tag, so that the nearest polygon is the largest word; 0 where empty.
+    /// All zero between rows (the accumulation clears what it reads).
+    buffer: Vec<u64>,
     prepared: Vec<Prepared>,
     row: Vec<Real>,
 }
@@ -56,8 +62,8 @@ pub struct HemicubeScratch {
 struct Prepared {
     verts: [Vec3; 4],
     len: u8,
-    /// Item written to the buffer: the polygon's index, or [`BACK`].
-    item: u32,
+    /// Tag written to the buffer: the polygon's index + 1, or [`BACK`].
+    tag: u32,
     /// The polygon's plane in the frame: normal · p = d.
     normal: Vec3,
     d: Real,
@@ -117,8 +123,22 @@ impl Hemicube {
                 side[j * res + res - 1 - i] = v;
             }
         }
+        let prefix = |d: &[Real]| {
+            let mut out = Vec::with_capacity(d.len() / res * (res + 1));
+            for row in d.chunks(res) {
+                let mut acc = 0.0;
+                out.push(0.0);
+                for &x in row {
+                    acc += x;
+                    out.push(acc);
+                }
+            }
+            out
+        };
         Hemicube {
             resolution: res,
+            top_prefix: prefix(&top),
+            side_prefix: prefix(&side),
             top,
             side,
         }
@@ -222,32 +242,59 @@ impl Hemicube {
             if p.verts[..p.len as usize].iter().all(|v| v.z <= 0.0) {
                 continue;
             }
-            p.item = if p.d < 0.0 { j as u32 } else { BACK };
+            p.tag = if p.d < 0.0 { j as u32 + 1 } else { BACK };
             p.near = 1e-9 * scale;
             scratch.prepared.push(p);
         }
+        // Normalise inverse depths so that every visible one is ≥ 1 and fits an f32.
+        let depth_scale = scratch
+            .prepared
+            .iter()
+            .map(|p| {
+                p.verts[..p.len as usize]
+                    .iter()
+                    .map(|v| v.length())
+                    .fold(0.0, Real::max)
+            })
+            .fold(0.0, Real::max);
         let res = self.resolution;
         let size = res * res;
-        if scratch.item.len() < size {
-            scratch.item.resize(size, EMPTY);
-            scratch.depth.resize(size, 0.0);
+        if scratch.buffer.len() < size {
+            scratch.buffer.resize(size, 0);
         }
         for face in 0..5 {
             let rows = if face == 0 { res } else { res / 2 };
-            let pixels = rows * res;
-            let item = &mut scratch.item[..pixels];
-            let depth = &mut scratch.depth[..pixels];
-            item.fill(EMPTY);
-            depth.fill(0.0);
+            let buffer = &mut scratch.buffer[..rows * res];
             for p in &scratch.prepared {
-                rasterise(p, face, res, rows, item, depth);
+                rasterise(p, face, res, rows, depth_scale, buffer);
             }
-            // Each pixel adds its delta form factor to the polygon it shows.
-            let deltas = if face == 0 { &self.top } else { &self.side };
-            for (&it, &df) in item.iter().zip(deltas.iter()) {
-                if (it as usize) < out.len() {
-                    out[it as usize] += df;
+            // Each run of pixels showing one polygon adds its delta form factors
+            // (from the row's running sums); reading a pixel clears it for the next face.
+            let prefix = if face == 0 {
+                &self.top_prefix
+            } else {
+                &self.side_prefix
+            };
+            for (j, line) in buffer.chunks_exact_mut(res).enumerate() {
+                let sums = &prefix[j * (res + 1)..(j + 1) * (res + 1)];
+                let mut flush = |tag: u32, start: usize, end: usize| {
+                    // Tag 0 (empty) and BACK wrap to indices past the end.
+                    if let Some(o) = out.get_mut(tag.wrapping_sub(1) as usize) {
+                        *o += sums[end] - sums[start];
+                    }
+                };
+                let mut start = 0;
+                let mut current = line[0] as u32;
+                for (i, &word) in line.iter().enumerate().skip(1) {
+                    let tag = word as u32;
+                    if tag != current {
+                        flush(current, start, i);
+                        current = tag;
+                        start = i;
+                    }
                 }
+                flush(current, start, res);
+                line.fill(0);
             }
         }
     }
@@ -322,8 +369,8 @@ fn rasterise(
     face: usize,
     res: usize,
     rows: usize,
-    item: &mut [u32],
-    depth: &mut [Real],
+    depth_scale: Real,
+    buffer: &mut [u64],
 ) {
     // The frustum as half-spaces c · (a, b, w) + c0 ≥ 0: the four sides of the
     // face's pyramid (the sides' lower one is the horizon b ≥ 0) and the near plane.
@@ -401,7 +448,7 @@ fn rasterise(
     // Inverse depth along the face axis is affine in the screen coordinates:
     // 1/w = (N · (sa, sb, 1))/d, with sa = (i + ½)/half − 1, sb = (j + ½)/half − off.
     let nf = to_face(p.normal, face);
-    let inv_d = 1.0 / p.d;
+    let inv_d = depth_scale / p.d;
     let alpha = nf.x * inv_d / half;
     let beta = nf.y * inv_d / half;
     let gamma = (nf.x * (0.5 / half - 1.0) + nf.y * (0.5 / half - off) + nf.z) * inv_d;
@@ -429,15 +476,14 @@ fn rasterise(
         if i0 >= i1 {
             continue;
         }
-        let base = j * res;
+        let line = &mut buffer[j * res + i0..j * res + i1];
         let mut inv = alpha * i0 as Real + beta * j as Real + gamma;
-        for i in i0..i1 {
-            let idx = base + i;
-            // Nearest surface wins: larger inverse depth is closer.
-            if inv > depth[idx] {
-                depth[idx] = inv;
-                item[idx] = p.item;
-            }
+        let tag = p.tag as u64;
+        for word in line {
+            // Nearest surface wins: the larger inverse depth is the larger word
+            // (|·| guards against a rounding-negative value at the outline).
+            let key = (((inv as f32).abs().to_bits() as u64) << 32) | tag;
+            *word = (*word).max(key);
             inv += alpha;
         }
     }
