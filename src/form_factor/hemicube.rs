@@ -103,16 +103,19 @@ impl Hemicube {
             );
             analytic::point_to_polygon(Vec3::ZERO, Vec3::Z, &q)
         };
-        // Compute one quadrant of the top and one half of a side; mirror the rest.
+        // Compute one octant of the top and one half of a side; mirror the rest
+        // (the top is symmetric under a ↔ −a, b ↔ −b and a ↔ b).
         let mut top = vec![0.0; res * res];
         for j in 0..half {
-            for i in 0..half {
+            for i in 0..=j {
                 let v = top_delta(i, j);
-                let (mi, mj) = (res - 1 - i, res - 1 - j);
-                top[j * res + i] = v;
-                top[j * res + mi] = v;
-                top[mj * res + i] = v;
-                top[mj * res + mi] = v;
+                for (x, y) in [(i, j), (j, i)] {
+                    let (mx, my) = (res - 1 - x, res - 1 - y);
+                    top[y * res + x] = v;
+                    top[y * res + mx] = v;
+                    top[my * res + x] = v;
+                    top[my * res + mx] = v;
+                }
             }
         }
         let mut side = vec![0.0; res * half];
