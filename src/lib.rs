@@ -19,10 +19,14 @@
 #![warn(missing_docs)]
 
 pub mod classic;
+pub mod experiment;
 pub mod form_factor;
 pub mod geometry;
+pub mod hierarchy;
 pub mod math;
+pub mod mesh;
 pub mod output;
+pub mod render;
 pub mod scene;
 pub mod solution;
 pub mod solve;
