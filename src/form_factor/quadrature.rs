@@ -8,10 +8,12 @@
 //! apart: 4e-6 at order 8, 1e-10 at 24). Where the source touches the
 //! receiver's plane (polygons sharing an edge or a vertex, a wall standing on a
 //! floor) F(x → A) is not smooth at the touching corners. Gauss points never
-//! reach them, so the inner kernel stays finite, and the points are graded
-//! towards them, so that the error falls about as order⁻¹⁰: for Howell's
-//! perpendicular rectangles sharing an edge, 2e-4 at order 8, 1.3e-7 at 16,
-//! 9e-11 at 32 (`tests/form_factor.rs`): 1e-6 needs order 16, 1e-9 order 32.
+//! reach them, so the inner kernel stays finite, and from order 10 on
+//! ([`GRADED_FROM_ORDER`]) the points are graded towards them, so that the
+//! error falls about as order⁻¹⁰: for Howell's perpendicular rectangles sharing
+//! an edge (worst case), 2e-3 at order 4, 5e-4 at 8 (plain), 3e-5 at 10,
+//! 1.3e-7 at 16, 9e-11 at 32 (`tests/form_factor.rs`): 1e-6 needs order 16,
+//! 1e-9 order 32.
 //! A receiver touching the source's interior along a line (a block standing on
 //! a floor, seen from the floor) converges only algebraically: subdivide.
 
@@ -121,7 +123,11 @@ pub fn polygon_to_polygon_with(from: &Polygon, to: &Polygon, rule: &GaussLegendr
         return 0.0;
     }
     let n = from.normal();
-    let (grade_u, grade_v) = grading(from, to);
+    let (grade_u, grade_v) = if rule.order() >= GRADED_FROM_ORDER {
+        grading(from, to)
+    } else {
+        (Grade::None, Grade::None)
+    };
     let mut sum = 0.0;
     for (&tv, &wv) in rule.nodes.iter().zip(&rule.weights) {
         let (v, wv) = grade_v.map(tv, wv);
@@ -136,6 +142,12 @@ pub fn polygon_to_polygon_with(from: &Polygon, to: &Polygon, rule: &GaussLegendr
     }
     (sum / area).max(0.0)
 }
+
+/// Orders from which the points are graded towards touching corners. Below it,
+/// too few points are left away from the corners and plain Gauss–Legendre does
+/// better (order 2 on perpendicular unit squares: 2e-3 plain, 4e-2 graded;
+/// from order 10 on, grading wins on every catalog case but the symmetric one).
+pub const GRADED_FROM_ORDER: usize = 10;
 
 /// How the Gauss points of one parameter direction are graded. Where the source
 /// touches the receiver's plane (polygons sharing an edge or a vertex, a wall
