@@ -1,7 +1,7 @@
 //! How much of i's light reaches j? Form-factor kernels behind one front door:
 //! the exact contour integral ([`analytic`], Lambert 1760), area quadrature
 //! ([`quadrature`]), the disk approximation ([`disk`], Wallace 1989), the
-//! hemicube ([`hemicube`], Cohen & Greenberg 1985) and ray-cast [`visibility`].
+//! hemicube ([`hemicube`], Cohen & Greenberg 1985) and ray-cast [`visibility`](mod@visibility).
 //!
 //! Cost convention: the fixed-cost kernels ([`analytic::point_to_polygon`],
 //! [`disk::point_to_polygon`], [`quadrature::polygon_to_polygon`], [`estimate`])
@@ -10,6 +10,24 @@
 //! calls [`estimate_counted`]). Kernels whose cost depends on the data
 //! ([`visibility::visibility`], [`hemicube::Hemicube::row`]) take `&mut Cost`
 //! and add to it themselves.
+//!
+//! ```
+//! use radiosity::form_factor::{Kernel, estimate};
+//! use radiosity::geometry::Polygon;
+//! use radiosity::math::Vec3;
+//! // Directly opposed unit squares one apart (Howell C-11: F = 0.199825).
+//! let lower = Polygon::quad(Vec3::ZERO, Vec3::X, Vec3::new(1.0, 1.0, 0.0), Vec3::Y);
+//! let upper = Polygon::quad(
+//!     Vec3::new(0.0, 1.0, 1.0),
+//!     Vec3::new(1.0, 1.0, 1.0),
+//!     Vec3::new(1.0, 0.0, 1.0),
+//!     Vec3::Z,
+//! );
+//! let kernel: Kernel = "quadrature:8".parse().unwrap();
+//! let f = estimate(&lower, &upper, &kernel);
+//! assert!((f - 0.199_824_895_698_387).abs() < 1e-9);
+//! assert_eq!(kernel.cost().form_factor_evals, 64);
+//! ```
 
 pub mod analytic;
 pub mod disk;
