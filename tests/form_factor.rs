@@ -938,3 +938,45 @@ fn cli_formfactor_pair_and_row() {
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("expected exact"));
 }
+
+#[test]
+fn cli_rows_are_the_same_bits_on_any_thread_count() {
+    // Per-polygon work runs in parallel and is reduced in polygon order.
+    let run = |threads: &str| {
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_radiosity"))
+            .args([
+                "formfactor",
+                "cornell",
+                "--row",
+                "ceiling",
+                "--method",
+                "quadrature:4,hemicube:64",
+                "--json",
+            ])
+            .env("RAYON_NUM_THREADS", threads)
+            .output()
+            .expect("run the radiosity binary");
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        v["results"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .flat_map(|r| {
+                r["row"]
+                    .as_array()
+                    .unwrap()
+                    .iter()
+                    .map(|e| e["value"].as_f64().unwrap().to_bits())
+            })
+            .collect::<Vec<u64>>()
+    };
+    let one = run("1");
+    assert_eq!(one.len(), 32);
+    assert_eq!(one, run("2"));
+    assert_eq!(one, run("4"));
+}
