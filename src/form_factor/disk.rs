@@ -8,8 +8,10 @@ use crate::math::{PI, Real, Vec3};
 /// F ≈ A_j cosθ_i cosθ_j / (π r² + A_j) from the point `x` with unit normal `n`
 /// to `source`, measured to the source's centroid.
 ///
-/// Neutral value: 0 when either cosine is not positive (behind or edge-on).
-/// At zero distance the formula stays finite (→ cosθ_i cosθ_j).
+/// Neutral value: 0 when either cosine is not positive (behind or edge-on), for
+/// a zero-area source, and at zero distance (x at the centroid, where the
+/// cosines are undefined). Near zero distance the value stays finite
+/// (→ cosθ_i cosθ_j). Cost: one evaluation.
 #[inline]
 pub fn point_to_polygon(x: Vec3, n: Vec3, source: &Polygon) -> Real {
     // One pass over the vertices gives the vector area (area and normal) and the
