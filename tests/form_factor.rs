@@ -285,6 +285,18 @@ fn exact_and_disk_kernels_through_the_front_door() {
     assert_eq!(analytic::point_to_polygon(Vec3::ZERO, Vec3::Z, &tri), 0.0);
     assert_eq!(disk::point_to_polygon(tri.centroid(), Vec3::Z, &tri), 0.0);
     assert_eq!(Kernel::Quadrature { order: 5 }.cost().form_factor_evals, 25);
+    // The hemicube through the front door sits at the source's centroid: it
+    // matches the exact kernel there to pixel accuracy (1% at 256).
+    let (a, b) = (
+        square(0.0, 0.0, 1.0, 0.0, true),
+        square(0.0, 0.0, 1.0, 1.0, false),
+    );
+    let hemi = estimate(&a, &b, &Kernel::Hemicube { resolution: 256 });
+    let exact = estimate(&a, &b, &Kernel::Exact);
+    assert!(
+        relative_difference(hemi, exact, 1e-300) < 1e-2,
+        "{hemi} vs {exact}"
+    );
 }
 
 #[test]
