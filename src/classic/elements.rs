@@ -62,6 +62,23 @@ pub fn count(scene: &Scene, max_edge: Real, cap: usize) -> Option<usize> {
 }
 
 fn count_polygon(poly: &Polygon, max_edge: Real, cap: usize, total: &mut usize) -> bool {
+    // Early exit: if every element of this polygon's subtree at depth L still
+    // needs splitting, it makes at least 4^L elements. Each level shrinks the
+    // longest edge by no more than SHRINK (see `nearly_parallelogram`); the
+    // threshold is taken a hair larger, so this is a lower bound whatever the
+    // rounding of the midpoints.
+    if nearly_parallelogram(poly) {
+        let mut edge = poly.max_edge_length();
+        let mut levels = 0u32;
+        while edge > max_edge * (1.0 + 1e-9) && levels < 32 {
+            edge *= SHRINK;
+            levels += 1;
+        }
+        let at_least = 1usize.checked_shl(2 * levels).unwrap_or(usize::MAX);
+        if levels >= 32 || at_least > cap.saturating_sub(*total) {
+            return false;
+        }
+    }
     if needs_split(poly, max_edge) {
         poly.split4()
             .iter()
@@ -70,6 +87,24 @@ fn count_polygon(poly: &Polygon, max_edge: Real, cap: usize, total: &mut usize) 
         *total += 1;
         *total <= cap
     }
+}
+
+/// The least factor by which one 1 → 4 split shrinks the longest edge of every
+/// child of a [`nearly_parallelogram`].
+const SHRINK: Real = 0.5 * (1.0 - 1e-3);
+
+/// True for a triangle (whose children are exact halves) or a quad whose
+/// bilinear twist c = v0 + v2 − v1 − v3 is at most 1e-3 of its longest edge E.
+/// Each child of such a quad holds half of one edge of every opposite pair,
+/// and opposite edges differ by at most |c|, so every child's longest edge is
+/// ≥ (E − |c|)/2 ≥ SHRINK·E; the children's twist is c/4 on half the size, so
+/// the bound holds at every level.
+fn nearly_parallelogram(poly: &Polygon) -> bool {
+    if poly.is_triangle() {
+        return true;
+    }
+    let v = poly.vertices();
+    (v[0] + v[2] - v[1] - v[3]).length() <= 1e-3 * poly.max_edge_length()
 }
 
 /// True when the polygon's longest edge exceeds `max_edge` (and splitting can

@@ -10,7 +10,7 @@ use radiosity::math::{Real, Rgb};
 use radiosity::output::{RunRecord, write_atomic};
 use radiosity::scene::Scene;
 use radiosity::solution::Solution;
-use radiosity::solve::{ProgressiveOptions, SolveReport, StopRule};
+use radiosity::solve::{SolveReport, StopRule};
 use std::path::PathBuf;
 
 /// Options of `radiosity solve`.
@@ -79,10 +79,7 @@ const PROGRESSIVE_SHOTS_PER_ELEMENT: usize = 50;
 
 /// The classical method's configuration from the command line.
 pub fn classic_config(args: &SolveArgs) -> anyhow::Result<ClassicConfig> {
-    let mut method = DenseMethod::from_name(&args.method, args.omega)?;
-    if let DenseMethod::Progressive(p) = &mut method {
-        *p = ProgressiveOptions::default();
-    }
+    let method = DenseMethod::from_name(&args.method, args.omega)?;
     let kernel = ClassicKernel::from_name(&args.kernel)?;
     let defaults = StopRule::default();
     let config = ClassicConfig {
@@ -143,8 +140,13 @@ fn solve_classic(scene: &Scene, args: &SolveArgs) -> anyhow::Result<Outcome> {
     let is_progressive = matches!(config.method, DenseMethod::Progressive(_));
     if is_progressive && args.max_iterations.is_none() {
         // Shots, not sweeps: enough for every element to shoot many times.
-        let n = classic::elements::count(scene, config.resolved_max_edge(scene), usize::MAX)
-            .unwrap_or(0);
+        // (An absurd mesh is counted only up to the limit; the run refuses it.)
+        let n = classic::elements::count(
+            scene,
+            config.resolved_max_edge(scene),
+            classic::MAX_PROGRESSIVE_ELEMENTS,
+        )
+        .unwrap_or(0);
         config.stop.max_iterations = n.saturating_mul(PROGRESSIVE_SHOTS_PER_ELEMENT).max(1000);
     }
     let run = classic::run(scene, &config)?;
