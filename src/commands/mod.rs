@@ -1,10 +1,16 @@
 //! Subcommands, one file each; every one parses its options and calls the library.
 
+mod experiment;
+mod formfactor;
 mod info;
 pub(crate) mod scene_args;
 pub mod solve;
 
 use clap::{Parser, Subcommand};
+
+pub mod compare;
+pub mod reference;
+pub mod render;
 
 /// Hierarchical radiosity: solve diffuse global illumination, render it, compare methods.
 #[derive(Debug, Parser)]
@@ -18,17 +24,32 @@ pub struct Cli {
 /// The subcommands.
 #[derive(Debug, Subcommand)]
 pub enum Command {
+    /// The form factor between two surfaces (or a surface's whole row) by each kernel.
+    Formfactor(formfactor::FormfactorArgs),
+    /// Run an experiment spec (or one shard of it), resume it, or merge shards.
+    Experiment(experiment::ExperimentArgs),
     /// Print a scene's polygon counts, area, bounds, surfaces, materials and emitted power.
     Info(info::InfoArgs),
     /// Solve a scene with one method and print per-surface radiance and statistics.
     Solve(solve::SolveArgs),
+    /// Render a solved mesh (PLY) from any camera, without solving again.
+    Render(render::RenderArgs),
+    /// Path-trace a scene: the reference image and per-surface radiance.
+    Reference(reference::ReferenceArgs),
+    /// Compare an image or per-surface radiance with a reference.
+    Compare(compare::CompareArgs),
 }
 
 /// Runs the parsed command line.
 pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
         None => Ok(()),
+        Some(Command::Formfactor(args)) => formfactor::run(&args),
+        Some(Command::Experiment(args)) => experiment::run(args),
         Some(Command::Info(args)) => info::run(&args),
         Some(Command::Solve(args)) => solve::run(args),
+        Some(Command::Render(args)) => render::run(&args),
+        Some(Command::Reference(args)) => reference::run(&args),
+        Some(Command::Compare(args)) => compare::run(&args),
     }
 }
