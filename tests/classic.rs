@@ -371,7 +371,7 @@ fn runs_are_bitwise_identical_on_1_2_and_4_threads() {
             ClassicKernel::Exact,
             DenseMethod::Progressive(ProgressiveOptions::default()),
         ),
-        (ClassicKernel::Quadrature { order: 2 }, DenseMethod::Jacobi),
+        (ClassicKernel::Quadrature { order: 4 }, DenseMethod::Jacobi),
         (
             ClassicKernel::Hemicube { resolution: 64 },
             DenseMethod::GaussSeidel,
@@ -656,7 +656,7 @@ fn cli_solve_writes_the_run_record() {
 
 #[test]
 fn furnace_with_quadrature_and_hemicube_kernels() {
-    // The same closed form with the area kernels: quadrature (order 2) and the
+    // The same closed form with the area kernels: quadrature (order 4) and the
     // hemicube (resolution 64) close only approximately (the hemicube's pixels,
     // the quadrature's points next to shared edges), so the rows are normalised
     // by closure first; then B = E/(1 − ρ) exactly, to the solver's 1e-12.
@@ -668,7 +668,7 @@ fn furnace_with_quadrature_and_hemicube_kernels() {
     let els = elements::uniform(&scene, 0.5);
     let bvh = Bvh::build(&scene.polygons());
     for kernel in [
-        ClassicKernel::Quadrature { order: 2 },
+        ClassicKernel::Quadrature { order: 4 },
         ClassicKernel::Hemicube { resolution: 64 },
     ] {
         let ff = FormFactors::new(&els, &bvh, kernel, 0, 0);
@@ -677,7 +677,7 @@ fn furnace_with_quadrature_and_hemicube_kernels() {
         for i in 0..system.n {
             let sum: Real = system.row(i).iter().sum();
             // Before normalising, closure within 2% (hemicube at 64, and
-            // order-2 quadrature between edge-sharing elements).
+            // order-4 quadrature between edge-sharing elements: measured 0.2%).
             assert!(
                 (sum - 1.0).abs() < 0.02,
                 "{kernel:?}: row {i} sums to {sum}"
@@ -736,7 +736,7 @@ fn kernels_agree_on_the_cornell_box() {
     let floor = 0.01;
     let mut hemicube_direct = Vec::new();
     for kernel in [
-        ClassicKernel::Quadrature { order: 2 },
+        ClassicKernel::Quadrature { order: 4 },
         ClassicKernel::Hemicube { resolution: 128 },
     ] {
         let other = surfaces(&ClassicConfig {
