@@ -1,5 +1,6 @@
 //! Subcommands, one file each; every one parses its options and calls the library.
 
+pub mod hierarchical_args;
 mod info;
 pub(crate) mod scene_args;
 pub mod solve;
@@ -27,7 +28,13 @@ pub enum Command {
 /// Runs the parsed command line.
 pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
-        None => Ok(()),
+        // No subcommand: solve the Cornell box hierarchically at the defaults.
+        None => run(Cli::parse_from([
+            "radiosity",
+            "solve",
+            "--method",
+            "hierarchical",
+        ])),
         Some(Command::Info(args)) => info::run(&args),
         Some(Command::Solve(args)) => solve::run(args),
     }

@@ -17,7 +17,7 @@ use std::path::PathBuf;
 pub struct SolveArgs {
     /// The scene: a preset name, `cornell`, `furnace` or `plates` (default: cornell).
     pub scene: Option<String>,
-    /// The method: jacobi, gauss-seidel, sor, direct or progressive (default: gauss-seidel).
+    /// The method: hierarchical, or a classical jacobi, gauss-seidel, sor, direct or progressive (default: gauss-seidel).
     #[arg(long, default_value = "gauss-seidel")]
     pub method: String,
     /// SOR's over-relaxation factor ω in (0, 2) (default: 1.15; only with --method sor).
@@ -54,6 +54,9 @@ pub struct SolveArgs {
     /// Write the run record (DESIGN.md's JSON schema) to this file.
     #[arg(long)]
     pub json: Option<PathBuf>,
+    /// Options of `--method hierarchical`.
+    #[command(flatten)]
+    pub hierarchical: super::hierarchical_args::HierarchicalArgs,
 }
 
 /// What any method's run hands to the printing and JSON code.
@@ -174,6 +177,14 @@ fn solve_classic(scene: &Scene, args: &SolveArgs) -> anyhow::Result<Outcome> {
 /// `hierarchical`, with its options in its own flattened `Args` struct) adds
 /// its name here, ahead of the classical fall-through.
 fn solve_with(scene: &Scene, args: &SolveArgs) -> anyhow::Result<Outcome> {
+    if args.method == "hierarchical" {
+        let reference = args
+            .reference
+            .as_ref()
+            .map(|p| load_reference(scene, p))
+            .transpose()?;
+        return super::hierarchical_args::solve(scene, args, reference);
+    }
     solve_classic(scene, args)
 }
 

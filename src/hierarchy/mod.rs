@@ -99,13 +99,16 @@ pub struct HierarchyConfig {
     /// oracle): dimensionless ε_F for `ff`; for `bf` and `bf-vis` ε_BF, the power a
     /// link may carry as a fraction of the scene's emitted power (largest channel).
     pub eps: Real,
-    /// The minimum element area A_ε (default: 2·10⁻⁵ of the scene's total area).
+    /// The minimum element area A_ε (default: 5·10⁻⁵ of the scene's total area,
+    /// matching the default ε_BF: a link carrying a 5·10⁻⁵ share of the power
+    /// stops at elements holding a 5·10⁻⁵ share of the area).
     pub min_area: MinArea,
     /// The iteration (default: Gauss-Seidel).
     pub iteration: Iteration,
     /// When each solve stops (default: [`StopRule::default`], residual 10⁻⁶).
     pub stop: StopRule,
-    /// k for the k × k jittered visibility rays of each link (default: 4).
+    /// k for the k × k jittered visibility rays of each link, 1 to 16 (default: 3;
+    /// 1 casts one segment between the centres).
     pub visibility_samples: usize,
     /// The seed of every jittered ray set (default: 0).
     pub seed: u64,
@@ -124,11 +127,13 @@ pub struct HierarchyConfig {
 }
 
 impl HierarchyConfig {
-    /// The default ε of each oracle: 2·10⁻³ for `ff`, 2·10⁻⁵ for `bf` and `bf-vis`.
+    /// The default ε of each oracle: 2·10⁻² for `ff`, 5·10⁻⁵ for `bf` and `bf-vis`.
+    /// Both are scene-independent: a form factor is dimensionless, and ε_BF is a
+    /// fraction of the emitted power.
     pub fn default_eps(oracle: OracleKind) -> Real {
         match oracle {
-            OracleKind::Ff => 2e-3,
-            OracleKind::Bf | OracleKind::BfVis => 2e-5,
+            OracleKind::Ff => 2e-2,
+            OracleKind::Bf | OracleKind::BfVis => 5e-5,
         }
     }
 
@@ -204,10 +209,10 @@ impl Default for HierarchyConfig {
         HierarchyConfig {
             oracle: OracleKind::BfVis,
             eps: HierarchyConfig::default_eps(OracleKind::BfVis),
-            min_area: MinArea::Fraction(2e-5),
+            min_area: MinArea::Fraction(5e-5),
             iteration: Iteration::GaussSeidel,
             stop: StopRule::default(),
-            visibility_samples: 4,
+            visibility_samples: 3,
             seed: 0,
             max_links: 50_000_000,
             reference: None,
