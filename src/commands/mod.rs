@@ -1,11 +1,16 @@
 //! Subcommands, one file each; every one parses its options and calls the library.
 
+mod formfactor;
 pub mod hierarchical_args;
 mod info;
 pub(crate) mod scene_args;
 pub mod solve;
 
 use clap::{Parser, Subcommand};
+
+pub mod compare;
+pub mod reference;
+pub mod render;
 
 /// Hierarchical radiosity: solve diffuse global illumination, render it, compare methods.
 #[derive(Debug, Parser)]
@@ -20,10 +25,18 @@ pub struct Cli {
 #[derive(Debug, Subcommand)]
 #[allow(clippy::large_enum_variant)] // parsed once; boxing would only add noise
 pub enum Command {
+    /// The form factor between two surfaces (or a surface's whole row) by each kernel.
+    Formfactor(formfactor::FormfactorArgs),
     /// Print a scene's polygon counts, area, bounds, surfaces, materials and emitted power.
     Info(info::InfoArgs),
     /// Solve a scene with one method and print per-surface radiance and statistics.
     Solve(solve::SolveArgs),
+    /// Render a solved mesh (PLY) from any camera, without solving again.
+    Render(render::RenderArgs),
+    /// Path-trace a scene: the reference image and per-surface radiance.
+    Reference(reference::ReferenceArgs),
+    /// Compare an image or per-surface radiance with a reference.
+    Compare(compare::CompareArgs),
 }
 
 /// Runs the parsed command line.
@@ -36,7 +49,11 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
             "--method",
             "hierarchical",
         ])),
+        Some(Command::Formfactor(args)) => formfactor::run(&args),
         Some(Command::Info(args)) => info::run(&args),
         Some(Command::Solve(args)) => solve::run(args),
+        Some(Command::Render(args)) => render::run(&args),
+        Some(Command::Reference(args)) => reference::run(&args),
+        Some(Command::Compare(args)) => compare::run(&args),
     }
 }

@@ -307,14 +307,19 @@ fn solve_hierarchy(
         &h.elements.iter().map(|e| e.normal).collect::<Vec<_>>(),
         &h.elements.iter().map(|e| e.centroid).collect::<Vec<_>>(),
     );
+    let uniform = config.uniform_level.is_some() || config.uniform_max_edge.is_some();
     let kernel = LinkKernel {
+        receiver_points: if uniform || std::env::var("RP1").is_ok() {
+            1
+        } else {
+            4
+        },
         occluders: &occluders,
         samples: config.visibility_samples,
         seed: config.seed,
         evals: AtomicU64::new(0),
         rays: AtomicU64::new(0),
     };
-    let uniform = config.uniform_level.is_some() || config.uniform_max_edge.is_some();
     refine::link_roots(&mut h, &kernel, uniform);
     seconds.setup = start.elapsed().as_secs_f64();
     if let Some(observe) = observer.as_mut() {

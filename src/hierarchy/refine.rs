@@ -37,6 +37,8 @@ pub(crate) struct LinkKernel<'a> {
     pub samples: usize,
     /// The seed of every jittered ray set.
     pub seed: u64,
+    /// Receiver points of the link kernel: 1 (centroid) or 4 (quarter centroids).
+    pub receiver_points: usize,
     /// Kernel evaluations so far.
     pub evals: AtomicU64,
     /// Rays so far.
@@ -71,7 +73,8 @@ fn facing(r: &Element, s: &Element) -> (bool, bool) {
     (facing, straddle)
 }
 
-/// k of the k × k rays that confirm an input pair fully occluded before it goes unlinked.
+/// The largest k of the 2k × 2k rays that confirm an input pair fully occluded
+/// before it goes unlinked.
 const QUICK_TEST_MAX: usize = 16;
 
 /// The seed stream of the visibility rays between two elements.
@@ -88,8 +91,21 @@ impl LinkKernel<'_> {
         if !face {
             return (0.0, 0.0, false);
         }
-        // Point-to-polygon at the receiver's centroid, exact and clipped at its horizon.
-        let f_point = analytic::point_to_polygon(r.centroid, r.normal, &s.polygon);
+        // Point-to-polygon, exact and clipped at the receiver's horizon: at the
+        // centroid, or (the adaptive default) the area-weighted mean over the
+        // centroids of the receiver's four quarters, the midpoint rule one level
+        // down, which removes most of the centroid rule's bias next to a source.
+        let f_point = if self.receiver_points == 1 {
+            self.evals.fetch_add(1, Ordering::Relaxed);
+            analytic::point_to_polygon(r.centroid, r.normal, &s.polygon)
+        } else {
+            self.evals.fetch_add(4, Ordering::Relaxed);
+            let mut sum = 0.0;
+            for q in r.polygon.split4() {
+                sum += q.area() * analytic::point_to_polygon(q.centroid(), r.normal, &s.polygon);
+            }
+            sum / r.area
+        };
         // Disk estimate A cosθ_r cosθ_s / (πr² + A) between centroids; when
         // either polygon crosses the other's plane the cosines at the centroids
         // say nothing, so take them as 1 (a bound that forces refinement).
@@ -105,7 +121,7 @@ impl LinkKernel<'_> {
             )
         };
         let f_disk = s.area * cos_r * cos_s / (PI * r2 + s.area);
-        self.evals.fetch_add(2, Ordering::Relaxed);
+        self.evals.fetch_add(1, Ordering::Relaxed);
         (f_point, f_point.max(f_disk), true)
     }
 
@@ -169,12 +185,14 @@ pub(crate) fn link_roots(h: &mut Hierarchy, kernel: &LinkKernel, keep_occluded: 
                     continue;
                 }
                 // One ray set per unordered pair, seeded by (min, max). A pair that
-                // k × k rays find occluded is tried again with 16 × 16 before it is
+                // k × k rays find occluded is tried again with 2k × 2k before it is
                 // dropped: a link never made is light lost for good.
                 let (lo, hi) = (&elements[i.min(j)], &elements[i.max(j)]);
-                let mut v = kernel.visibility(lo, hi, stream(a.min(b), a.max(b)), kernel.samples);
-                if v == 0.0 && kernel.samples < QUICK_TEST_MAX && !keep_occluded {
-                    v = kernel.visibility(lo, hi, stream(a.min(b), a.max(b)), QUICK_TEST_MAX);
+                let pair = stream(a.min(b), a.max(b));
+                let mut v = kernel.visibility(lo, hi, pair, kernel.samples);
+                if v == 0.0 && !keep_occluded {
+                    let retry = (2 * kernel.samples).min(QUICK_TEST_MAX);
+                    v = kernel.visibility(lo, hi, pair ^ (1 << 63), retry);
                 }
                 if v > 0.0 || keep_occluded {
                     out.push(kernel.link(elements, a, b, Some(v)));
