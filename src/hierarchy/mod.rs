@@ -309,10 +309,12 @@ fn solve_hierarchy(
     );
     let uniform = config.uniform_level.is_some() || config.uniform_max_edge.is_some();
     let kernel = LinkKernel {
-        receiver_points: if uniform || std::env::var("RP1").is_ok() {
-            1
-        } else {
-            4
+        classic_index: match (config.uniform_level, config.uniform_max_edge) {
+            (Some(level), _) => Some(refine::uniform_mesh(&mut h, |e| e.level < level)),
+            (None, Some(edge)) => Some(refine::uniform_mesh(&mut h, |e| {
+                refine::exceeds_edge(e, edge)
+            })),
+            (None, None) => None,
         },
         occluders: &occluders,
         samples: config.visibility_samples,

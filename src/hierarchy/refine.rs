@@ -37,8 +37,9 @@ pub(crate) struct LinkKernel<'a> {
     pub samples: usize,
     /// The seed of every jittered ray set.
     pub seed: u64,
-    /// Receiver points of the link kernel: 1 (centroid) or 4 (quarter centroids).
-    pub receiver_points: usize,
+    /// On a uniform mesh: each leaf's index in `classic::elements::uniform`
+    /// (`u32::MAX` for interior elements).
+    pub classic_index: Option<Vec<u32>>,
     /// Kernel evaluations so far.
     pub evals: AtomicU64,
     /// Rays so far.
@@ -91,21 +92,8 @@ impl LinkKernel<'_> {
         if !face {
             return (0.0, 0.0, false);
         }
-        // Point-to-polygon, exact and clipped at the receiver's horizon: at the
-        // centroid, or (the adaptive default) the area-weighted mean over the
-        // centroids of the receiver's four quarters, the midpoint rule one level
-        // down, which removes most of the centroid rule's bias next to a source.
-        let f_point = if self.receiver_points == 1 {
-            self.evals.fetch_add(1, Ordering::Relaxed);
-            analytic::point_to_polygon(r.centroid, r.normal, &s.polygon)
-        } else {
-            self.evals.fetch_add(4, Ordering::Relaxed);
-            let mut sum = 0.0;
-            for q in r.polygon.split4() {
-                sum += q.area() * analytic::point_to_polygon(q.centroid(), r.normal, &s.polygon);
-            }
-            sum / r.area
-        };
+        // Point-to-polygon at the receiver's centroid, exact and clipped at its horizon.
+        let f_point = analytic::point_to_polygon(r.centroid, r.normal, &s.polygon);
         // Disk estimate A cosθ_r cosθ_s / (πr² + A) between centroids; when
         // either polygon crosses the other's plane the cosines at the centroids
         // say nothing, so take them as 1 (a bound that forces refinement).
@@ -121,7 +109,7 @@ impl LinkKernel<'_> {
             )
         };
         let f_disk = s.area * cos_r * cos_s / (PI * r2 + s.area);
-        self.evals.fetch_add(1, Ordering::Relaxed);
+        self.evals.fetch_add(2, Ordering::Relaxed);
         (f_point, f_point.max(f_disk), true)
     }
 
@@ -142,7 +130,12 @@ impl LinkKernel<'_> {
         } else if let Some(v) = vis {
             v
         } else {
-            self.visibility(r, s, stream(receiver, source), self.samples)
+            self.visibility(
+                elements,
+                (receiver, source),
+                stream(receiver, source),
+                self.samples,
+            )
         };
         Link {
             receiver,
@@ -154,11 +147,24 @@ impl LinkKernel<'_> {
         }
     }
 
-    fn visibility(&self, r: &Element, s: &Element, stream: u64, samples: usize) -> Real {
-        let mut rng = Rng::with_stream(self.seed, stream);
-        let (v, rays) = self
-            .occluders
-            .visibility(&side(r), &side(s), samples, &mut rng);
+    fn visibility(
+        &self,
+        elements: &[Element],
+        (a, b): (ElementId, ElementId),
+        stream: u64,
+        samples: usize,
+    ) -> Real {
+        let (r, s) = (&elements[a.index()], &elements[b.index()]);
+        // One seed per element pair, so that no two links share their jitter; on
+        // a uniform mesh keyed by the classical method's element indices, so that
+        // both cast the same segments.
+        let classic = self.classic_index.as_ref().and_then(|ci| {
+            let (a, b) = (ci[a.index()], ci[b.index()]);
+            (a != u32::MAX && b != u32::MAX).then(|| ((a.min(b) as u64) << 32) ^ a.max(b) as u64)
+        });
+        let mut rng = Rng::with_stream(self.seed, classic.unwrap_or(stream));
+        let seed = ((rng.next_u32() as u64) << 32) | rng.next_u32() as u64;
+        let (v, rays) = self.occluders.visibility(&side(r), &side(s), samples, seed);
         self.rays.fetch_add(rays, Ordering::Relaxed);
         v
     }
@@ -180,19 +186,18 @@ pub(crate) fn link_roots(h: &mut Hierarchy, kernel: &LinkKernel, keep_occluded: 
                     continue;
                 }
                 let (a, b) = (ElementId(i as u32), ElementId(j as u32));
-                let (ea, eb) = (&elements[i], &elements[j]);
-                if !facing(ea, eb).0 {
+                if !facing(&elements[i], &elements[j]).0 {
                     continue;
                 }
                 // One ray set per unordered pair, seeded by (min, max). A pair that
                 // k × k rays find occluded is tried again with 2k × 2k before it is
                 // dropped: a link never made is light lost for good.
-                let (lo, hi) = (&elements[i.min(j)], &elements[i.max(j)]);
-                let pair = stream(a.min(b), a.max(b));
-                let mut v = kernel.visibility(lo, hi, pair, kernel.samples);
+                let (lo, hi) = (a.min(b), a.max(b));
+                let pair = stream(lo, hi);
+                let mut v = kernel.visibility(elements, (lo, hi), pair, kernel.samples);
                 if v == 0.0 && !keep_occluded {
                     let retry = (2 * kernel.samples).min(QUICK_TEST_MAX);
-                    v = kernel.visibility(lo, hi, pair ^ (1 << 63), retry);
+                    v = kernel.visibility(elements, (lo, hi), pair ^ (1 << 63), retry);
                 }
                 if v > 0.0 || keep_occluded {
                     out.push(kernel.link(elements, a, b, Some(v)));
@@ -241,6 +246,42 @@ pub(crate) fn update_closure(h: &mut Hierarchy, kernel: &LinkKernel) {
     }
 }
 
+/// Builds the uniform mesh of `classic::elements::uniform` in the arena (every
+/// element split while `needs_split`), and returns each leaf's index in the
+/// classical element order (patch by patch, depth first, children in order;
+/// `u32::MAX` for interior elements).
+pub(crate) fn uniform_mesh(h: &mut Hierarchy, needs_split: impl Fn(&Element) -> bool) -> Vec<u32> {
+    let mut i = 0;
+    while i < h.elements.len() {
+        if h.elements[i].is_leaf() && needs_split(&h.elements[i]) {
+            h.subdivide(ElementId(i as u32));
+        }
+        i += 1;
+    }
+    let mut index = vec![u32::MAX; h.elements.len()];
+    let mut next = 0u32;
+    let mut stack = Vec::new();
+    for r in 0..h.roots {
+        stack.push(ElementId(r as u32));
+        while let Some(e) = stack.pop() {
+            match h.children(e) {
+                Some(c) => stack.extend(c.iter().rev()),
+                None => {
+                    index[e.index()] = next;
+                    next += 1;
+                }
+            }
+        }
+    }
+    index
+}
+
+/// The split rule of `classic::elements::uniform`: the longest edge exceeds `edge`.
+pub(crate) fn exceeds_edge(e: &Element, edge: Real) -> bool {
+    let m = e.polygon.max_edge_length();
+    m.is_finite() && m > edge && e.area > 0.0
+}
+
 /// What one refinement pass does with a link.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 enum Decision {
@@ -277,12 +318,7 @@ impl Criterion<'_> {
                 }
             }
             Criterion::UniformEdge(edge) => {
-                // The split rule of `classic::elements::uniform`.
-                let needs = |e: &Element| {
-                    let m = e.polygon.max_edge_length();
-                    m.is_finite() && m > edge && e.area > 0.0
-                };
-                let (rs, ss) = (needs(r), needs(s));
+                let (rs, ss) = (exceeds_edge(r, edge), exceeds_edge(s, edge));
                 if rs && (r.area >= s.area || !ss) {
                     Decision::SplitReceiver
                 } else if ss {
