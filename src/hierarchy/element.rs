@@ -123,6 +123,8 @@ pub struct Hierarchy {
     /// `initial_sources[initial_start[r]..initial_start[r + 1]]`.
     pub(crate) initial_sources: Vec<u32>,
     pub(crate) initial_start: Vec<u32>,
+    /// On a uniform mesh, each leaf's index in the classical element order.
+    pub(crate) classic_index: Option<Vec<u32>>,
 }
 
 impl Hierarchy {
@@ -159,6 +161,7 @@ impl Hierarchy {
             link_start: vec![0; n + 1],
             initial_sources: Vec::new(),
             initial_start: vec![0; n + 1],
+            classic_index: None,
         }
     }
 

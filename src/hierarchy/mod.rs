@@ -25,6 +25,7 @@ mod visibility;
 pub use element::{Element, ElementId, Hierarchy, Link};
 pub use oracle::{BfOracle, BfVisOracle, FfOracle, Oracle, OracleKind, UnknownOracle};
 
+use crate::form_factor::Cost;
 use crate::geometry::Bvh;
 use crate::math::{Real, Rgb};
 use crate::scene::Scene;
@@ -270,6 +271,139 @@ const MAX_ROUNDS: usize = 64;
 /// oracle only needs B to a few digits; the last round meets the stop rule.
 const ROUND_TOLERANCE: Real = 1e-3;
 
+/// The stages of [`run`], one call each, for benchmarks and experiments that
+/// time them apart: [`Stages::new`] builds the BVH and the candidate occluders,
+/// [`Stages::link`] makes the roots and their initial links, [`Stages::refine`]
+/// refines with the hierarchy's current radiosity, and [`Hierarchy::sweep`] is
+/// one gather + push-pull.
+pub struct Stages {
+    config: HierarchyConfig,
+    occluders: visibility::Occluders,
+    oracle: Box<dyn Oracle>,
+    min_area: Real,
+    evals: AtomicU64,
+    rays: AtomicU64,
+}
+
+impl Stages {
+    /// Checks `config` and builds the visibility structures for `scene`.
+    pub fn new(scene: &Scene, config: &HierarchyConfig) -> Result<Stages, HierarchyError> {
+        config.validate()?;
+        if scene.patches.is_empty() {
+            return Err(HierarchyError::EmptyScene(scene.name.clone()));
+        }
+        let polygons = scene.polygons();
+        let normals: Vec<_> = polygons.iter().map(|p| p.normal()).collect();
+        let centroids: Vec<_> = polygons.iter().map(|p| p.centroid()).collect();
+        let bvh = Bvh::build(&polygons);
+        Ok(Stages {
+            config: config.clone(),
+            occluders: visibility::Occluders::new(bvh, polygons, &normals, &centroids),
+            oracle: config.oracle.build(scene, config.visibility_samples),
+            min_area: config.min_area.resolve(scene),
+            evals: AtomicU64::new(0),
+            rays: AtomicU64::new(0),
+        })
+    }
+
+    fn uniform(&self) -> bool {
+        self.config.uniform_level.is_some() || self.config.uniform_max_edge.is_some()
+    }
+
+    fn kernel(&self, h: &Hierarchy) -> LinkKernel<'_> {
+        LinkKernel {
+            occluders: &self.occluders,
+            samples: self.config.visibility_samples,
+            seed: self.config.seed,
+            classic_index: h.classic_index.clone(),
+            evals: &self.evals,
+            rays: &self.rays,
+        }
+    }
+
+    /// One root per patch (on a uniform mesh: already split to it), and a link
+    /// between every pair of roots that face each other and are not fully occluded.
+    pub fn link(&self, scene: &Scene) -> Hierarchy {
+        let mut h = Hierarchy::roots_of(scene);
+        h.classic_index = match (self.config.uniform_level, self.config.uniform_max_edge) {
+            (Some(level), _) => Some(refine::uniform_mesh(&mut h, |e| e.level < level)),
+            (None, Some(edge)) => Some(refine::uniform_mesh(&mut h, |e| {
+                refine::exceeds_edge(e, edge)
+            })),
+            (None, None) => None,
+        };
+        let kernel = self.kernel(&h);
+        refine::link_roots(&mut h, &kernel, self.uniform());
+        h
+    }
+
+    /// Refines `h` with its current radiosity until no link splits; returns the
+    /// number of links split.
+    pub fn refine(&self, h: &mut Hierarchy) -> Result<u64, HierarchyError> {
+        self.refine_observed(h, false, &mut |_| {})
+    }
+
+    fn refine_observed(
+        &self,
+        h: &mut Hierarchy,
+        observed: bool,
+        observe: &mut dyn FnMut(&Hierarchy),
+    ) -> Result<u64, HierarchyError> {
+        let criterion = match (self.config.uniform_level, self.config.uniform_max_edge) {
+            (Some(level), _) => Criterion::Uniform(level),
+            (None, Some(edge)) => Criterion::UniformEdge(edge),
+            (None, None) => Criterion::Oracle {
+                oracle: self.oracle.as_ref(),
+                eps: self.config.eps,
+                min_area: self.min_area,
+            },
+        };
+        let kernel = self.kernel(h);
+        refine::refine(
+            h,
+            &kernel,
+            &criterion,
+            self.config.max_links,
+            observed,
+            observe,
+        )
+        .map_err(|e| HierarchyError::TooManyLinks {
+            needed: e.needed,
+            max: self.config.max_links,
+        })
+    }
+
+    fn update_closure(&self, h: &mut Hierarchy) {
+        let kernel = self.kernel(h);
+        refine::update_closure(h, &kernel);
+    }
+
+    /// Kernel evaluations and rays so far.
+    pub fn cost(&self) -> Cost {
+        Cost {
+            form_factor_evals: self.evals.load(Ordering::Relaxed),
+            rays: self.rays.load(Ordering::Relaxed),
+        }
+    }
+}
+
+impl Hierarchy {
+    /// One gather along every link and push-pull (a Jacobi sweep, or a
+    /// Gauss-Seidel/SOR sweep patch by patch) from the current radiosity, written
+    /// back to the elements. Returns the relative residual before the sweep.
+    pub fn sweep(&mut self, iteration: Iteration) -> Real {
+        let mut state = SolveState::new(self);
+        let residual = state.residual(self);
+        match iteration {
+            Iteration::Jacobi => state.jacobi(self),
+            Iteration::GaussSeidel => state.gauss_seidel(self, 1.0),
+            Iteration::Sor { omega } => state.gauss_seidel(self, omega),
+        }
+        state.store(self);
+        residual
+    }
+}
+
 /// Solves `scene` hierarchically.
 pub fn run(scene: &Scene, config: &HierarchyConfig) -> Result<HierarchyRun, HierarchyError> {
     solve_hierarchy(scene, config, None)
@@ -290,54 +424,18 @@ fn solve_hierarchy(
     config: &HierarchyConfig,
     mut observer: Option<&mut dyn FnMut(&Hierarchy)>,
 ) -> Result<HierarchyRun, HierarchyError> {
-    config.validate()?;
     let observed = observer.is_some();
-    if scene.patches.is_empty() {
-        return Err(HierarchyError::EmptyScene(scene.name.clone()));
-    }
     let start = Instant::now();
     let mut seconds = Seconds::default();
 
-    // Setup: the BVH and the initial links between input polygons.
-    let bvh = Bvh::build(&scene.polygons());
-    let mut h = Hierarchy::roots_of(scene);
-    let occluders = visibility::Occluders::new(
-        &bvh,
-        scene.polygons(),
-        &h.elements.iter().map(|e| e.normal).collect::<Vec<_>>(),
-        &h.elements.iter().map(|e| e.centroid).collect::<Vec<_>>(),
-    );
-    let uniform = config.uniform_level.is_some() || config.uniform_max_edge.is_some();
-    let kernel = LinkKernel {
-        classic_index: match (config.uniform_level, config.uniform_max_edge) {
-            (Some(level), _) => Some(refine::uniform_mesh(&mut h, |e| e.level < level)),
-            (None, Some(edge)) => Some(refine::uniform_mesh(&mut h, |e| {
-                refine::exceeds_edge(e, edge)
-            })),
-            (None, None) => None,
-        },
-        occluders: &occluders,
-        samples: config.visibility_samples,
-        seed: config.seed,
-        evals: AtomicU64::new(0),
-        rays: AtomicU64::new(0),
-    };
-    refine::link_roots(&mut h, &kernel, uniform);
+    // Setup: the BVH, candidate occluders and the initial links between input polygons.
+    let stages = Stages::new(scene, config)?;
+    let mut h = stages.link(scene);
     seconds.setup = start.elapsed().as_secs_f64();
     if let Some(observe) = observer.as_mut() {
         observe(&h);
     }
-
-    let oracle = config.oracle.build(scene, config.visibility_samples);
-    let criterion = match (config.uniform_level, config.uniform_max_edge) {
-        (Some(level), _) => Criterion::Uniform(level),
-        (None, Some(edge)) => Criterion::UniformEdge(edge),
-        (None, None) => Criterion::Oracle {
-            oracle: oracle.as_ref(),
-            eps: config.eps,
-            min_area: config.min_area.resolve(scene),
-        },
-    };
+    let uniform = stages.uniform();
     let reference: Option<Vec<SurfaceRadiance>> = config.reference.as_ref().map(|r| {
         let areas = scene.surface_areas();
         scene
@@ -364,21 +462,10 @@ fn solve_hierarchy(
     for round in 0..rounds {
         // Refine with the current radiosity.
         let t = Instant::now();
-        let split = refine::refine(
-            &mut h,
-            &kernel,
-            &criterion,
-            config.max_links,
-            observed,
-            &mut |h: &Hierarchy| {
-                if let Some(f) = observer.as_mut() {
-                    f(h)
-                }
-            },
-        )
-        .map_err(|e| HierarchyError::TooManyLinks {
-            needed: e.needed,
-            max: config.max_links,
+        let split = stages.refine_observed(&mut h, observed, &mut |h: &Hierarchy| {
+            if let Some(f) = observer.as_mut() {
+                f(h)
+            }
         })?;
         seconds.refine += t.elapsed().as_secs_f64();
         if round > 0 && split == 0 && converged {
@@ -392,7 +479,7 @@ fn solve_hierarchy(
         } else {
             config.stop.tolerance.max(ROUND_TOLERANCE)
         };
-        refine::update_closure(&mut h, &kernel);
+        stages.update_closure(&mut h);
         let mut state = SolveState::new(&h);
         let rec = solve::record(
             &mut state,
@@ -442,8 +529,8 @@ fn solve_hierarchy(
         leaves: h.leaf_count() as u64,
         links: h.links.len() as u64,
         link_bytes: Hierarchy::link_bytes() as u64,
-        form_factor_evals: kernel.evals.load(Ordering::Relaxed),
-        rays: kernel.rays.load(Ordering::Relaxed),
+        form_factor_evals: stages.cost().form_factor_evals,
+        rays: stages.cost().rays,
         iterations: iterations as u64,
         seconds,
     };

@@ -32,7 +32,7 @@ fn side(e: &Element) -> Side<'_> {
 /// Shared read-only context for building links.
 pub(crate) struct LinkKernel<'a> {
     /// Visibility queries over the input polygons.
-    pub occluders: &'a Occluders<'a>,
+    pub occluders: &'a Occluders,
     /// k for k × k visibility rays.
     pub samples: usize,
     /// The seed of every jittered ray set.
@@ -41,9 +41,9 @@ pub(crate) struct LinkKernel<'a> {
     /// (`u32::MAX` for interior elements).
     pub classic_index: Option<Vec<u32>>,
     /// Kernel evaluations so far.
-    pub evals: AtomicU64,
+    pub evals: &'a AtomicU64,
     /// Rays so far.
-    pub rays: AtomicU64,
+    pub rays: &'a AtomicU64,
 }
 
 /// Heights closer to a plane than this fraction of the element's size count as in it.

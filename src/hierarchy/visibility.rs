@@ -27,8 +27,8 @@ pub(crate) struct Side<'a> {
 }
 
 /// Candidate occluders of every pair of input polygons, and the scene's BVH.
-pub(crate) struct Occluders<'a> {
-    bvh: &'a Bvh,
+pub(crate) struct Occluders {
+    bvh: Bvh,
     polygons: Vec<Polygon>,
     boxes: Vec<Aabb>,
     /// For patches (i, j), i < j: the range of `list` holding their candidates.
@@ -77,9 +77,9 @@ fn shaft_box(a: &Polygon, b: &Polygon) -> (Aabb, Real) {
     (bx, 1e-9 * bx.diagonal().max(Real::MIN_POSITIVE))
 }
 
-impl<'a> Occluders<'a> {
+impl Occluders {
     /// The candidate lists for `polygons` (empty table for a large scene).
-    pub fn new(bvh: &'a Bvh, polygons: Vec<Polygon>, normals: &[Vec3], centroids: &[Vec3]) -> Self {
+    pub fn new(bvh: Bvh, polygons: Vec<Polygon>, normals: &[Vec3], centroids: &[Vec3]) -> Self {
         let n = polygons.len();
         let boxes: Vec<Aabb> = polygons.iter().map(|p| p.bbox()).collect();
         let mut table = Vec::new();
@@ -145,7 +145,7 @@ impl<'a> Occluders<'a> {
         let mut cost = Cost::default();
         let opts = VisibilityOptions { samples: k, seed };
         let v = visibility(
-            self.bvh, a.polygon, a.patch, b.polygon, b.patch, &opts, &mut cost,
+            &self.bvh, a.polygon, a.patch, b.polygon, b.patch, &opts, &mut cost,
         );
         (v, cost.rays)
     }
