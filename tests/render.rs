@@ -276,3 +276,38 @@ fn surface_comparison_matches_by_name() {
     assert!((c.overall - 0.1).abs() < 1e-12 && (c.max_relative - 0.1).abs() < 1e-12);
     assert_eq!(c.pairs[0].name, b[0].name);
 }
+
+/// The Cornell box by the classical solver at its defaults, saved as PLY, and
+/// its mesh's per-surface means against the solution's (`cargo test --release
+/// -- --ignored cornell_classic`; writes target/cornell_classic.ply for the CLI).
+#[test]
+#[ignore]
+fn cornell_classic_saved_and_rendered() {
+    let scene = presets::cornell();
+    let t = std::time::Instant::now();
+    let run = radiosity::classic::run(&scene, &Default::default()).unwrap();
+    let solve = t.elapsed().as_secs_f64();
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("target/cornell_classic.ply");
+    let t = std::time::Instant::now();
+    let m = mesh::save_solution_ply(
+        &scene,
+        &run.solution,
+        &path,
+        &mesh::SaveOptions {
+            solve_seconds: Some(solve),
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    println!(
+        "{} leaves solved in {solve:.2} s; mesh of {} triangles built and saved in {:.3} s",
+        run.solution.elements.len(),
+        m.triangles.len(),
+        t.elapsed().as_secs_f64()
+    );
+    let want = run.solution.surface_radiance(&scene);
+    let (_, got) = m.surface_mean_radiance(scene.surfaces.len());
+    for (w, g) in want.iter().zip(&got) {
+        println!("{:<20} solution {:?} mesh {:?}", w.name, w.radiance.0, g.0);
+    }
+}
