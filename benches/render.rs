@@ -13,7 +13,7 @@ use radiosity::mesh::{self, MeshOptions};
 use radiosity::render::path_tracer::{PathTracer, PathTracerOptions};
 use radiosity::render::{MeshRenderer, PinholeCamera, RenderOptions};
 use radiosity::scene::{Scene, presets};
-use radiosity::solution::{SolvedElement, Solution};
+use radiosity::solution::{Solution, SolvedElement};
 use std::hint::black_box;
 use std::time::Duration;
 
@@ -62,13 +62,16 @@ fn bench(c: &mut Criterion) {
     g.measurement_time(Duration::from_secs(3)).sample_size(10);
     for aa in [1, 4] {
         g.throughput(Throughput::Elements(512 * 512 * (aa * aa) as u64));
-        g.bench_function(format!("cornell_512_aa{aa}_{}_tris", m.triangles.len()), |b| {
-            let opts = RenderOptions {
-                aa,
-                ..Default::default()
-            };
-            b.iter(|| black_box(renderer.render(&cam, &opts)))
-        });
+        g.bench_function(
+            format!("cornell_512_aa{aa}_{}_tris", m.triangles.len()),
+            |b| {
+                let opts = RenderOptions {
+                    aa,
+                    ..Default::default()
+                };
+                b.iter(|| black_box(renderer.render(&cam, &opts)))
+            },
+        );
     }
     g.finish();
 

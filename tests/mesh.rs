@@ -95,7 +95,6 @@ fn cornell_adaptive_mesh_is_conforming() {
     let (scene, sol) = cornell_adaptive(|_| Rgb::splat(1.0));
     assert!(sol.elements.len() > 300, "{} leaves", sol.elements.len());
     let m = mesh::build(&scene, &sol, &MeshOptions::default()).unwrap();
-    m.check_indices().unwrap();
     let eps = 1e-6; // mm: far below any leaf (≥ 3 mm) and far above rounding (1e-13 mm).
     // The refinement does make T-vertices: mesh vertices strictly inside a leaf's edge.
     let t_vertices = m
@@ -116,6 +115,35 @@ fn cornell_adaptive_mesh_is_conforming() {
         t_vertices > 20,
         "only {t_vertices} T-vertices: the test refines too evenly"
     );
+    assert_conforming(&scene, &m, eps);
+}
+
+#[test]
+fn classical_uniform_elements_mesh_is_conforming() {
+    // The classical solver's elements: each patch split to its own depth, so the
+    // ceiling quads, the light and the walls meet with different leaf sizes.
+    let scene = presets::cornell();
+    let els = radiosity::classic::elements::uniform(&scene, 60.0);
+    let sol = Solution {
+        elements: els
+            .elements
+            .iter()
+            .map(|e| SolvedElement {
+                polygon: e.polygon,
+                patch: e.patch,
+                radiosity: Rgb::ONE,
+            })
+            .collect(),
+    };
+    let m = mesh::build(&scene, &sol, &MeshOptions::default()).unwrap();
+    assert_conforming(&scene, &m, 1e-6);
+}
+
+/// Per patch: areas sum to the polygon's, interior edges are shared by two
+/// triangles and boundary edges by one, triangles face the patch's way; per
+/// group of coplanar patches: no vertex strictly inside any edge.
+fn assert_conforming(scene: &Scene, m: &Mesh, eps: Real) {
+    m.check_indices().unwrap();
     for (pi, patch) in scene.patches.iter().enumerate() {
         let tris: Vec<usize> = (0..m.triangles.len())
             .filter(|&t| m.triangle_patch[t] as usize == pi)

@@ -6,8 +6,8 @@ use anyhow::{Context, bail};
 use clap::Args;
 use radiosity::math::Real;
 use radiosity::output::{RunRecord, write_atomic};
-use radiosity::render::ToneMap;
 use radiosity::render::path_tracer::{PathTracer, PathTracerOptions};
+use radiosity::render::{HdrImage, ToneMap};
 use radiosity::solve::Stats;
 use std::path::PathBuf;
 use std::time::Instant;
@@ -53,6 +53,9 @@ pub fn run(args: &ReferenceArgs) -> anyhow::Result<()> {
     if args.spp == 0 || args.surface_samples == 0 {
         bail!("--spp and --surface-samples must be at least 1");
     }
+    if let Some(out) = &args.out {
+        HdrImage::check_extension(out)?;
+    }
     let t0 = Instant::now();
     let pt = PathTracer::new(&scene);
     let mut rays = 0;
@@ -63,14 +66,12 @@ pub fn run(args: &ReferenceArgs) -> anyhow::Result<()> {
         let secs = t.elapsed().as_secs_f64();
         rays = img.rays;
         let paths = cam.width as Real * cam.height as Real * args.spp as Real;
-        img.image
-            .save(
-                out,
-                &ToneMap {
-                    exposure: args.exposure,
-                },
-            )
-            .with_context(|| format!("writing {}", out.display()))?;
+        img.image.save(
+            out,
+            &ToneMap {
+                exposure: args.exposure,
+            },
+        )?;
         println!(
             "{}x{} at {} spp in {secs:.2} s ({:.0} paths/s, {:.0} rays/s) -> {}",
             cam.width,

@@ -1,10 +1,10 @@
 //! `radiosity render FILE.ply`: any view of a solved mesh, without solving again.
 
-use anyhow::{Context, bail};
+use anyhow::bail;
 use clap::Args;
 use radiosity::math::{Real, Vec3};
 use radiosity::mesh::ply;
-use radiosity::render::{MeshRenderer, PinholeCamera, RenderOptions, ToneMap};
+use radiosity::render::{HdrImage, MeshRenderer, PinholeCamera, RenderOptions, ToneMap};
 use radiosity::scene::Camera;
 use std::path::PathBuf;
 use std::time::Instant;
@@ -111,6 +111,7 @@ pub fn run(args: &RenderArgs) -> anyhow::Result<()> {
     if args.aa == 0 {
         bail!("--aa 0 takes no samples: pass --aa 1 or more");
     }
+    HdrImage::check_extension(&args.out)?;
     let t0 = Instant::now();
     let file = ply::read(&args.file)?;
     let load = t0.elapsed().as_secs_f64();
@@ -128,14 +129,12 @@ pub fn run(args: &RenderArgs) -> anyhow::Result<()> {
     };
     let r = renderer.render(&cam, &opts);
     let render = t2.elapsed().as_secs_f64();
-    r.image
-        .save(
-            &args.out,
-            &ToneMap {
-                exposure: args.exposure,
-            },
-        )
-        .with_context(|| format!("writing {}", args.out.display()))?;
+    r.image.save(
+        &args.out,
+        &ToneMap {
+            exposure: args.exposure,
+        },
+    )?;
     println!(
         "{}: {} triangles, {}x{} at {}x{} samples/pixel: render {render:.3} s (BVH {bvh:.3} s, load {load:.3} s) -> {}",
         args.file.display(),

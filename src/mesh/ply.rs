@@ -56,8 +56,8 @@ pub struct PlyFile {
 /// Why a PLY file could not be written or read.
 #[derive(Debug, Error)]
 pub enum PlyError {
-    /// The file could not be read or written.
-    #[error("{path}: {source}")]
+    /// The file could not be read or written (the system's reason is the source).
+    #[error("cannot access {path}")]
     Io {
         /// The file.
         path: PathBuf,

@@ -19,8 +19,8 @@ pub struct HdrImage {
 /// Why an image could not be written or read.
 #[derive(Debug, Error)]
 pub enum ImageError {
-    /// The file could not be read or written.
-    #[error("{path}: {source}")]
+    /// The file could not be read or written (the system's reason is the source).
+    #[error("cannot access {path}")]
     Io {
         /// The file.
         path: PathBuf,
@@ -101,6 +101,21 @@ impl HdrImage {
             }
         }
         out
+    }
+
+    /// Checks that `path`'s extension names a format [`HdrImage::save`] writes
+    /// (call before long work, so a typo fails at once).
+    pub fn check_extension(path: &Path) -> Result<(), ImageError> {
+        let ext = path
+            .extension()
+            .and_then(|e| e.to_str())
+            .map(|e| e.to_ascii_lowercase());
+        match ext.as_deref() {
+            Some("png" | "exr" | "pfm") => Ok(()),
+            _ => Err(ImageError::Extension {
+                path: path.to_path_buf(),
+            }),
+        }
     }
 
     /// Writes the image by `path`'s extension: `.png` (tone-mapped sRGB),
