@@ -325,6 +325,19 @@ fn smooth_reconstruction_approximately_preserves_surface_means() {
 }
 
 #[test]
+fn mesh_is_identical_on_any_thread_count() {
+    let (scene, sol) = cornell_adaptive(|p| Rgb::new(p.x, p.y, p.z));
+    let run = |threads: usize| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap()
+            .install(|| mesh::build(&scene, &sol, &MeshOptions::default()).unwrap())
+    };
+    assert_eq!(run(1), run(3));
+}
+
+#[test]
 fn mesh_of_bad_solutions_are_errors() {
     let scene = presets::furnace(Default::default());
     let mut sol = adaptive_solution(&scene, 0, 0, Vec3::ZERO, |_| Rgb::ONE);

@@ -224,7 +224,11 @@ pub(crate) fn conform(scene: &Scene, solution: &Solution) -> Result<Vec<PatchMes
                 .flat_map(|&e| solution.elements[e as usize].polygon.vertices().to_vec())
                 .filter(|&v| on_boundary(&poly, v, eps))
                 .collect();
-            c.sort_unstable_by(|a, b| a.to_array().partial_cmp(&b.to_array()).unwrap());
+            c.sort_unstable_by(|a, b| {
+                a.x.total_cmp(&b.x)
+                    .then(a.y.total_cmp(&b.y))
+                    .then(a.z.total_cmp(&b.z))
+            });
             c.dedup();
             c
         })
@@ -449,10 +453,14 @@ fn patch_mesh(
     if n == Vec3::ZERO {
         return Err(MeshError::DegeneratePatch { patch });
     }
-    // The plane frame: origin v0, x along the first edge, y = n × x, so
+    // The plane frame: origin v0, x along the longest edge, y = n × x, so
     // counter-clockwise in 2D is counter-clockwise seen from the lit side.
     let o = poly.vertex(0);
-    let e1 = (poly.vertex(1) - o).normalize();
+    let (ea, eb) = poly
+        .edges()
+        .max_by(|x, y| (x.1 - x.0).length().total_cmp(&(y.1 - y.0).length()))
+        .expect("a polygon has edges");
+    let e1 = (eb - ea).normalize();
     let e2 = n.cross(e1);
     let to2 = |v: Vec3| {
         let d = v - o;

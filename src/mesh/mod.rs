@@ -13,6 +13,25 @@
 //!
 //! - [`build`]: the mesh, smooth or flat ([`Reconstruction`]);
 //! - [`ply`], [`obj`]: export (and a PLY reader, for `radiosity render FILE.ply`).
+//!
+//! ```
+//! use radiosity::math::{PI, Rgb};
+//! use radiosity::render::{MeshRenderer, PinholeCamera};
+//! use radiosity::scene::presets;
+//! use radiosity::solution::{SolvedElement, Solution};
+//! // The furnace's exact solution, one element per face: B = π·Le/(1 − ρ).
+//! let scene = presets::furnace(Default::default());
+//! let elements = scene.patches.iter().enumerate().map(|(i, p)| SolvedElement {
+//!     polygon: p.polygon,
+//!     patch: i as u32,
+//!     radiosity: Rgb::splat(PI * 2.0),
+//! });
+//! let solution = Solution { elements: elements.collect() };
+//! let mesh = radiosity::mesh::build(&scene, &solution, &Default::default()).unwrap();
+//! let camera = PinholeCamera::new(&scene.camera.unwrap(), 8, 8).unwrap();
+//! let view = MeshRenderer::new(&mesh).render(&camera, &Default::default());
+//! assert!((view.image.pixels[0].r() - 2.0).abs() < 1e-9); // L = B/π
+//! ```
 
 mod conform;
 pub mod obj;
