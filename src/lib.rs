@@ -19,8 +19,10 @@
 #![warn(missing_docs)]
 
 pub mod classic;
+pub mod experiment;
 pub mod form_factor;
 pub mod geometry;
+pub mod hierarchy;
 pub mod math;
 pub mod mesh;
 pub mod output;

@@ -1,6 +1,10 @@
 //! Integration tests, one binary (one link); a module per stage.
 
 mod classic;
+mod experiment;
+mod form_factor;
 mod geometry;
+mod hierarchy;
 mod mesh;
 mod render;
+mod scene;

@@ -1,0 +1,406 @@
+//! Initial linking and hierarchical refinement (Hanrahan, Salzman & Aupperle
+//! 1991, §4): every pair of input polygons that can see each other is linked;
+//! a link whose oracle error exceeds ε is replaced by four links to the
+//! children of its larger element, until the error is small or the elements
+//! reach the minimum area.
+//!
+//! Refinement runs in level-synchronous passes: decide every link in parallel,
+//! subdivide the chosen elements in link order, then build the new links in
+//! parallel and regroup them by receiver. Each pass is a pure function of the
+//! previous state, so the result is the same bits on any number of threads.
+
+use super::element::{Element, ElementId, Hierarchy, Link};
+use super::oracle::Oracle;
+use super::visibility::{Occluders, Side};
+use crate::form_factor::analytic;
+use crate::geometry::Rng;
+use crate::math::{PI, Real};
+use rayon::prelude::*;
+use std::sync::atomic::{AtomicU64, Ordering};
+
+/// The shaft side of an element.
+#[inline]
+fn side(e: &Element) -> Side<'_> {
+    Side {
+        polygon: &e.polygon,
+        patch: e.patch,
+        centroid: e.centroid,
+        normal: e.normal,
+    }
+}
+
+/// Shared read-only context for building links.
+pub(crate) struct LinkKernel<'a> {
+    /// Visibility queries over the input polygons.
+    pub occluders: &'a Occluders<'a>,
+    /// k for k × k visibility rays.
+    pub samples: usize,
+    /// The seed of every jittered ray set.
+    pub seed: u64,
+    /// Kernel evaluations so far.
+    pub evals: AtomicU64,
+    /// Rays so far.
+    pub rays: AtomicU64,
+}
+
+/// Heights closer to a plane than this fraction of the element's size count as in it.
+const PLANE_TOL: Real = 1e-9;
+
+/// Signed heights of `poly`'s vertices above the plane of `e`: (min, max).
+#[inline]
+fn height_range(e: &Element, other: &Element) -> (Real, Real) {
+    let mut lo = Real::INFINITY;
+    let mut hi = Real::NEG_INFINITY;
+    for &v in other.polygon.vertices() {
+        let h = (v - e.centroid).dot(e.normal);
+        lo = lo.min(h);
+        hi = hi.max(h);
+    }
+    (lo, hi)
+}
+
+/// The element-level facing test: some part of each lies in front of the other.
+/// Returns (facing, straddling): straddling when either polygon crosses the other's plane.
+#[inline]
+fn facing(r: &Element, s: &Element) -> (bool, bool) {
+    let tol_r = PLANE_TOL * r.polygon.max_edge_length().max(s.polygon.max_edge_length());
+    let (s_lo, s_hi) = height_range(r, s);
+    let (r_lo, r_hi) = height_range(s, r);
+    let facing = s_hi > tol_r && r_hi > tol_r;
+    let straddle = s_lo < -tol_r || r_lo < -tol_r;
+    (facing, straddle)
+}
+
+/// k of the k × k rays that confirm an input pair fully occluded before it goes unlinked.
+const QUICK_TEST_MAX: usize = 16;
+
+/// The seed stream of the visibility rays between two elements.
+#[inline]
+fn stream(a: ElementId, b: ElementId) -> u64 {
+    ((a.0 as u64) << 32) | b.0 as u64
+}
+
+impl LinkKernel<'_> {
+    /// The unoccluded coefficients of a link: (F at the receiver's centroid, oracle estimate).
+    #[inline]
+    fn unoccluded(&self, r: &Element, s: &Element) -> (Real, Real, bool) {
+        let (face, straddle) = facing(r, s);
+        if !face {
+            return (0.0, 0.0, false);
+        }
+        // Point-to-polygon at the receiver's centroid, exact and clipped at its horizon.
+        let f_point = analytic::point_to_polygon(r.centroid, r.normal, &s.polygon);
+        // Disk estimate A cosθ_r cosθ_s / (πr² + A) between centroids; when
+        // either polygon crosses the other's plane the cosines at the centroids
+        // say nothing, so take them as 1 (a bound that forces refinement).
+        let d = s.centroid - r.centroid;
+        let r2 = d.length_squared();
+        let inv_r = 1.0 / r2.sqrt();
+        let (cos_r, cos_s) = if straddle {
+            (1.0, 1.0)
+        } else {
+            (
+                (r.normal.dot(d) * inv_r).max(0.0),
+                (-s.normal.dot(d) * inv_r).max(0.0),
+            )
+        };
+        let f_disk = s.area * cos_r * cos_s / (PI * r2 + s.area);
+        self.evals.fetch_add(2, Ordering::Relaxed);
+        (f_point, f_point.max(f_disk), true)
+    }
+
+    /// The link receiver ← source with its form factor, visibility and estimate.
+    /// `vis` reuses a visibility already cast for the pair.
+    pub fn link(
+        &self,
+        elements: &[Element],
+        receiver: ElementId,
+        source: ElementId,
+        vis: Option<Real>,
+    ) -> Link {
+        let r = &elements[receiver.index()];
+        let s = &elements[source.index()];
+        let (f_point, estimate, face) = self.unoccluded(r, s);
+        let v = if !face || estimate <= 0.0 {
+            0.0
+        } else if let Some(v) = vis {
+            v
+        } else {
+            self.visibility(r, s, stream(receiver, source), self.samples)
+        };
+        Link {
+            receiver,
+            source,
+            ff: (f_point * v) as f32,
+            vis: v as f32,
+            ff_estimate: estimate as f32,
+            f_point: f_point as f32,
+        }
+    }
+
+    fn visibility(&self, r: &Element, s: &Element, stream: u64, samples: usize) -> Real {
+        let mut rng = Rng::with_stream(self.seed, stream);
+        let (v, rays) = self
+            .occluders
+            .visibility(&side(r), &side(s), samples, &mut rng);
+        self.rays.fetch_add(rays, Ordering::Relaxed);
+        v
+    }
+}
+
+/// Links every pair of roots that face each other and are not fully occluded
+/// (k × k rays, cast once per pair and shared by both directions). With
+/// `keep_occluded` (uniform refinement) occluded pairs are linked too, so that
+/// every pair of elements gets its own visibility.
+pub(crate) fn link_roots(h: &mut Hierarchy, kernel: &LinkKernel, keep_occluded: bool) {
+    let n = h.roots;
+    let elements = &h.elements;
+    let links: Vec<Link> = (0..n)
+        .into_par_iter()
+        .flat_map_iter(|i| {
+            let mut out = Vec::new();
+            for j in 0..n {
+                if i == j {
+                    continue;
+                }
+                let (a, b) = (ElementId(i as u32), ElementId(j as u32));
+                let (ea, eb) = (&elements[i], &elements[j]);
+                if !facing(ea, eb).0 {
+                    continue;
+                }
+                // One ray set per unordered pair, seeded by (min, max). A pair that
+                // k × k rays find occluded is tried again with 16 × 16 before it is
+                // dropped: a link never made is light lost for good.
+                let (lo, hi) = (&elements[i.min(j)], &elements[i.max(j)]);
+                let mut v = kernel.visibility(lo, hi, stream(a.min(b), a.max(b)), kernel.samples);
+                if v == 0.0 && kernel.samples < QUICK_TEST_MAX && !keep_occluded {
+                    v = kernel.visibility(lo, hi, stream(a.min(b), a.max(b)), QUICK_TEST_MAX);
+                }
+                if v > 0.0 || keep_occluded {
+                    out.push(kernel.link(elements, a, b, Some(v)));
+                }
+            }
+            out
+        })
+        .collect();
+    h.set_links(links);
+    h.initial_sources = h.links.iter().map(|l| l.source.0).collect();
+    h.initial_start = h.link_start[..=n].to_vec();
+}
+
+/// Fills in [`Element::closure`] on every leaf that lacks it: the exact
+/// unoccluded form factor from its centroid to the patches its root is linked to.
+pub(crate) fn update_closure(h: &mut Hierarchy, kernel: &LinkKernel) {
+    let todo: Vec<usize> = (0..h.elements.len())
+        .filter(|&i| h.elements[i].is_leaf() && h.elements[i].closure < 0.0)
+        .collect();
+    let values: Vec<Real> = {
+        let h = &*h;
+        todo.par_iter()
+            .with_min_len(64)
+            .map(|&i| {
+                let e = &h.elements[i];
+                h.initial_sources(e.patch as usize)
+                    .iter()
+                    .map(|&q| {
+                        analytic::point_to_polygon(
+                            e.centroid,
+                            e.normal,
+                            &h.elements[q as usize].polygon,
+                        )
+                    })
+                    .sum()
+            })
+            .collect()
+    };
+    let evals: u64 = todo
+        .iter()
+        .map(|&i| h.initial_sources(h.elements[i].patch as usize).len() as u64)
+        .sum();
+    kernel.evals.fetch_add(evals, Ordering::Relaxed);
+    for (i, v) in todo.into_iter().zip(values) {
+        h.elements[i].closure = v;
+    }
+}
+
+/// What one refinement pass does with a link.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Decision {
+    Keep,
+    SplitReceiver,
+    SplitSource,
+}
+
+/// How refinement chooses.
+pub(crate) enum Criterion<'a> {
+    /// Split while the oracle's error exceeds ε, down to elements of area A_ε.
+    Oracle {
+        oracle: &'a dyn Oracle,
+        eps: Real,
+        min_area: Real,
+    },
+    /// Split every link until both ends are at this level.
+    Uniform(u32),
+    /// Split every link until both ends have no edge longer than this.
+    UniformEdge(Real),
+}
+
+impl Criterion<'_> {
+    #[inline]
+    fn decide(&self, l: &Link, r: &Element, s: &Element) -> Decision {
+        match *self {
+            Criterion::Uniform(level) => {
+                if r.level < level && (r.area >= s.area || s.level >= level) {
+                    Decision::SplitReceiver
+                } else if s.level < level {
+                    Decision::SplitSource
+                } else {
+                    Decision::Keep
+                }
+            }
+            Criterion::UniformEdge(edge) => {
+                // The split rule of `classic::elements::uniform`.
+                let needs = |e: &Element| {
+                    let m = e.polygon.max_edge_length();
+                    m.is_finite() && m > edge && e.area > 0.0
+                };
+                let (rs, ss) = (needs(r), needs(s));
+                if rs && (r.area >= s.area || !ss) {
+                    Decision::SplitReceiver
+                } else if ss {
+                    Decision::SplitSource
+                } else {
+                    Decision::Keep
+                }
+            }
+            Criterion::Oracle {
+                oracle,
+                eps,
+                min_area,
+            } => {
+                if oracle.error(l, r, s) <= eps {
+                    return Decision::Keep;
+                }
+                // An element is split only if its children keep at least A_ε.
+                let r_ok = r.area >= 4.0 * min_area;
+                let s_ok = s.area >= 4.0 * min_area;
+                // Split the larger element (HSA91), else whichever still may be.
+                if r_ok && (r.area >= s.area || !s_ok) {
+                    Decision::SplitReceiver
+                } else if s_ok {
+                    Decision::SplitSource
+                } else {
+                    Decision::Keep
+                }
+            }
+        }
+    }
+}
+
+/// The refinement would exceed the link budget: (links it needs, budget).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) struct OverBudget {
+    pub needed: u64,
+}
+
+/// Refines until no link splits. Returns the number of links split. Each pass
+/// decides only the links the previous pass made (the others were kept and
+/// nothing they depend on has changed). Before a pass changes anything it checks
+/// the link budget; on `Err` the hierarchy holds the consistent state of the
+/// last completed pass. With `observed`, `observe` sees the regrouped hierarchy
+/// after every pass.
+pub(crate) fn refine(
+    h: &mut Hierarchy,
+    kernel: &LinkKernel,
+    criterion: &Criterion,
+    max_links: u64,
+    observed: bool,
+    observe: &mut dyn FnMut(&Hierarchy),
+) -> Result<u64, OverBudget> {
+    let mut total_split = 0u64;
+    let mut settled: Vec<Link> = Vec::with_capacity(h.links.len());
+    let mut fresh: Vec<Link> = std::mem::take(&mut h.links);
+    let result = loop {
+        // Decide the fresh links against the current state.
+        let decisions: Vec<Decision> = {
+            let elements = &h.elements;
+            fresh
+                .par_iter()
+                .with_min_len(1024)
+                .map(|l| {
+                    criterion.decide(
+                        l,
+                        &elements[l.receiver.index()],
+                        &elements[l.source.index()],
+                    )
+                })
+                .collect()
+        };
+        let split: Vec<u32> = (0..fresh.len() as u32)
+            .filter(|&i| decisions[i as usize] != Decision::Keep)
+            .collect();
+        if split.is_empty() {
+            break Ok(total_split);
+        }
+        // Check the budget before anything changes.
+        let needed = (settled.len() + fresh.len() + 3 * split.len()) as u64;
+        if needed > max_links {
+            break Err(OverBudget { needed });
+        }
+        total_split += split.len() as u64;
+        // Subdivide the chosen elements, in link order (deterministic ids).
+        for &i in &split {
+            let l = fresh[i as usize];
+            let e = match decisions[i as usize] {
+                Decision::SplitReceiver => l.receiver,
+                _ => l.source,
+            };
+            if h.elements[e.index()].is_leaf() {
+                h.subdivide(e);
+            }
+        }
+        // Build the replacement links in parallel, in link order.
+        let next: Vec<Link> = {
+            let elements = &h.elements;
+            let (fresh, decisions) = (&fresh, &decisions);
+            split
+                .par_iter()
+                .with_min_len(16)
+                .flat_map_iter(|&i| {
+                    let l = fresh[i as usize];
+                    let split_receiver = decisions[i as usize] == Decision::SplitReceiver;
+                    let c = if split_receiver {
+                        elements[l.receiver.index()].first_child.0
+                    } else {
+                        elements[l.source.index()].first_child.0
+                    };
+                    (0..4u32).map(move |k| {
+                        let child = ElementId(c + k);
+                        if split_receiver {
+                            kernel.link(elements, child, l.source, None)
+                        } else {
+                            kernel.link(elements, l.receiver, child, None)
+                        }
+                    })
+                })
+                .collect()
+        };
+        settled.extend(
+            fresh
+                .iter()
+                .zip(&decisions)
+                .filter(|(_, d)| **d == Decision::Keep)
+                .map(|(l, _)| *l),
+        );
+        fresh = next;
+        if observed {
+            let mut all = settled.clone();
+            all.extend_from_slice(&fresh);
+            h.set_links(all);
+            observe(h);
+        }
+    };
+    settled.extend_from_slice(&fresh);
+    h.set_links(settled);
+    result
+}
