@@ -139,6 +139,20 @@ fn classical_uniform_elements_mesh_is_conforming() {
     assert_conforming(&scene, &m, 1e-6);
 }
 
+#[test]
+fn hierarchical_solution_mesh_is_conforming() {
+    // A real hierarchical refinement of the Cornell box (ε 10× the default:
+    // coarser, to stay fast, and still leaves of many depths side by side).
+    let scene = presets::cornell();
+    let config = radiosity::hierarchy::HierarchyConfig {
+        eps: 2e-4,
+        ..Default::default()
+    };
+    let run = radiosity::hierarchy::run(&scene, &config).unwrap();
+    let m = mesh::build(&scene, &run.solution, &MeshOptions::default()).unwrap();
+    assert_conforming(&scene, &m, 1e-6);
+}
+
 /// Per patch: areas sum to the polygon's, interior edges are shared by two
 /// triangles and boundary edges by one, triangles face the patch's way; per
 /// group of coplanar patches: no vertex strictly inside any edge.

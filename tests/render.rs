@@ -277,37 +277,52 @@ fn surface_comparison_matches_by_name() {
     assert_eq!(c.pairs[0].name, b[0].name);
 }
 
-/// The Cornell box by the classical solver at its defaults, saved as PLY, and
-/// its mesh's per-surface means against the solution's (`cargo test --release
-/// -- --ignored cornell_classic`; writes target/cornell_classic.ply for the CLI).
+/// The Cornell box by the classical solver and by the hierarchical one at their
+/// defaults, saved as PLY, with each mesh's per-surface means against the
+/// solution's (`cargo test --release -- --ignored cornell_solved`; writes
+/// target/cornell_{classic,hierarchical}.ply and _surfaces.json for the CLI).
 #[test]
 #[ignore]
-fn cornell_classic_saved_and_rendered() {
+fn cornell_solved_saved_and_rendered() {
     let scene = presets::cornell();
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
     let t = std::time::Instant::now();
-    let run = radiosity::classic::run(&scene, &Default::default()).unwrap();
-    let solve = t.elapsed().as_secs_f64();
-    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("target/cornell_classic.ply");
+    let classic = radiosity::classic::run(&scene, &Default::default()).unwrap();
+    let classic_s = t.elapsed().as_secs_f64();
     let t = std::time::Instant::now();
-    let m = mesh::save_solution_ply(
-        &scene,
-        &run.solution,
-        &path,
-        &mesh::SaveOptions {
-            solve_seconds: Some(solve),
-            ..Default::default()
-        },
-    )
-    .unwrap();
-    println!(
-        "{} leaves solved in {solve:.2} s; mesh of {} triangles built and saved in {:.3} s",
-        run.solution.elements.len(),
-        m.triangles.len(),
-        t.elapsed().as_secs_f64()
-    );
-    let want = run.solution.surface_radiance(&scene);
-    let (_, got) = m.surface_mean_radiance(scene.surfaces.len());
-    for (w, g) in want.iter().zip(&got) {
-        println!("{:<20} solution {:?} mesh {:?}", w.name, w.radiance.0, g.0);
+    let hier = radiosity::hierarchy::run(&scene, &Default::default()).unwrap();
+    let hier_s = t.elapsed().as_secs_f64();
+    for (name, sol, solve) in [
+        ("classic", &classic.solution, classic_s),
+        ("hierarchical", &hier.solution, hier_s),
+    ] {
+        let path = root.join(format!("target/cornell_{name}.ply"));
+        let t = std::time::Instant::now();
+        let m = mesh::save_solution_ply(
+            &scene,
+            sol,
+            &path,
+            &mesh::SaveOptions {
+                solve_seconds: Some(solve),
+                ..Default::default()
+            },
+        )
+        .unwrap();
+        println!(
+            "{name}: {} leaves solved in {solve:.2} s; mesh of {} triangles built and saved in {:.3} s",
+            sol.elements.len(),
+            m.triangles.len(),
+            t.elapsed().as_secs_f64()
+        );
+        let want = sol.surface_radiance(&scene);
+        let json = root.join(format!("target/cornell_{name}_surfaces.json"));
+        std::fs::write(&json, serde_json::to_vec_pretty(&want).unwrap()).unwrap();
+        let (_, got) = m.surface_mean_radiance(scene.surfaces.len());
+        for (w, g) in want.iter().zip(&got) {
+            let rel = (0..3)
+                .map(|c| (g[c] - w.radiance[c]).abs() / w.radiance[c])
+                .fold(0.0, Real::max);
+            println!("  {:<20} mesh mean vs solution {:.3}%", w.name, 100.0 * rel);
+        }
     }
 }

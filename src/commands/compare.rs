@@ -24,6 +24,10 @@ pub struct CompareArgs {
     /// How many pixels around each bright pixel to leave out as well.
     #[arg(long, default_value_t = 1)]
     pub mask_dilate: u32,
+    /// Surfaces to leave out of a JSON comparison (repeatable; e.g. `--exclude
+    /// light`, whose radiance otherwise dominates the area-weighted overall error).
+    #[arg(long)]
+    pub exclude: Vec<String>,
 }
 
 fn load_surfaces(path: &Path) -> anyhow::Result<Vec<SurfaceRadiance>> {
@@ -55,8 +59,13 @@ pub fn run(args: &CompareArgs) -> anyhow::Result<()> {
     };
     match (is_json(&args.a), is_json(&args.b)) {
         (true, true) => {
-            let a = load_surfaces(&args.a)?;
-            let b = load_surfaces(&args.b)?;
+            let keep = |v: Vec<SurfaceRadiance>| -> Vec<SurfaceRadiance> {
+                v.into_iter()
+                    .filter(|s| !args.exclude.contains(&s.name))
+                    .collect()
+            };
+            let a = keep(load_surfaces(&args.a)?);
+            let b = keep(load_surfaces(&args.b)?);
             let c = compare_surfaces(&a, &b);
             println!(
                 "{:<20} {:>30}  {:>30}  {:>9}",
@@ -85,6 +94,9 @@ pub fn run(args: &CompareArgs) -> anyhow::Result<()> {
             );
         }
         (false, false) => {
+            if !args.exclude.is_empty() {
+                bail!("--exclude applies to JSON surface comparisons, not images");
+            }
             let a = HdrImage::load(&args.a)?;
             let b = HdrImage::load(&args.b)?;
             let opts = CompareOptions {
