@@ -13,3 +13,39 @@ pub mod raycast;
 pub use camera::{CameraError, PinholeCamera};
 pub use image::{HdrImage, ImageError, ToneMap};
 pub use raycast::{MeshRenderer, RenderOptions, Rendering};
+
+use crate::math::Real;
+use crate::mesh::Mesh;
+use crate::scene::Camera;
+
+/// Why a view could not be rendered to a file.
+#[derive(Debug, thiserror::Error)]
+pub enum ViewError {
+    /// The camera or image size is unusable.
+    #[error(transparent)]
+    Camera(#[from] CameraError),
+    /// The image could not be written.
+    #[error(transparent)]
+    Image(#[from] ImageError),
+}
+
+/// Renders `mesh` from `camera` at `width` × `height` with `opts` and writes
+/// the image to `out` (format by extension, PNG tone-mapped by `tone`), the
+/// extension checked before any work. Returns the rendering and its seconds
+/// (ray casting only, BVH build included). The default run's `out/cornell.png`.
+pub fn render_to_file(
+    mesh: &Mesh,
+    camera: &Camera,
+    (width, height): (u32, u32),
+    opts: &RenderOptions,
+    tone: &ToneMap,
+    out: &std::path::Path,
+) -> Result<(Rendering, Real), ViewError> {
+    HdrImage::check_extension(out)?;
+    let cam = PinholeCamera::new(camera, width, height)?;
+    let t = std::time::Instant::now();
+    let r = MeshRenderer::new(mesh).render(&cam, opts);
+    let secs = t.elapsed().as_secs_f64();
+    r.image.save(out, tone)?;
+    Ok((r, secs))
+}
