@@ -326,3 +326,71 @@ fn cornell_solved_saved_and_rendered() {
         }
     }
 }
+
+fn cli(args: &[&str]) -> (bool, String) {
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_radiosity"))
+        .args(args)
+        .output()
+        .unwrap();
+    let text =
+        String::from_utf8_lossy(&out.stdout).into_owned() + &String::from_utf8_lossy(&out.stderr);
+    (out.status.success(), text)
+}
+
+#[test]
+fn cli_renders_a_saved_mesh_path_traces_and_compares() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = |name: &str| dir.path().join(name).to_str().unwrap().to_string();
+    // The furnace's exact solution saved as PLY, rendered by the CLI with the stored camera.
+    let scene = presets::furnace(Default::default());
+    let sol = uniform_solution(&scene, 1, Rgb::splat(PI * FURNACE_L));
+    mesh::save_solution_ply(
+        &scene,
+        &sol,
+        std::path::Path::new(&p("f.ply")),
+        &Default::default(),
+    )
+    .unwrap();
+    let (ok, text) = cli(&[
+        "render",
+        &p("f.ply"),
+        "--size",
+        "8x6",
+        "--aa",
+        "2",
+        "--out",
+        &p("f.pfm"),
+    ]);
+    assert!(ok, "{text}");
+    let img = HdrImage::load(std::path::Path::new(&p("f.pfm"))).unwrap();
+    assert_eq!((img.width, img.height), (8, 6));
+    assert!(
+        img.pixels.iter().all(|c| (c.r() - FURNACE_L).abs() < 1e-6),
+        "{img:?}"
+    );
+    // The reference: image and JSON; compare an image with itself and JSON with itself.
+    let (ok, text) = cli(&[
+        "reference",
+        "furnace",
+        "--spp",
+        "2",
+        "--size",
+        "8x6",
+        "--surface-samples",
+        "16",
+        "--out",
+        &p("r.pfm"),
+        "--json",
+        &p("r.json"),
+    ]);
+    assert!(ok, "{text}");
+    let (ok, text) = cli(&["compare", &p("r.pfm"), &p("f.pfm")]);
+    assert!(ok && text.contains("RMSE"), "{text}");
+    let (ok, text) = cli(&["compare", &p("r.json"), &p("r.json")]);
+    assert!(ok && text.contains("worst surface: 0.000%"), "{text}");
+    // A bad camera and an unreadable file fail with their reason.
+    let (ok, text) = cli(&["render", &p("f.ply"), "--fov", "0", "--out", &p("x.png")]);
+    assert!(!ok && text.contains("field of view"), "{text}");
+    let (ok, text) = cli(&["render", &p("missing.ply"), "--out", &p("x.png")]);
+    assert!(!ok && text.contains("missing.ply"), "{text}");
+}
