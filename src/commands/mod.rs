@@ -3,6 +3,7 @@
 mod experiment;
 mod info;
 pub(crate) mod scene_args;
+pub mod solve;
 
 use clap::{Parser, Subcommand};
 
@@ -22,6 +23,8 @@ pub enum Command {
     Experiment(experiment::ExperimentArgs),
     /// Print a scene's polygon counts, area, bounds, surfaces, materials and emitted power.
     Info(info::InfoArgs),
+    /// Solve a scene with one method and print per-surface radiance and statistics.
+    Solve(solve::SolveArgs),
 }
 
 /// Runs the parsed command line.
@@ -30,5 +33,6 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         None => Ok(()),
         Some(Command::Experiment(args)) => experiment::run(args),
         Some(Command::Info(args)) => info::run(&args),
+        Some(Command::Solve(args)) => solve::run(args),
     }
 }

@@ -10,11 +10,12 @@ use crate::form_factor::{
     Cost, DEFAULT_HEMICUBE_RESOLUTION, DEFAULT_QUADRATURE_ORDER, Hemicube, HemicubeScratch, Kernel,
     analytic, disk, estimate,
 };
+use crate::classic::{self, ClassicConfig, ClassicError, DenseMethod};
 use crate::geometry::Polygon;
 use crate::math::{Real, Vec3};
 use crate::scene::Scene;
 use crate::solution::{SurfaceRadiance, max_surface_relative_error, surface_error};
-use crate::solve::{IterationRecord, Seconds, Stats};
+use crate::solve::{IterationRecord, ProgressiveOptions, Seconds, Stats, StopRule};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::time::Instant;
@@ -53,7 +54,8 @@ pub struct CellResult {
     /// First iteration whose error against the reference was at most the
     /// spec's `error_target`.
     pub iterations_to_target: Option<u64>,
-    /// Seconds of solving until then.
+    /// Seconds from the start of the run until then: setup + refinement +
+    /// solve time at that iteration.
     pub seconds_to_target: Option<Real>,
     /// The convergence history.
     pub history: Vec<IterationRecord>,
@@ -135,9 +137,45 @@ pub fn compute_reference(
     scene: &Scene,
 ) -> Result<Option<Reference>, ExperimentError> {
     let start = Instant::now();
+    let fail = |e: ClassicError| ExperimentError::Cell {
+        label: format!("reference for {}", entry.name),
+        message: e.to_string(),
+    };
     let surfaces = match &spec.reference {
         ReferenceSpec::None => return Ok(None),
         ReferenceSpec::ClosedForm => furnace_closed_form(entry, scene)?,
+        ReferenceSpec::Direct {
+            max_edge,
+            visibility_samples,
+        } => {
+            let config = ClassicConfig {
+                max_edge: *max_edge,
+                method: DenseMethod::Direct,
+                visibility_samples: *visibility_samples as usize,
+                ..ClassicConfig::default()
+            };
+            let run = classic::run(scene, &config).map_err(fail)?;
+            run.solution.surface_radiance(scene)
+        }
+        ReferenceSpec::Classic {
+            max_edge,
+            tolerance,
+            visibility_samples,
+        } => {
+            let config = ClassicConfig {
+                max_edge: *max_edge,
+                method: DenseMethod::GaussSeidel,
+                visibility_samples: *visibility_samples as usize,
+                stop: StopRule {
+                    tolerance: *tolerance,
+                    max_iterations: 100_000,
+                    time_budget: None,
+                },
+                ..ClassicConfig::default()
+            };
+            let run = classic::run(scene, &config).map_err(fail)?;
+            run.solution.surface_radiance(scene)
+        }
         other => {
             return Err(ExperimentError::Cell {
                 label: format!("reference for {}", entry.name),
@@ -185,6 +223,11 @@ pub fn run_cell(cell: &Cell, input: &CellInput) -> Result<CellResult, Experiment
     let mut result = CellResult::empty(spec, cell);
     match method.kind {
         MethodKind::FormFactor => run_form_factor(cell, &mut result)?,
+        MethodKind::Jacobi
+        | MethodKind::GaussSeidel
+        | MethodKind::Sor
+        | MethodKind::Direct
+        | MethodKind::Progressive => run_classic(cell, method.kind, input, &mut result)?,
     }
     if let (Some(reference), false) = (input.reference, result.surfaces.is_empty()) {
         result.error = Some(surface_error(&result.surfaces, &reference.surfaces));
@@ -207,10 +250,85 @@ pub fn run_cell(cell: &Cell, input: &CellInput) -> Result<CellResult, Experiment
         .find(|h| h.error.is_some_and(|e| e <= spec.error_target))
     {
         result.iterations_to_target = Some(hit.iteration as u64);
-        result.seconds_to_target = Some(hit.seconds);
+        // Wall-clock from the start of the run: setup (meshing, matrix or links)
+        // and refinement count, since that is what a user waits for.
+        let s = result.stats.seconds;
+        result.seconds_to_target = Some(s.setup + s.refine + hit.seconds);
     }
-    result.memory_bytes = result.stats.links * result.stats.link_bytes;
+    if result.memory_bytes == 0 {
+        result.memory_bytes = result.stats.links * result.stats.link_bytes;
+    }
     Ok(result)
+}
+
+fn real_param(cell: &Cell, name: &str) -> Option<Real> {
+    cell.params.get(name).and_then(ParamValue::as_real)
+}
+
+/// The stopping rule of a cell: `tolerance`, `max_iterations`, `time_budget`
+/// over [`StopRule::default`].
+fn stop_rule(cell: &Cell) -> StopRule {
+    let d = StopRule::default();
+    StopRule {
+        tolerance: real_param(cell, "tolerance").unwrap_or(d.tolerance),
+        max_iterations: real_param(cell, "max_iterations").map_or(d.max_iterations, |v| v as usize),
+        time_budget: real_param(cell, "time_budget").or(d.time_budget),
+    }
+}
+
+fn run_classic(
+    cell: &Cell,
+    kind: MethodKind,
+    input: &CellInput,
+    result: &mut CellResult,
+) -> Result<(), ExperimentError> {
+    let scene = input.scene.ok_or_else(|| ExperimentError::Cell {
+        label: cell.id.clone(),
+        message: "a classical method needs a scene".into(),
+    })?;
+    let d = ClassicConfig::default();
+    let method = match kind {
+        MethodKind::Jacobi => DenseMethod::Jacobi,
+        MethodKind::Sor => DenseMethod::Sor {
+            omega: real_param(cell, "omega").unwrap_or(classic::DEFAULT_OMEGA),
+        },
+        MethodKind::Direct => DenseMethod::Direct,
+        MethodKind::Progressive => DenseMethod::Progressive(ProgressiveOptions {
+            snapshot_every: 0,
+            ambient: true,
+        }),
+        _ => DenseMethod::GaussSeidel,
+    };
+    let config = ClassicConfig {
+        max_edge: real_param(cell, "max_edge"),
+        method,
+        stop: stop_rule(cell),
+        visibility_samples: real_param(cell, "visibility_samples")
+            .map_or(d.visibility_samples, |v| v as usize),
+        seed: real_param(cell, "seed").map_or(d.seed, |v| v as u64),
+        max_matrix_mb: real_param(cell, "max_matrix_mb").unwrap_or(d.max_matrix_mb),
+        reference: input
+            .reference
+            .map(|r| r.surfaces.iter().map(|s| s.radiance).collect()),
+        ..d
+    };
+    let run = classic::run(scene, &config).map_err(|e| ExperimentError::Cell {
+        label: cell.id.clone(),
+        message: e.to_string(),
+    })?;
+    result.stats = run.report.stats;
+    result.converged = run.report.converged;
+    result.final_residual = run.report.history.last().map(|h| h.residual);
+    result.history = run.report.history;
+    result.surfaces = run.solution.surface_radiance(scene);
+    result.warnings = run.warnings;
+    // The dense matrix holds n² entries whatever their values; progressive
+    // refinement stores none.
+    if method.needs_matrix() {
+        let n = result.stats.elements;
+        result.memory_bytes = n * n * classic::matrix::ENTRY_BYTES as u64;
+    }
+    Ok(())
 }
 
 /// One closed-form case: a point or a polygon to a polygon, and its exact F.

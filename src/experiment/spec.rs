@@ -83,15 +83,20 @@ pub enum ReferenceSpec {
     None,
     /// A direct (LU) solve of the dense system with elements no longer than `max_edge`.
     Direct {
-        /// Longest element edge in scene units (default: none, the input patches).
+        /// Longest element edge in scene units (default: the classical default,
+        /// the scene's diagonal / 16).
         max_edge: Option<Real>,
+        /// k × k visibility segments per element pair (default: 1).
+        visibility_samples: u64,
     },
-    /// A fine classical iterative solve.
+    /// A fine classical Gauss-Seidel solve, for meshes too fine to factor.
     Classic {
-        /// Longest element edge in scene units (default: none).
+        /// Longest element edge in scene units (default: the classical default).
         max_edge: Option<Real>,
         /// Relative residual to stop at (default: 1e-9).
         tolerance: Real,
+        /// k × k visibility segments per element pair (default: 1).
+        visibility_samples: u64,
     },
     /// The Monte Carlo path tracer, per-surface radiance from `spp` paths per
     /// sample point.
@@ -109,17 +114,39 @@ pub enum ReferenceSpec {
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum MethodKind {
+    /// Classical: Jacobi sweeps over the dense matrix.
+    Jacobi,
+    /// Classical: Gauss-Seidel sweeps over the dense matrix.
+    GaussSeidel,
+    /// Classical: successive over-relaxation with factor `omega`.
+    Sor,
+    /// Classical: LU factorisation of the dense matrix.
+    Direct,
+    /// Classical: progressive refinement (shooting), no matrix stored.
+    Progressive,
     /// Form-factor kernels against the closed forms of `view_factors.json`.
     FormFactor,
 }
 
 impl MethodKind {
     /// Every kind, for error messages and parsing.
-    pub const ALL: &'static [MethodKind] = &[MethodKind::FormFactor];
+    pub const ALL: &'static [MethodKind] = &[
+        MethodKind::Jacobi,
+        MethodKind::GaussSeidel,
+        MethodKind::Sor,
+        MethodKind::Direct,
+        MethodKind::Progressive,
+        MethodKind::FormFactor,
+    ];
 
     /// The name in spec files and tables.
     pub fn name(self) -> &'static str {
         match self {
+            MethodKind::Jacobi => "jacobi",
+            MethodKind::GaussSeidel => "gauss_seidel",
+            MethodKind::Sor => "sor",
+            MethodKind::Direct => "direct",
+            MethodKind::Progressive => "progressive",
             MethodKind::FormFactor => "form_factor",
         }
     }
@@ -216,9 +243,78 @@ pub struct ParamDef {
 }
 
 const FF: &[MethodKind] = &[MethodKind::FormFactor];
+const CLASSIC: &[MethodKind] = &[
+    MethodKind::Jacobi,
+    MethodKind::GaussSeidel,
+    MethodKind::Sor,
+    MethodKind::Direct,
+    MethodKind::Progressive,
+];
+const ITERATIVE: &[MethodKind] = &[
+    MethodKind::Jacobi,
+    MethodKind::GaussSeidel,
+    MethodKind::Sor,
+    MethodKind::Progressive,
+];
+const SCENE_KINDS: &[MethodKind] = CLASSIC;
+const RELAXED: &[MethodKind] = &[MethodKind::Sor];
+const MATRIX: &[MethodKind] = &[
+    MethodKind::Jacobi,
+    MethodKind::GaussSeidel,
+    MethodKind::Sor,
+    MethodKind::Direct,
+];
 
 /// Every parameter any method kind accepts.
 pub const PARAMS: &[ParamDef] = &[
+    ParamDef {
+        name: "max_edge",
+        ty: ParamType::Real { min: 0.0, max: Real::INFINITY, open: true },
+        kinds: CLASSIC,
+        doc: "longest element edge, scene units (default: the scene's diagonal / 16)",
+    },
+    ParamDef {
+        name: "omega",
+        ty: ParamType::Real { min: 0.0, max: 2.0, open: true },
+        kinds: RELAXED,
+        doc: "over-relaxation factor ω ∈ (0, 2) (default: 1.15)",
+    },
+    ParamDef {
+        name: "tolerance",
+        ty: ParamType::Real { min: 0.0, max: 1.0, open: true },
+        kinds: ITERATIVE,
+        doc: "relative residual to stop at; unshot power fraction for progressive (default: 1e-6)",
+    },
+    ParamDef {
+        name: "max_iterations",
+        ty: ParamType::Int { min: 1, max: 100_000_000 },
+        kinds: ITERATIVE,
+        doc: "iteration (or shot) cap (default: 1000)",
+    },
+    ParamDef {
+        name: "time_budget",
+        ty: ParamType::Real { min: 0.0, max: Real::INFINITY, open: true },
+        kinds: ITERATIVE,
+        doc: "seconds of solving before stopping (default: none)",
+    },
+    ParamDef {
+        name: "visibility_samples",
+        ty: ParamType::Int { min: 0, max: 64 },
+        kinds: SCENE_KINDS,
+        doc: "k for k × k visibility segments per element pair (default: 1; 0 = no occlusion test)",
+    },
+    ParamDef {
+        name: "seed",
+        ty: ParamType::Int { min: 0, max: i64::MAX },
+        kinds: SCENE_KINDS,
+        doc: "seed of every random choice (default: 0)",
+    },
+    ParamDef {
+        name: "max_matrix_mb",
+        ty: ParamType::Real { min: 0.0, max: Real::INFINITY, open: true },
+        kinds: MATRIX,
+        doc: "largest dense matrix to allocate, MB (default: 4096)",
+    },
     ParamDef {
         name: "kernel",
         ty: ParamType::Choice(&["exact", "quadrature", "disk", "hemicube"]),
@@ -1072,21 +1168,40 @@ fn read_reference(item: Item) -> Result<(ReferenceSpec, Range<usize>), Experimen
     let opt_positive = |f: &mut Fields, k: &str| -> Result<Option<Real>, ExperimentError> {
         f.take(k).map(|i| i.positive()).transpose()
     };
+    let vis = |f: &mut Fields| -> Result<u64, ExperimentError> {
+        match f.take("visibility_samples") {
+            Some(i) => {
+                let v = i.uint()?;
+                if v > 64 {
+                    return Err(i.err("visibility_samples must lie in [0, 64]"));
+                }
+                Ok(v)
+            }
+            None => Ok(1),
+        }
+    };
     let (spec, allowed): (ReferenceSpec, &[&str]) = match kind.as_str() {
         "none" => (ReferenceSpec::None, &["kind"]),
         "direct" => (
             ReferenceSpec::Direct {
                 max_edge: opt_positive(&mut f, "max_edge")?,
+                visibility_samples: vis(&mut f)?,
             },
-            &["kind", "max_edge"],
+            &["kind", "max_edge", "visibility_samples"],
         ),
         "classic" => (
             ReferenceSpec::Classic {
                 max_edge: opt_positive(&mut f, "max_edge")?,
                 tolerance: opt_positive(&mut f, "tolerance")?.unwrap_or(1e-9),
+                visibility_samples: vis(&mut f)?,
             },
-            &["kind", "max_edge", "tolerance"],
+            &["kind", "max_edge", "tolerance", "visibility_samples"],
         ),
+        "path_tracer" if !PATH_TRACER_AVAILABLE => {
+            return Err(kind_item.err(
+                "the path-traced reference needs render::path_tracer, which this build lacks; use direct or classic",
+            ));
+        }
         "path_tracer" => {
             let spp = match f.take("spp") {
                 Some(i) => {
@@ -1119,8 +1234,11 @@ fn read_reference(item: Item) -> Result<(ReferenceSpec, Range<usize>), Experimen
     Ok((spec, span))
 }
 
+/// Whether this build has the path tracer for `kind = "path_tracer"` references.
+const PATH_TRACER_AVAILABLE: bool = false;
+
 /// The reference kinds available in this build.
-pub const REFERENCE_KINDS: &[&str] = &["none", "closed_form"];
+pub const REFERENCE_KINDS: &[&str] = &["none", "direct", "classic", "closed_form"];
 
 fn read_param(item: &Item, def: &ParamDef) -> Result<ParamValue, ExperimentError> {
     match def.ty {
