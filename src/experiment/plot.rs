@@ -75,8 +75,9 @@ impl Chart {
     }
 }
 
-/// Ten distinguishable colours (the "tab10" palette), cycled.
-const PALETTE: [RGBColor; 10] = [
+/// Twenty distinguishable colours (the "tab10" palette, then its darker
+/// variants), cycled.
+const PALETTE: [RGBColor; 20] = [
     RGBColor(31, 119, 180),
     RGBColor(255, 127, 14),
     RGBColor(44, 160, 44),
@@ -87,6 +88,16 @@ const PALETTE: [RGBColor; 10] = [
     RGBColor(127, 127, 127),
     RGBColor(188, 189, 34),
     RGBColor(23, 190, 207),
+    RGBColor(16, 60, 90),
+    RGBColor(150, 70, 0),
+    RGBColor(20, 90, 20),
+    RGBColor(120, 15, 15),
+    RGBColor(80, 50, 120),
+    RGBColor(70, 40, 35),
+    RGBColor(150, 40, 110),
+    RGBColor(40, 40, 40),
+    RGBColor(110, 110, 10),
+    RGBColor(10, 110, 120),
 ];
 
 /// The axis range covering `values`, padded; `(1, 10)` or `(0, 1)` when empty.
