@@ -8,22 +8,51 @@ use radiosity::experiment::spec::Spec;
 use radiosity::experiment::table::TIMING_PREFIX;
 use std::path::{Path, PathBuf};
 
-/// A small grid: form-factor kernels against the closed forms, 9 cells.
+/// A small grid: classical solvers on the furnace (closed form L = Le/(1 − ρ))
+/// and the exact form-factor kernel against Howell's closed forms, 7 cells.
 const SMALL: &str = r#"
 name = "small"
-description = "kernels against closed forms"
+description = "solvers on the furnace, a kernel on the closed forms"
+
+[defaults]
+tolerance = 1e-9
+max_edge = 0.25
+
+[[scene]]
+name = "furnace"
+preset = "furnace"
+params = { reflectance = 0.5, emission = 1.0 }
+
+[reference]
+kind = "closed_form"
+
+[[method]]
+name = "jacobi"
+kind = "jacobi"
+
+[[method]]
+name = "sor"
+kind = "sor"
+sweep.omega = [1.0, 1.2, 1.4]
 
 [[method]]
 name = "exact"
 kind = "form_factor"
 kernel = "exact"
-sweep.samples = { from = 2, to = 32, steps = 5, scale = "log" }
+sweep.samples = { from = 1, to = 16, steps = 3, scale = "log" }
 
-[[method]]
-name = "disk"
-kind = "form_factor"
-kernel = "disk"
-sweep.samples = [2, 4, 8, 16]
+[[plot]]
+name = "residual_vs_iteration"
+table = "history"
+x = "iteration"
+y = "residual"
+log_y = true
+
+[[plot]]
+name = "iterations_vs_omega"
+x = "omega"
+y = "iterations"
+methods = ["sor"]
 
 [[plot]]
 name = "error_vs_samples"
@@ -31,12 +60,10 @@ x = "samples"
 y = "error"
 log_x = true
 log_y = true
-
-[[plot]]
-name = "evals_vs_samples"
-x = "samples"
-y = "form_factor_evals"
 "#;
+
+/// The number of cells of [`SMALL`]: 1 Jacobi + 3 ω + 3 sample counts.
+const SMALL_CELLS: usize = 7;
 
 fn write_spec(dir: &Path, name: &str, text: &str) -> PathBuf {
     let p = dir.join(name);
@@ -87,49 +114,70 @@ fn assert_same_tables(a: &Path, b: &Path) {
     }
 }
 
+/// The rows of a CSV file as maps from column name to value.
+fn rows(path: &Path) -> Vec<std::collections::HashMap<String, String>> {
+    let mut r = csv::Reader::from_path(path).unwrap();
+    let header: Vec<String> = r.headers().unwrap().iter().map(String::from).collect();
+    r.records()
+        .map(|rec| {
+            let rec = rec.unwrap();
+            header
+                .iter()
+                .cloned()
+                .zip(rec.iter().map(String::from))
+                .collect()
+        })
+        .collect()
+}
+
 #[test]
 fn small_spec_runs_end_to_end() {
     let dir = tempfile::tempdir().unwrap();
     let spec_path = write_spec(dir.path(), "small.toml", SMALL);
     let spec = Spec::load(&spec_path, false).unwrap();
-    assert_eq!(spec.cells().len(), 9, "5 + 4 swept values");
+    assert_eq!(spec.cells().len(), SMALL_CELLS);
     let out = dir.path().join("out");
     run_into(&spec, &out, None, None, false);
 
-    let runs = deterministic_columns(&out.join("runs.csv"));
+    let header = csv::Reader::from_path(out.join("runs.csv"))
+        .unwrap()
+        .headers()
+        .unwrap()
+        .clone();
     for col in [
         "index",
         "id",
         "scene",
         "method",
         "kind",
+        "omega",
         "samples",
-        "kernel",
         "status",
         "elements",
         "leaves",
         "links",
+        "memory_bytes",
+        "form_factor_evals",
+        "rays",
         "iterations",
         "converged",
         "final_residual",
         "error",
         "max_relative_error",
+        "iterations_to_target",
+        "seconds_to_target",
+        "seconds_setup",
+        "seconds_refine",
+        "seconds_solve",
+        "seconds_total",
     ] {
         assert!(
-            runs[0].iter().any(|c| c == col),
-            "runs.csv lacks column {col}: {:?}",
-            runs[0]
+            header.iter().any(|c| c == col),
+            "runs.csv lacks column {col}: {header:?}"
         );
     }
-    assert_eq!(runs.len(), 1 + 9, "header + one row per cell");
-    let header = csv::Reader::from_path(out.join("runs.csv"))
-        .unwrap()
-        .headers()
-        .unwrap()
-        .clone();
-    for col in ["seconds_setup", "seconds_solve", "seconds_total"] {
-        assert!(header.iter().any(|c| c == col), "runs.csv lacks {col}");
-    }
+    let runs = rows(&out.join("runs.csv"));
+    assert_eq!(runs.len(), SMALL_CELLS, "one row per cell");
     let history = csv::Reader::from_path(out.join("history.csv"))
         .unwrap()
         .headers()
@@ -149,15 +197,48 @@ fn small_spec_runs_end_to_end() {
             "unshot"
         ]
     );
-
-    // The exact kernel's error falls as the receiver is sampled more finely
-    // (midpoint rule, O(h²)): from 2 to 32 samples per side, by well over 10×.
-    let err = |row: &Vec<String>| -> f64 {
-        let i = runs[0].iter().position(|c| c == "error").unwrap();
-        row[i].parse().unwrap()
+    let hist = rows(&out.join("history.csv"));
+    let num = |r: &std::collections::HashMap<String, String>, k: &str| -> f64 {
+        r[k].parse()
+            .unwrap_or_else(|_| panic!("{k} = {:?} in {r:?}", r[k]))
     };
-    let (first, last) = (err(&runs[1]), err(&runs[5]));
-    assert!(last < first / 10.0, "exact kernel error {first} → {last}");
+
+    // Physics: the furnace's closed form L = Le/(1 − ρ) = 2. The exact kernel
+    // from element centres covers each hemisphere with the other five faces, so
+    // only the iteration error (tolerance 1e-9) remains: 1e-6 is loose by 10³.
+    for r in runs.iter().filter(|r| r["kind"] != "form_factor") {
+        assert_eq!(r["status"], "ok", "{r:?}");
+        assert_eq!(r["converged"], "true", "{r:?}");
+        assert!(num(r, "error") < 1e-6, "furnace error {r:?}");
+        assert!(num(r, "final_residual") <= 1e-9, "{r:?}");
+        assert_eq!(
+            r["elements"], "96",
+            "6 faces × 4 × 4 elements at max_edge 0.25"
+        );
+        // Every cell's history is in history.csv, ending at its final residual.
+        let last = hist
+            .iter()
+            .rfind(|h| h["id"] == r["id"])
+            .expect("history rows");
+        assert_eq!(last["residual"], r["final_residual"]);
+    }
+    // Gauss-Seidel (SOR at ω = 1) needs no more sweeps than Jacobi.
+    let iters = |m: &str, w: &str| {
+        runs.iter()
+            .find(|r| r["method"] == m && r["omega"] == w)
+            .map(|r| num(r, "iterations"))
+            .unwrap()
+    };
+    assert!(iters("sor", "1.0") <= iters("jacobi", ""), "GS vs Jacobi");
+    // The exact kernel's error falls as the receiver is sampled more finely
+    // (midpoint rule, O(h²)): from 1 to 16 points per side, by well over 10×.
+    let ff: Vec<f64> = runs
+        .iter()
+        .filter(|r| r["kind"] == "form_factor")
+        .map(|r| num(r, "error"))
+        .collect();
+    assert_eq!(ff.len(), 3);
+    assert!(ff[2] < ff[0] / 10.0, "exact kernel errors {ff:?}");
 
     let summary: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
@@ -169,22 +250,33 @@ fn small_spec_runs_end_to_end() {
         "plots",
         "references",
         "error_target",
+        "fastest_to_target",
     ] {
         assert!(summary.get(field).is_some(), "summary.json lacks {field}");
     }
-    assert_eq!(summary["cells"]["done"], 9);
-    assert_eq!(summary["methods"][0]["name"], "exact");
-    assert_eq!(summary["runs"].as_array().unwrap().len(), 9);
-    for plot in ["error_vs_samples", "evals_vs_samples"] {
+    assert_eq!(summary["cells"]["done"], SMALL_CELLS);
+    assert_eq!(summary["methods"][1]["name"], "sor");
+    assert!(
+        summary["methods"][1]["best_omega"]["omega"].is_number(),
+        "{}",
+        summary["methods"][1]
+    );
+    assert_eq!(summary["references"][0]["scene"], "furnace");
+    assert_eq!(summary["runs"].as_array().unwrap().len(), SMALL_CELLS);
+    for plot in [
+        "residual_vs_iteration",
+        "iterations_vs_omega",
+        "error_vs_samples",
+    ] {
         for ext in ["svg", "png"] {
             let p = out.join("plots").join(format!("{plot}.{ext}"));
             let len = std::fs::metadata(&p).map(|m| m.len()).unwrap_or(0);
             assert!(len > 1000, "{p:?} missing or tiny ({len} bytes)");
         }
     }
-    let svg = std::fs::read_to_string(out.join("plots/error_vs_samples.svg")).unwrap();
+    let svg = std::fs::read_to_string(out.join("plots/residual_vs_iteration.svg")).unwrap();
     assert!(
-        svg.contains("samples per side") && svg.contains("exact") && svg.contains("disk"),
+        svg.contains("iteration") && svg.contains("jacobi") && svg.contains("sor ω=1.2"),
         "axis label and legend entries in the SVG"
     );
 }
@@ -211,16 +303,16 @@ fn merge_of_three_shards_equals_unsharded_run() {
             d
         })
         .collect();
-    // Each shard holds only its own cells: 9 cells over 3 shards, 3 each.
-    for d in &shards {
+    // Each shard holds only its own cells: 7 cells over 3 shards, 3 + 2 + 2.
+    for (d, n) in shards.iter().zip([3, 2, 2]) {
         let rows = deterministic_columns(&d.join("runs.csv"));
-        assert_eq!(rows.len(), 1 + 3, "{d:?}");
+        assert_eq!(rows.len(), 1 + n, "{d:?}");
     }
     let merged = dir.path().join("merged");
     let outcome = runner::merge(&shards, &merged).unwrap();
     assert!(outcome.missing.is_empty(), "{:?}", outcome.missing);
     assert_same_tables(&whole, &merged);
-    assert!(merged.join("plots/error_vs_samples.svg").is_file());
+    assert!(merged.join("plots/residual_vs_iteration.svg").is_file());
 
     // Shards of different specs are refused.
     let other = Spec::parse(
@@ -242,11 +334,11 @@ fn resume_after_a_kill_gives_the_same_tables() {
     let whole = dir.path().join("whole");
     run_into(&spec, &whole, None, None, false);
 
-    // Killed after 4 cells, with a temporary file the kill left behind.
+    // Killed after 3 cells, with a temporary file the kill left behind.
     let part = dir.path().join("part");
-    run_into(&spec, &part, None, Some(4), false);
+    run_into(&spec, &part, None, Some(3), false);
     let done = std::fs::read_dir(part.join("cells")).unwrap().count();
-    assert_eq!(done, 4);
+    assert_eq!(done, 3);
     std::fs::write(part.join("cells/.deadbeef.json.tmp999"), b"{ half").unwrap();
 
     // Without --resume an occupied folder is refused, and nothing is lost.
@@ -259,12 +351,19 @@ fn resume_after_a_kill_gives_the_same_tables() {
         ..RunOptions::new(part.clone())
     };
     let outcome = runner::run(&spec, &opts, &mut |_| {}).unwrap();
-    assert_eq!((outcome.ran, outcome.skipped), (5, 4));
+    assert_eq!((outcome.ran, outcome.skipped), (SMALL_CELLS - 3, 3));
     assert_same_tables(&whole, &part);
 
-    // A second resume runs nothing.
+    // A lost cell file (deleted) is rerun; the tables stay the same.
+    let first = std::fs::read_dir(part.join("cells"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .find(|p| p.extension().is_some_and(|e| e == "json"))
+        .unwrap();
+    std::fs::remove_file(&first).unwrap();
     let outcome = runner::run(&spec, &opts, &mut |_| {}).unwrap();
-    assert_eq!((outcome.ran, outcome.skipped), (0, 9));
+    assert_eq!((outcome.ran, outcome.skipped), (1, SMALL_CELLS - 1));
+    assert_same_tables(&whole, &part);
 }
 
 /// 1-based line of the first line of `text` containing `needle`.
@@ -337,6 +436,33 @@ fn malformed_specs_are_refused_with_line_and_key() {
         "{msg}"
     );
 
+    // ω out of (0, 2), as a value and as a sweep's end.
+    let sor =
+        "[[scene]]\nname = \"f\"\npreset = \"furnace\"\n[[method]]\nname = \"s\"\nkind = \"sor\"\n";
+    let (line, key, msg) = refused(&format!("{sor}omega = 2.0\n"), &file);
+    assert_eq!((line, key.as_str()), (7, "method[0].omega"), "{msg}");
+    assert!(msg.contains("(0, 2)"), "{msg}");
+    let (line, key, msg) = refused(
+        &format!("{sor}[method.sweep.omega]\nfrom = 1.0\nto = 2.5\nsteps = 4\n"),
+        &file,
+    );
+    assert_eq!(
+        (line, key.as_str()),
+        (9, "method[0].sweep.omega.to"),
+        "{msg}"
+    );
+    // ω for a method that does not relax.
+    let jacobi = sor.replace("kind = \"sor\"", "kind = \"jacobi\"");
+    let (line, key, _) = refused(&format!("{jacobi}omega = 1.5\n"), &file);
+    assert_eq!((line, key.as_str()), (7, "method[0].omega"));
+    // A preset parameter the preset does not have.
+    let (line, key, msg) = refused(
+        "[[scene]]\nname = \"f\"\npreset = \"furnace\"\nparams = { rho = 0.5 }\n[[method]]\nname = \"s\"\nkind = \"sor\"\n",
+        &file,
+    );
+    assert_eq!((line, key.as_str()), (4, "scene[0].params.rho"), "{msg}");
+    assert!(msg.contains("rho"), "{msg}");
+
     // A missing OBJ file, named with its path.
     let text = "[[scene]]\nname = \"room\"\nobj = \"no/such/room.obj\"\n[[method]]\nname = \"m\"\nkind = \"form_factor\"\n";
     let (line, key, msg) = refused(text, &file);
@@ -372,7 +498,7 @@ fn a_malformed_spec_runs_nothing() {
         .unwrap();
     assert!(!status.status.success());
     let stderr = String::from_utf8_lossy(&status.stderr);
-    let expected = format!("bad.toml:{line}: `plot[2].y`");
+    let expected = format!("bad.toml:{line}: `plot[3].y`");
     assert!(stderr.contains(&expected), "{expected} in {stderr}");
     assert!(!out.exists(), "the refused spec must not start any cell");
 }
@@ -380,13 +506,14 @@ fn a_malformed_spec_runs_nothing() {
 #[test]
 fn quick_overrides_merge_by_method_name() {
     let text = format!(
-        "{SMALL}\n[quick]\nmethod.exact.sweep.samples = [2]\nmethod.disk.kernel = \"exact\"\n"
+        "{SMALL}\n[quick]\nmethod.exact.sweep.samples = [2]\nmethod.sor.sweep.omega = [1.5]\ndefaults.max_edge = 0.5\n"
     );
     let full = Spec::parse(&text, Path::new("q.toml"), false).unwrap();
     let quick = Spec::parse(&text, Path::new("q.toml"), true).unwrap();
-    assert_eq!(full.cells().len(), 9);
-    assert_eq!(quick.cells().len(), 1 + 4);
-    assert_eq!(quick.methods[1].fixed["kernel"].canonical(), "exact");
+    assert_eq!(full.cells().len(), SMALL_CELLS);
+    assert_eq!(quick.cells().len(), 1 + 1 + 1);
+    assert!(quick.quick && !full.quick);
+    assert_eq!(quick.methods[0].fixed["max_edge"].canonical(), "0.5");
     let bad = format!("{SMALL}\n[quick]\nmethod.nosuch.kernel = \"exact\"\n");
     let (line, key, _) = refused(&bad, Path::new("q.toml"));
     let expected = line_of(&bad, "method.nosuch");

@@ -4,7 +4,7 @@ mod classic;
 mod experiment;
 mod form_factor;
 mod geometry;
-mod scene;
 mod hierarchy;
 mod mesh;
 mod render;
+mod scene;

@@ -5,14 +5,16 @@
 
 use super::ExperimentError;
 use super::spec::{Cell, MethodKind, ParamValue, ReferenceSpec, SceneEntry, Spec};
+use crate::classic::{self, ClassicConfig, ClassicError, DenseMethod};
 use crate::form_factor::hemicube::NO_SKIP;
 use crate::form_factor::{
     Cost, DEFAULT_HEMICUBE_RESOLUTION, DEFAULT_QUADRATURE_ORDER, Hemicube, HemicubeScratch, Kernel,
     analytic, disk, estimate,
 };
-use crate::classic::{self, ClassicConfig, ClassicError, DenseMethod};
 use crate::geometry::Polygon;
+use crate::hierarchy::{self, HierarchyConfig, Iteration, MinArea, OracleKind};
 use crate::math::{Real, Vec3};
+use crate::render::path_tracer::{PathTracer, PathTracerOptions};
 use crate::scene::Scene;
 use crate::solution::{SurfaceRadiance, max_surface_relative_error, surface_error};
 use crate::solve::{IterationRecord, ProgressiveOptions, Seconds, Stats, StopRule};
@@ -54,10 +56,11 @@ pub struct CellResult {
     /// First iteration whose error against the reference was at most the
     /// spec's `error_target`.
     pub iterations_to_target: Option<u64>,
-    /// Seconds from the start of the run until then: setup + refinement +
-    /// solve time at that iteration.
+    /// Seconds from the start of the run until then (setup and refinement
+    /// included: what a user waits for).
     pub seconds_to_target: Option<Real>,
-    /// The convergence history.
+    /// The convergence history; `seconds` count from the start of the run
+    /// (setup included) for every method.
     pub history: Vec<IterationRecord>,
     /// Mean radiance per surface (empty for form-factor cells).
     pub surfaces: Vec<SurfaceRadiance>,
@@ -105,6 +108,11 @@ pub struct Reference {
     pub seconds: Real,
     /// Mean radiance per surface, in scene surface order.
     pub surfaces: Vec<SurfaceRadiance>,
+    /// The reference's own relative error, for Monte Carlo references: the
+    /// area-weighted standard error √(Σ A σ²) / √(Σ A ‖L‖²); errors below it
+    /// are noise (absent for deterministic references).
+    #[serde(default)]
+    pub noise: Option<Real>,
 }
 
 /// What a cell runs on besides its parameters.
@@ -141,8 +149,25 @@ pub fn compute_reference(
         label: format!("reference for {}", entry.name),
         message: e.to_string(),
     };
+    let mut noise = None;
     let surfaces = match &spec.reference {
         ReferenceSpec::None => return Ok(None),
+        ReferenceSpec::PathTracer { spp, seed } => {
+            let tracer = PathTracer::new(scene);
+            let opts = PathTracerOptions {
+                seed: *seed,
+                surface_samples: (*spp).min(u32::MAX as u64) as u32,
+                ..PathTracerOptions::default()
+            };
+            let est = tracer.surface_radiance(&opts);
+            let (mut num, mut den) = (0.0, 0.0);
+            for e in &est {
+                num += e.surface.area * e.std_error.norm_squared();
+                den += e.surface.area * e.surface.radiance.norm_squared();
+            }
+            noise = (den > 0.0).then(|| (num / den).sqrt());
+            est.into_iter().map(|e| e.surface).collect()
+        }
         ReferenceSpec::ClosedForm => furnace_closed_form(entry, scene)?,
         ReferenceSpec::Direct {
             max_edge,
@@ -176,18 +201,13 @@ pub fn compute_reference(
             let run = classic::run(scene, &config).map_err(fail)?;
             run.solution.surface_radiance(scene)
         }
-        other => {
-            return Err(ExperimentError::Cell {
-                label: format!("reference for {}", entry.name),
-                message: format!("reference {other:?} is not available in this build"),
-            });
-        }
     };
     Ok(Some(Reference {
         scene: entry.name.clone(),
         spec: spec.reference.clone(),
         seconds: start.elapsed().as_secs_f64(),
         surfaces,
+        noise,
     }))
 }
 
@@ -228,6 +248,7 @@ pub fn run_cell(cell: &Cell, input: &CellInput) -> Result<CellResult, Experiment
         | MethodKind::Sor
         | MethodKind::Direct
         | MethodKind::Progressive => run_classic(cell, method.kind, input, &mut result)?,
+        MethodKind::Hierarchical => run_hierarchical(cell, input, &mut result)?,
     }
     if let (Some(reference), false) = (input.reference, result.surfaces.is_empty()) {
         result.error = Some(surface_error(&result.surfaces, &reference.surfaces));
@@ -250,10 +271,7 @@ pub fn run_cell(cell: &Cell, input: &CellInput) -> Result<CellResult, Experiment
         .find(|h| h.error.is_some_and(|e| e <= spec.error_target))
     {
         result.iterations_to_target = Some(hit.iteration as u64);
-        // Wall-clock from the start of the run: setup (meshing, matrix or links)
-        // and refinement count, since that is what a user waits for.
-        let s = result.stats.seconds;
-        result.seconds_to_target = Some(s.setup + s.refine + hit.seconds);
+        result.seconds_to_target = Some(hit.seconds);
     }
     if result.memory_bytes == 0 {
         result.memory_bytes = result.stats.links * result.stats.link_bytes;
@@ -274,6 +292,72 @@ fn stop_rule(cell: &Cell) -> StopRule {
         max_iterations: real_param(cell, "max_iterations").map_or(d.max_iterations, |v| v as usize),
         time_budget: real_param(cell, "time_budget").or(d.time_budget),
     }
+}
+
+fn run_hierarchical(
+    cell: &Cell,
+    input: &CellInput,
+    result: &mut CellResult,
+) -> Result<(), ExperimentError> {
+    let scene = input.scene.ok_or_else(|| ExperimentError::Cell {
+        label: cell.id.clone(),
+        message: "hierarchical radiosity needs a scene".into(),
+    })?;
+    let text = |k: &str| cell.params.get(k).and_then(ParamValue::as_text);
+    let d = HierarchyConfig::default();
+    let oracle = match text("oracle") {
+        Some("ff") => OracleKind::Ff,
+        Some("bf") => OracleKind::Bf,
+        _ => OracleKind::BfVis,
+    };
+    let omega = real_param(cell, "omega");
+    let iteration = match (text("iteration"), omega) {
+        (Some("jacobi"), _) => Iteration::Jacobi,
+        (Some("sor"), w) | (None, w @ Some(_)) => Iteration::Sor {
+            omega: w.unwrap_or(classic::DEFAULT_OMEGA),
+        },
+        _ => Iteration::GaussSeidel,
+    };
+    let min_area = match (
+        real_param(cell, "min_area"),
+        real_param(cell, "min_area_fraction"),
+    ) {
+        (Some(a), _) => MinArea::Absolute(a),
+        (None, Some(f)) => MinArea::Fraction(f),
+        (None, None) => d.min_area,
+    };
+    let config = HierarchyConfig {
+        oracle,
+        eps: real_param(cell, "eps").unwrap_or(HierarchyConfig::default_eps(oracle)),
+        min_area,
+        iteration,
+        stop: stop_rule(cell),
+        visibility_samples: real_param(cell, "visibility_samples")
+            .map_or(d.visibility_samples, |v| v as usize),
+        seed: real_param(cell, "seed").map_or(d.seed, |v| v as u64),
+        max_links: real_param(cell, "max_links").map_or(d.max_links, |v| v as u64),
+        reference: input
+            .reference
+            .map(|r| r.surfaces.iter().map(|s| s.radiance).collect()),
+        uniform_level: real_param(cell, "uniform_level").map(|v| v as u32),
+        uniform_max_edge: real_param(cell, "uniform_max_edge"),
+    };
+    let run = hierarchy::run(scene, &config).map_err(|e| ExperimentError::Cell {
+        label: cell.id.clone(),
+        message: e.to_string(),
+    })?;
+    result.stats = run.report.stats;
+    result.converged = run.report.converged;
+    result.final_residual = run.report.history.last().map(|h| h.residual);
+    result.history = run.report.history;
+    result.surfaces = run.solution.surface_radiance(scene);
+    if !run.report.converged {
+        result.warnings.push(format!(
+            "hierarchical stopped after {} iterations without reaching tolerance {:e}",
+            result.stats.iterations, config.stop.tolerance
+        ));
+    }
+    Ok(())
 }
 
 fn run_classic(
@@ -319,7 +403,13 @@ fn run_classic(
     result.stats = run.report.stats;
     result.converged = run.report.converged;
     result.final_residual = run.report.history.last().map(|h| h.residual);
+    // The classical solvers time their history from the start of the solve;
+    // shift it to the start of the run, as the hierarchical history is.
+    let setup = run.report.stats.seconds.setup;
     result.history = run.report.history;
+    for h in &mut result.history {
+        h.seconds += setup;
+    }
     result.surfaces = run.solution.surface_radiance(scene);
     result.warnings = run.warnings;
     // The dense matrix holds n² entries whatever their values; progressive

@@ -175,7 +175,8 @@ fn legend_corner(
             .flat_map(|s| s.1.iter())
             .filter(|&&(x, y)| {
                 let (u, v) = (unit(x, x_span, chart.log_x), unit(y, y_span, chart.log_y));
-                (if right { u > 0.55 } else { u < 0.45 }) && (if upper { v > 0.55 } else { v < 0.45 })
+                (if right { u > 0.55 } else { u < 0.45 })
+                    && (if upper { v > 0.55 } else { v < 0.45 })
             })
             .count()
     };
@@ -264,8 +265,20 @@ fn draw<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, chart: &Chart) -> Resu
     let (xs, ys) = ((x0, x1), (y0, y1));
     match (chart.log_x, chart.log_y) {
         (false, false) => draw_on(&root, chart, &data, (x0..x1, xs), (y0..y1, ys)),
-        (true, false) => draw_on(&root, chart, &data, ((x0..x1).log_scale(), xs), (y0..y1, ys)),
-        (false, true) => draw_on(&root, chart, &data, (x0..x1, xs), ((y0..y1).log_scale(), ys)),
+        (true, false) => draw_on(
+            &root,
+            chart,
+            &data,
+            ((x0..x1).log_scale(), xs),
+            (y0..y1, ys),
+        ),
+        (false, true) => draw_on(
+            &root,
+            chart,
+            &data,
+            (x0..x1, xs),
+            ((y0..y1).log_scale(), ys),
+        ),
         (true, true) => draw_on(
             &root,
             chart,
@@ -364,7 +377,7 @@ pub fn convergence(
 pub fn column_label(column: &str) -> String {
     match column {
         "iteration" => "iteration".into(),
-        "seconds" => "solve time (s)".into(),
+        "seconds" => "time since the run started (s)".into(),
         "residual" => "relative residual ‖E + ρFB − B‖ / ‖E‖".into(),
         "error" => "relative L2 error vs reference".into(),
         "max_relative_error" => "largest relative error".into(),

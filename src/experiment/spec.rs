@@ -98,10 +98,10 @@ pub enum ReferenceSpec {
         /// k × k visibility segments per element pair (default: 1).
         visibility_samples: u64,
     },
-    /// The Monte Carlo path tracer, per-surface radiance from `spp` paths per
-    /// sample point.
+    /// The Monte Carlo path tracer (`render::path_tracer`): each surface's mean
+    /// radiance from `spp` paths started at points uniform over the surface.
     PathTracer {
-        /// Samples per point (default: 256).
+        /// Paths per surface (default: 65536).
         spp: u64,
         /// The seed (default: 0).
         seed: u64,
@@ -124,6 +124,8 @@ pub enum MethodKind {
     Direct,
     /// Classical: progressive refinement (shooting), no matrix stored.
     Progressive,
+    /// Hierarchical radiosity (Hanrahan, Salzman & Aupperle 1991).
+    Hierarchical,
     /// Form-factor kernels against the closed forms of `view_factors.json`.
     FormFactor,
 }
@@ -136,6 +138,7 @@ impl MethodKind {
         MethodKind::Sor,
         MethodKind::Direct,
         MethodKind::Progressive,
+        MethodKind::Hierarchical,
         MethodKind::FormFactor,
     ];
 
@@ -147,6 +150,7 @@ impl MethodKind {
             MethodKind::Sor => "sor",
             MethodKind::Direct => "direct",
             MethodKind::Progressive => "progressive",
+            MethodKind::Hierarchical => "hierarchical",
             MethodKind::FormFactor => "form_factor",
         }
     }
@@ -255,9 +259,18 @@ const ITERATIVE: &[MethodKind] = &[
     MethodKind::GaussSeidel,
     MethodKind::Sor,
     MethodKind::Progressive,
+    MethodKind::Hierarchical,
 ];
-const SCENE_KINDS: &[MethodKind] = CLASSIC;
-const RELAXED: &[MethodKind] = &[MethodKind::Sor];
+const SCENE_KINDS: &[MethodKind] = &[
+    MethodKind::Jacobi,
+    MethodKind::GaussSeidel,
+    MethodKind::Sor,
+    MethodKind::Direct,
+    MethodKind::Progressive,
+    MethodKind::Hierarchical,
+];
+const RELAXED: &[MethodKind] = &[MethodKind::Sor, MethodKind::Hierarchical];
+const HIER: &[MethodKind] = &[MethodKind::Hierarchical];
 const MATRIX: &[MethodKind] = &[
     MethodKind::Jacobi,
     MethodKind::GaussSeidel,
@@ -269,49 +282,148 @@ const MATRIX: &[MethodKind] = &[
 pub const PARAMS: &[ParamDef] = &[
     ParamDef {
         name: "max_edge",
-        ty: ParamType::Real { min: 0.0, max: Real::INFINITY, open: true },
+        ty: ParamType::Real {
+            min: 0.0,
+            max: Real::INFINITY,
+            open: true,
+        },
         kinds: CLASSIC,
         doc: "longest element edge, scene units (default: the scene's diagonal / 16)",
     },
     ParamDef {
         name: "omega",
-        ty: ParamType::Real { min: 0.0, max: 2.0, open: true },
+        ty: ParamType::Real {
+            min: 0.0,
+            max: 2.0,
+            open: true,
+        },
         kinds: RELAXED,
         doc: "over-relaxation factor ω ∈ (0, 2) (default: 1.15)",
     },
     ParamDef {
         name: "tolerance",
-        ty: ParamType::Real { min: 0.0, max: 1.0, open: true },
+        ty: ParamType::Real {
+            min: 0.0,
+            max: 1.0,
+            open: true,
+        },
         kinds: ITERATIVE,
         doc: "relative residual to stop at; unshot power fraction for progressive (default: 1e-6)",
     },
     ParamDef {
         name: "max_iterations",
-        ty: ParamType::Int { min: 1, max: 100_000_000 },
+        ty: ParamType::Int {
+            min: 1,
+            max: 100_000_000,
+        },
         kinds: ITERATIVE,
         doc: "iteration (or shot) cap (default: 1000)",
     },
     ParamDef {
         name: "time_budget",
-        ty: ParamType::Real { min: 0.0, max: Real::INFINITY, open: true },
+        ty: ParamType::Real {
+            min: 0.0,
+            max: Real::INFINITY,
+            open: true,
+        },
         kinds: ITERATIVE,
         doc: "seconds of solving before stopping (default: none)",
     },
     ParamDef {
         name: "visibility_samples",
         ty: ParamType::Int { min: 0, max: 64 },
-        kinds: SCENE_KINDS,
+        kinds: CLASSIC,
         doc: "k for k × k visibility segments per element pair (default: 1; 0 = no occlusion test)",
     },
     ParamDef {
+        name: "visibility_samples",
+        ty: ParamType::Int { min: 1, max: 16 },
+        kinds: HIER,
+        doc: "k for the k × k jittered visibility rays of each link (default: 4)",
+    },
+    ParamDef {
+        name: "oracle",
+        ty: ParamType::Choice(&["ff", "bf", "bf-vis"]),
+        kinds: HIER,
+        doc: "refinement oracle (default: bf-vis)",
+    },
+    ParamDef {
+        name: "eps",
+        ty: ParamType::Real {
+            min: 0.0,
+            max: Real::INFINITY,
+            open: true,
+        },
+        kinds: HIER,
+        doc: "the oracle's threshold ε (default: 2e-3 for ff, 2e-5 for bf and bf-vis)",
+    },
+    ParamDef {
+        name: "min_area",
+        ty: ParamType::Real {
+            min: 0.0,
+            max: Real::INFINITY,
+            open: false,
+        },
+        kinds: HIER,
+        doc: "smallest element area, scene units² (default: 2e-5 of the scene's area)",
+    },
+    ParamDef {
+        name: "min_area_fraction",
+        ty: ParamType::Real {
+            min: 0.0,
+            max: 1.0,
+            open: false,
+        },
+        kinds: HIER,
+        doc: "smallest element area as a fraction of the scene's area (default: 2e-5)",
+    },
+    ParamDef {
+        name: "iteration",
+        ty: ParamType::Choice(&["jacobi", "gauss_seidel", "sor"]),
+        kinds: HIER,
+        doc: "iteration over the links (default: gauss_seidel; sor when omega is given)",
+    },
+    ParamDef {
+        name: "max_links",
+        ty: ParamType::Int {
+            min: 1,
+            max: i64::MAX,
+        },
+        kinds: HIER,
+        doc: "most links refinement may create (default: 5e7)",
+    },
+    ParamDef {
+        name: "uniform_level",
+        ty: ParamType::Int { min: 0, max: 24 },
+        kinds: HIER,
+        doc: "refine every link to this quadtree level instead of asking the oracle (default: none)",
+    },
+    ParamDef {
+        name: "uniform_max_edge",
+        ty: ParamType::Real {
+            min: 0.0,
+            max: Real::INFINITY,
+            open: true,
+        },
+        kinds: HIER,
+        doc: "refine every element to this longest edge, scene units, leaf-to-leaf links (default: none)",
+    },
+    ParamDef {
         name: "seed",
-        ty: ParamType::Int { min: 0, max: i64::MAX },
+        ty: ParamType::Int {
+            min: 0,
+            max: i64::MAX,
+        },
         kinds: SCENE_KINDS,
         doc: "seed of every random choice (default: 0)",
     },
     ParamDef {
         name: "max_matrix_mb",
-        ty: ParamType::Real { min: 0.0, max: Real::INFINITY, open: true },
+        ty: ParamType::Real {
+            min: 0.0,
+            max: Real::INFINITY,
+            open: true,
+        },
         kinds: MATRIX,
         doc: "largest dense matrix to allocate, MB (default: 4096)",
     },
@@ -347,9 +459,16 @@ pub const PARAMS: &[ParamDef] = &[
     },
 ];
 
-/// The definition of parameter `name`.
+/// The definition of parameter `name` (its first, when kinds differ in range).
 pub fn param_def(name: &str) -> Option<&'static ParamDef> {
     PARAMS.iter().find(|p| p.name == name)
+}
+
+/// The definition of parameter `name` for method kind `kind`.
+pub fn param_def_for(name: &str, kind: MethodKind) -> Option<&'static ParamDef> {
+    PARAMS
+        .iter()
+        .find(|p| p.name == name && p.kinds.contains(&kind))
 }
 
 /// A method with its fixed parameters and sweeps.
@@ -867,6 +986,7 @@ impl<'s, 'a> Fields<'s, 'a> {
     }
 }
 
+#[derive(Clone)]
 struct Item<'s, 'a> {
     src: &'s Src<'a>,
     key: String,
@@ -993,18 +1113,19 @@ fn read_spec(src: &Src, root: Node, quick: bool) -> Result<Spec, ExperimentError
     }
 
     // Defaults: each key must be a parameter some method kind accepts.
-    let mut default_values: Vec<(String, ParamValue, &'static ParamDef)> = Vec::new();
+    let mut default_values: Vec<(String, Item)> = Vec::new();
     if let Some(items) = defaults {
         for item in items {
             let pname = item.key.rsplit('.').next().unwrap_or("").to_string();
-            let Some(def) = param_def(&pname) else {
+            if param_def(&pname).is_none() {
+                let mut names: Vec<&str> = PARAMS.iter().map(|p| p.name).collect();
+                names.dedup();
                 return Err(item.key_err(&format!(
                     "unknown parameter; expected one of: {}",
-                    PARAMS.iter().map(|p| p.name).collect::<Vec<_>>().join(", ")
+                    names.join(", ")
                 )));
-            };
-            let v = read_param(&item, def)?;
-            default_values.push((pname, v, def));
+            }
+            default_values.push((pname, item));
         }
     }
 
@@ -1107,6 +1228,14 @@ fn read_scene(src: &Src, item: Item) -> Result<(SceneEntry, Range<usize>), Exper
             // unknown and mistyped parameters; `scene::load` checks their values.
             let mut table = toml::Table::new();
             table.insert("kind".into(), toml::Value::String(preset.clone()));
+            // The parameters the preset takes: the keys of its default's serde form.
+            let allowed: Vec<String> =
+                match preset.parse::<SceneSpec>().ok().map(toml::Value::try_from) {
+                    Some(Ok(toml::Value::Table(t))) => {
+                        t.keys().filter(|k| *k != "kind").cloned().collect()
+                    }
+                    _ => Vec::new(),
+                };
             let mut at = p.node.span.clone();
             let mut at_key = p.key.clone();
             if let Some(params) = params {
@@ -1115,6 +1244,16 @@ fn read_scene(src: &Src, item: Item) -> Result<(SceneEntry, Range<usize>), Exper
                 let mut pf = params.fields()?;
                 for it in pf.rest() {
                     let k = it.key.rsplit('.').next().unwrap_or("").to_string();
+                    if !allowed.contains(&k) {
+                        return Err(it.key_err(&format!(
+                            "preset `{preset}` has no parameter `{k}`; it takes: {}",
+                            if allowed.is_empty() {
+                                "none".to_string()
+                            } else {
+                                allowed.join(", ")
+                            }
+                        )));
+                    }
                     let v = match it.node.value {
                         Value::Int(i) => toml::Value::Integer(i),
                         Value::Float(x) => toml::Value::Float(x),
@@ -1123,8 +1262,12 @@ fn read_scene(src: &Src, item: Item) -> Result<(SceneEntry, Range<usize>), Exper
                     table.insert(k, v);
                 }
             }
-            let spec = SceneSpec::deserialize(toml::Value::Table(table))
-                .map_err(|e| f.src.err(&at, &at_key, &format!("{e}")))?;
+            let spec = SceneSpec::deserialize(toml::Value::Table(table)).map_err(|_| {
+                f.src.err(&at, &at_key, &format!(
+                    "invalid parameters for preset `{preset}`: give numbers (integers for counts and seeds) for {}",
+                    allowed.join(", ")
+                ))
+            })?;
             crate::scene::load(&spec).map_err(|e| f.src.err(&at, &at_key, &e.to_string()))?;
             spec
         }
@@ -1197,11 +1340,6 @@ fn read_reference(item: Item) -> Result<(ReferenceSpec, Range<usize>), Experimen
             },
             &["kind", "max_edge", "tolerance", "visibility_samples"],
         ),
-        "path_tracer" if !PATH_TRACER_AVAILABLE => {
-            return Err(kind_item.err(
-                "the path-traced reference needs render::path_tracer, which this build lacks; use direct or classic",
-            ));
-        }
         "path_tracer" => {
             let spp = match f.take("spp") {
                 Some(i) => {
@@ -1211,7 +1349,7 @@ fn read_reference(item: Item) -> Result<(ReferenceSpec, Range<usize>), Experimen
                     }
                     v
                 }
-                None => 256,
+                None => 65536,
             };
             let seed = match f.take("seed") {
                 Some(i) => i.uint()?,
@@ -1234,11 +1372,8 @@ fn read_reference(item: Item) -> Result<(ReferenceSpec, Range<usize>), Experimen
     Ok((spec, span))
 }
 
-/// Whether this build has the path tracer for `kind = "path_tracer"` references.
-const PATH_TRACER_AVAILABLE: bool = false;
-
 /// The reference kinds available in this build.
-pub const REFERENCE_KINDS: &[&str] = &["none", "direct", "classic", "closed_form"];
+pub const REFERENCE_KINDS: &[&str] = &["none", "direct", "classic", "path_tracer", "closed_form"];
 
 fn read_param(item: &Item, def: &ParamDef) -> Result<ParamValue, ExperimentError> {
     match def.ty {
@@ -1379,7 +1514,7 @@ fn round_sig(v: Real, digits: i32) -> Real {
 fn read_method(
     src: &Src,
     item: Item,
-    defaults: &[(String, ParamValue, &'static ParamDef)],
+    defaults: &[(String, Item)],
 ) -> Result<(MethodSpec, Range<usize>), ExperimentError> {
     let mut f = item.fields()?;
     let name_item = f.required("name")?;
@@ -1397,11 +1532,10 @@ fn read_method(
                 .join(", ")
         )));
     };
-    let accepted = |def: &ParamDef| def.kinds.contains(&kind);
     let mut fixed = BTreeMap::new();
-    for (k, v, def) in defaults {
-        if accepted(def) {
-            fixed.insert(k.clone(), v.clone());
+    for (k, it) in defaults {
+        if let Some(def) = param_def_for(k, kind) {
+            fixed.insert(k.clone(), read_param(it, def)?);
         }
     }
     let mut sweep: Vec<(String, Vec<ParamValue>)> = Vec::new();
@@ -1415,15 +1549,43 @@ fn read_method(
             sweep.push((pname, values));
         }
     }
+    let mut omega_item = None;
     for it in f.rest() {
         let pname = it.key.rsplit('.').next().unwrap_or("").to_string();
         let def = method_param(&it, &pname, kind)?;
         if sweep.iter().any(|(n, _)| *n == pname) {
             return Err(it.key_err("this parameter is also swept; give it in one place"));
         }
-        fixed.insert(pname, read_param(&it, def)?);
+        fixed.insert(pname.clone(), read_param(&it, def)?);
+        if pname == "omega" {
+            omega_item = Some(it);
+        }
     }
-    let _ = src;
+    if kind == MethodKind::Hierarchical {
+        let swept_omega = sweep.iter().any(|(n, _)| n == "omega");
+        let iteration = fixed
+            .get("iteration")
+            .and_then(|v| v.as_text())
+            .map(str::to_string);
+        match iteration.as_deref() {
+            Some("sor") | None => {}
+            Some(other) if swept_omega || fixed.contains_key("omega") => {
+                let msg = format!("omega applies only to iteration = \"sor\", not \"{other}\"");
+                return Err(match &omega_item {
+                    Some(it) => it.key_err(&msg),
+                    None => src.err(&span, &format!("{}.omega", f.path), &msg),
+                });
+            }
+            Some(_) => {}
+        }
+        if fixed.contains_key("min_area") && fixed.contains_key("min_area_fraction") {
+            return Err(src.err(
+                &span,
+                &format!("{}.min_area", f.path),
+                "give min_area or min_area_fraction, not both",
+            ));
+        }
+    }
     Ok((
         MethodSpec {
             name,
@@ -1445,9 +1607,9 @@ fn method_param(
         .filter(|p| p.kinds.contains(&kind))
         .map(|p| p.name)
         .collect();
-    match param_def(pname) {
-        Some(def) if def.kinds.contains(&kind) => Ok(def),
-        _ => Err(item.key_err(&format!(
+    match param_def_for(pname, kind) {
+        Some(def) => Ok(def),
+        None => Err(item.key_err(&format!(
             "unknown key for method kind `{}`; expected name, kind, sweep or one of: {}",
             kind.name(),
             takes.join(", ")
@@ -1474,11 +1636,25 @@ fn read_plot(item: Item, methods: &[MethodSpec]) -> Result<PlotSpec, ExperimentE
         },
         None => PlotTable::Runs,
     };
-    let params: Vec<&str> = methods
-        .iter()
-        .flat_map(|m| m.fixed.keys().chain(m.sweep.iter().map(|s| &s.0)))
-        .map(|s| s.as_str())
-        .collect();
+    let mut params: Vec<&str> = Vec::new();
+    for m in methods {
+        for name in m.sweep.iter().map(|s| &s.0).chain(m.fixed.keys()) {
+            let numeric =
+                param_def_for(name, m.kind).is_some_and(|d| !matches!(d.ty, ParamType::Choice(_)));
+            if numeric && !params.contains(&name.as_str()) {
+                params.push(name.as_str());
+            }
+        }
+    }
+    // Series may also split by a text parameter.
+    let mut series_params = params.clone();
+    for m in methods {
+        for name in m.sweep.iter().map(|s| &s.0).chain(m.fixed.keys()) {
+            if !series_params.contains(&name.as_str()) {
+                series_params.push(name.as_str());
+            }
+        }
+    }
     let column = |it: Item| -> Result<String, ExperimentError> {
         let c = it.string()?;
         let ok = match table {
@@ -1509,7 +1685,7 @@ fn read_plot(item: Item, methods: &[MethodSpec]) -> Result<PlotSpec, ExperimentE
             if table == PlotTable::History {
                 return Err(i.key_err("history charts draw one series per cell; remove series"));
             }
-            if s != "method" && s != "scene" && !params.contains(&s.as_str()) {
+            if s != "method" && s != "scene" && !series_params.contains(&s.as_str()) {
                 return Err(i.err(&format!(
                     "unknown series column `{s}`; expected method, scene or a parameter"
                 )));

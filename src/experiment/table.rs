@@ -427,7 +427,8 @@ pub fn summary_json(
         "timing_columns": "every column whose name starts with `seconds` is wall-clock time; all others are deterministic",
         "cells": { "grid": spec.cells().len(), "done": results.len(), "missing": missing },
         "references": references.iter().map(|r| json!({
-            "scene": r.scene, "spec": r.spec, "seconds": r.seconds, "surfaces": r.surfaces,
+            "scene": r.scene, "spec": r.spec, "seconds": r.seconds, "noise": opt(r.noise),
+            "surfaces": r.surfaces,
         })).collect::<Vec<_>>(),
         "methods": methods,
         "fastest_to_target": fastest_to_target,
