@@ -9,7 +9,7 @@ use crate::form_factor::quadrature::{self, GaussLegendre};
 use crate::form_factor::{
     Cost, Hemicube, HemicubeScratch, VisibilityOptions, analytic, visibility,
 };
-use crate::geometry::{Bvh, Polygon, Rng, warp_to_polygon};
+use crate::geometry::{Bvh, Polygon, Rng};
 use crate::math::{Real, Rgb};
 use crate::scene::Scene;
 use crate::solve::{ColumnSource, DenseSystem};
@@ -44,9 +44,10 @@ pub struct FormFactors<'a> {
 impl<'a> FormFactors<'a> {
     /// Form factors over `elements` with `kernel`; visibility by `bvh` (over the
     /// scene's input patches: primitive ids = patch indices) with
-    /// `visibility_samples` k (1: the segment between the element centres;
-    /// k ≥ 2: k × k jittered segments seeded by `seed`; 0: no occlusion test;
-    /// the hemicube has its own visibility and ignores it).
+    /// `visibility_samples` k: k × k jittered segments per element pair
+    /// ([`visibility()`], one seed per unordered pair derived from `seed`, as
+    /// the hierarchy's uniform mode derives it); 0: no occlusion test; the
+    /// hemicube has its own visibility and ignores it.
     pub fn new(
         elements: &'a Elements,
         bvh: &'a Bvh,
@@ -124,19 +125,6 @@ impl<'a> FormFactors<'a> {
         };
         if f <= 0.0 || self.visibility_samples == 0 {
             return (f.max(0.0), cost);
-        }
-        if self.visibility_samples == 1 {
-            // The classical single segment between the elements' centres (the
-            // centre of the unit square mapped by `warp_to_polygon`, as the
-            // hierarchy's k = 1 does), one ray, no jitter.
-            cost.rays += 1;
-            let p = warp_to_polygon(&ei.polygon, 0.5, 0.5).point;
-            let q = warp_to_polygon(&ej.polygon, 0.5, 0.5).point;
-            let (p, q) = if i < j { (p, q) } else { (q, p) };
-            let open = !self
-                .bvh
-                .occluded(p, q, [ei.patch.min(ej.patch), ei.patch.max(ej.patch)]);
-            return (if open { f } else { 0.0 }, cost);
         }
         // One seed per unordered element pair, so that the element pairs of two
         // patches do not all share one jitter pattern; symmetric in i and j.

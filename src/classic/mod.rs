@@ -175,10 +175,10 @@ pub struct ClassicConfig {
     /// the tolerance applies to the unshot power fraction and the iteration cap
     /// counts shots).
     pub stop: StopRule,
-    /// Visibility per element pair (default: 1): 1 is the classical single
-    /// segment between the element centres; k ≥ 2 casts k × k jittered
-    /// segments ([`form_factor::visibility()`]); 0 skips the occlusion test
-    /// (right only for convex scenes). The hemicube has its own and ignores it.
+    /// Visibility: k × k jittered segments per element pair
+    /// ([`form_factor::visibility()`]; default: 1, one jittered segment; 0
+    /// skips the occlusion test, right only for convex scenes). The hemicube
+    /// has its own and ignores it.
     pub visibility_samples: usize,
     /// Seed of every random choice (default: 0).
     pub seed: u64,
