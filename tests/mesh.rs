@@ -338,6 +338,46 @@ fn smooth_reconstruction_approximately_preserves_surface_means() {
     assert!(a3 < 3e-4, "averaged, depth 3: {a3}");
 }
 
+/// Vertices of the ceiling's four quads at one position with different
+/// radiance, away from the outer walls and the light's border: seams.
+fn ceiling_seams(merge_coplanar: bool) -> usize {
+    let (scene, sol) = cornell_adaptive(|p| Rgb::new(1.0 + p.x / 100.0, 1.0 + p.z / 50.0, 1.0));
+    let opts = MeshOptions {
+        merge_coplanar,
+        ..Default::default()
+    };
+    let m = mesh::build(&scene, &sol, &opts).unwrap();
+    let ceiling = scene.surface_index("ceiling").unwrap();
+    let mut at: HashMap<[u64; 3], Vec<Rgb>> = HashMap::new();
+    for (t, tri) in m.triangles.iter().enumerate() {
+        if m.triangle_surface[t] == ceiling {
+            for &v in tri {
+                at.entry(key(m.positions[v as usize]))
+                    .or_default()
+                    .push(m.radiance[v as usize]);
+            }
+        }
+    }
+    let near = |a: Real, b: Real| (a - b).abs() < 1e-6;
+    at.iter()
+        .filter(|(k, values)| {
+            let (x, z) = (f64::from_bits(k[0]), f64::from_bits(k[2]));
+            let outer = near(x, 0.0) || near(x, 556.0) || near(z, 0.0) || near(z, 559.2);
+            let light = ((near(x, 213.0) || near(x, 343.0)) && (227.0..=332.0).contains(&z))
+                || ((near(z, 227.0) || near(z, 332.0)) && (213.0..=343.0).contains(&x));
+            !outer && !light && values.iter().any(|v| v != &values[0])
+        })
+        .count()
+}
+
+#[test]
+fn coplanar_patches_of_one_surface_share_vertex_values() {
+    // Merged, the ceiling's quads meet without a seam; unmerged, each quad
+    // extrapolates its own boundary and the seams show.
+    assert_eq!(ceiling_seams(true), 0);
+    assert!(ceiling_seams(false) > 10, "{}", ceiling_seams(false));
+}
+
 #[test]
 fn mesh_is_identical_on_any_thread_count() {
     let (scene, sol) = cornell_adaptive(|p| Rgb::new(p.x, p.y, p.z));

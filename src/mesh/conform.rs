@@ -79,12 +79,15 @@ pub(crate) struct PatchMesh {
     pub triangle_leaf: Vec<u32>,
     /// Points on the polygon's boundary.
     boundary: Vec<bool>,
+    /// The polygon's interior angle at each boundary point (π inside an edge,
+    /// the corner's angle at a corner; 0 for interior points).
+    pub angle: Vec<Real>,
     /// Points in the polygon's 2D frame (boundary points snapped onto their edge).
     pos2: Vec<[Real; 2]>,
     /// Σ A·B over the leaves touching each point.
-    sum_ab: Vec<Rgb>,
+    pub sum_ab: Vec<Rgb>,
     /// Σ A over the leaves touching each point.
-    sum_a: Vec<Real>,
+    pub sum_a: Vec<Real>,
     /// Σ A·centroid (2D) over the leaves touching each point.
     sum_ac: Vec<[Real; 2]>,
     /// CSR: the local leaves touching each point.
@@ -507,6 +510,16 @@ fn patch_mesh(
     // Mark the polygon's boundary points and snap them onto their edge.
     let poly2: Vec<[Real; 2]> = poly.vertices().iter().map(|&v| to2(v)).collect();
     let mut boundary = vec![false; npts];
+    let mut angle = vec![0.0; npts];
+    let nc = poly2.len();
+    let corner_angle = |k: usize| {
+        let (a, prev, next) = (poly2[k], poly2[(k + nc - 1) % nc], poly2[(k + 1) % nc]);
+        let u = [prev[0] - a[0], prev[1] - a[1]];
+        let v = [next[0] - a[0], next[1] - a[1]];
+        (u[0] * v[1] - u[1] * v[0])
+            .abs()
+            .atan2(u[0] * v[0] + u[1] * v[1])
+    };
     for (i, p) in pos2.iter_mut().enumerate() {
         for k in 0..poly2.len() {
             let (a, b) = (poly2[k], poly2[(k + 1) % poly2.len()]);
@@ -521,12 +534,12 @@ fn patch_mesh(
             let dist = (w[0] * d[1] - w[1] * d[0]).abs() / len;
             if dist <= eps && t * len >= -eps && (1.0 - t) * len >= -eps {
                 boundary[i] = true;
-                *p = if t * len <= eps {
-                    a
+                (*p, angle[i]) = if t * len <= eps {
+                    (a, corner_angle(k))
                 } else if (1.0 - t) * len <= eps {
-                    b
+                    (b, corner_angle((k + 1) % nc))
                 } else {
-                    [a[0] + t * d[0], a[1] + t * d[1]]
+                    ([a[0] + t * d[0], a[1] + t * d[1]], crate::math::PI)
                 };
                 break;
             }
@@ -657,6 +670,7 @@ fn patch_mesh(
         triangles: Vec::with_capacity(cdt.num_inner_faces()),
         triangle_leaf: Vec::with_capacity(cdt.num_inner_faces()),
         boundary,
+        angle,
         pos2,
         sum_ab,
         sum_a,

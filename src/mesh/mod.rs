@@ -41,6 +41,8 @@ use crate::geometry::Polygon;
 use crate::math::{PI, Real, Rgb, Vec3};
 use crate::scene::Scene;
 use crate::solution::Solution;
+use rayon::prelude::*;
+use std::collections::HashMap;
 
 pub use conform::MeshError;
 
@@ -64,6 +66,12 @@ pub struct MeshOptions {
     /// max(0, 2·(average of the touching leaves) − (nearest interior vertex)),
     /// Cohen & Wallace §6 (default: true). Off, boundary vertices keep the average.
     pub extrapolate_boundary: bool,
+    /// In smooth reconstruction, treat a vertex on an edge shared by coplanar
+    /// patches of the same surface and material (the Cornell ceiling's quads)
+    /// as one vertex: the area-weighted average of all their touching leaves,
+    /// so no seam shows between them (default: true). A vertex counts as
+    /// shared when the patches' interior angles there add up to 2π.
+    pub merge_coplanar: bool,
 }
 
 impl Default for MeshOptions {
@@ -71,6 +79,56 @@ impl Default for MeshOptions {
         MeshOptions {
             reconstruction: Reconstruction::Smooth,
             extrapolate_boundary: true,
+            merge_coplanar: true,
+        }
+    }
+}
+
+/// Replaces the smooth values of vertices shared by coplanar patches of the
+/// same surface and material, whose interior angles there sum to 2π, by the
+/// average over all their touching leaves.
+fn merge_coplanar(scene: &Scene, parts: &[conform::PatchMesh], values: &mut [Vec<Rgb>]) {
+    type Key = ([u64; 3], u32, u32, [i64; 3]);
+    let mut groups: HashMap<Key, Vec<(u32, u32)>> = HashMap::new();
+    for (k, part) in parts.iter().enumerate() {
+        let patch = &scene.patches[part.patch as usize];
+        // Normals of coplanar patches agree to rounding; 1e-6 buckets them.
+        let nq = patch
+            .polygon
+            .normal()
+            .to_array()
+            .map(|x| (x * 1e6).round() as i64);
+        for (i, &a) in part.angle.iter().enumerate() {
+            if a > 0.0 {
+                let key = part.positions[i].to_array().map(Real::to_bits);
+                groups
+                    .entry((key, patch.surface, patch.material, nq))
+                    .or_default()
+                    .push((k as u32, i as u32));
+            }
+        }
+    }
+    // Each group is independent, so the map's order does not matter.
+    for members in groups.values() {
+        if members.len() < 2 {
+            continue;
+        }
+        let total: Real = members
+            .iter()
+            .map(|&(k, i)| parts[k as usize].angle[i as usize])
+            .sum();
+        if total < 2.0 * PI * (1.0 - 1e-6) {
+            continue;
+        }
+        let (mut sab, mut sa) = (Rgb::ZERO, 0.0);
+        for &(k, i) in members {
+            sab += parts[k as usize].sum_ab[i as usize];
+            sa += parts[k as usize].sum_a[i as usize];
+        }
+        if sa > 0.0 {
+            for &(k, i) in members {
+                values[k as usize][i as usize] = sab / sa;
+            }
         }
     }
 }
@@ -177,16 +235,25 @@ impl Mesh {
 /// scene lacks, or a patch has no element.
 pub fn build(scene: &Scene, solution: &Solution, opts: &MeshOptions) -> Result<Mesh, MeshError> {
     let parts = conform::conform(scene, solution)?;
+    let mut values: Vec<Vec<Rgb>> = Vec::new();
+    if opts.reconstruction == Reconstruction::Smooth {
+        values = parts
+            .par_iter()
+            .map(|p| p.smooth_values(opts.extrapolate_boundary))
+            .collect();
+        if opts.merge_coplanar {
+            merge_coplanar(scene, &parts, &mut values);
+        }
+    }
     let mut mesh = Mesh::default();
-    for part in &parts {
+    for (k, part) in parts.iter().enumerate() {
         let patch = part.patch;
         let surface = scene.patches[patch as usize].surface;
         match opts.reconstruction {
             Reconstruction::Smooth => {
                 let base = mesh.positions.len() as u32;
-                let values = part.smooth_values(opts.extrapolate_boundary);
                 mesh.positions.extend_from_slice(&part.positions);
-                mesh.radiance.extend(values.iter().map(|&b| b / PI));
+                mesh.radiance.extend(values[k].iter().map(|&b| b / PI));
                 for t in &part.triangles {
                     mesh.triangles.push([base + t[0], base + t[1], base + t[2]]);
                     mesh.triangle_patch.push(patch);
