@@ -285,6 +285,18 @@ fn exact_and_disk_kernels_through_the_front_door() {
     assert_eq!(analytic::point_to_polygon(Vec3::ZERO, Vec3::Z, &tri), 0.0);
     assert_eq!(disk::point_to_polygon(tri.centroid(), Vec3::Z, &tri), 0.0);
     assert_eq!(Kernel::Quadrature { order: 5 }.cost().form_factor_evals, 25);
+    // The hemicube through the front door sits at the source's centroid: it
+    // matches the exact kernel there to pixel accuracy (1% at 256).
+    let (a, b) = (
+        square(0.0, 0.0, 1.0, 0.0, true),
+        square(0.0, 0.0, 1.0, 1.0, false),
+    );
+    let hemi = estimate(&a, &b, &Kernel::Hemicube { resolution: 256 });
+    let exact = estimate(&a, &b, &Kernel::Exact);
+    assert!(
+        relative_difference(hemi, exact, 1e-300) < 1e-2,
+        "{hemi} vs {exact}"
+    );
 }
 
 #[test]
@@ -937,4 +949,46 @@ fn cli_formfactor_pair_and_row() {
     ]);
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("expected exact"));
+}
+
+#[test]
+fn cli_rows_are_the_same_bits_on_any_thread_count() {
+    // Per-polygon work runs in parallel and is reduced in polygon order.
+    let run = |threads: &str| {
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_radiosity"))
+            .args([
+                "formfactor",
+                "cornell",
+                "--row",
+                "ceiling",
+                "--method",
+                "quadrature:4,hemicube:64",
+                "--json",
+            ])
+            .env("RAYON_NUM_THREADS", threads)
+            .output()
+            .expect("run the radiosity binary");
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        v["results"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .flat_map(|r| {
+                r["row"]
+                    .as_array()
+                    .unwrap()
+                    .iter()
+                    .map(|e| e["value"].as_f64().unwrap().to_bits())
+            })
+            .collect::<Vec<u64>>()
+    };
+    let one = run("1");
+    assert_eq!(one.len(), 32);
+    assert_eq!(one, run("2"));
+    assert_eq!(one, run("4"));
 }

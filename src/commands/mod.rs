@@ -2,6 +2,7 @@
 
 mod experiment;
 mod formfactor;
+pub mod hierarchical_args;
 mod info;
 pub(crate) mod scene_args;
 pub mod solve;
@@ -23,6 +24,7 @@ pub struct Cli {
 
 /// The subcommands.
 #[derive(Debug, Subcommand)]
+#[allow(clippy::large_enum_variant)] // parsed once; boxing would only add noise
 pub enum Command {
     /// The form factor between two surfaces (or a surface's whole row) by each kernel.
     Formfactor(formfactor::FormfactorArgs),
@@ -43,7 +45,13 @@ pub enum Command {
 /// Runs the parsed command line.
 pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
-        None => Ok(()),
+        // No subcommand: solve the Cornell box hierarchically at the defaults.
+        None => run(Cli::parse_from([
+            "radiosity",
+            "solve",
+            "--method",
+            "hierarchical",
+        ])),
         Some(Command::Formfactor(args)) => formfactor::run(&args),
         Some(Command::Experiment(args)) => experiment::run(args),
         Some(Command::Info(args)) => info::run(&args),
