@@ -6,6 +6,7 @@ pub mod hierarchical_args;
 mod info;
 pub(crate) mod scene_args;
 pub mod solve;
+mod solve_outputs;
 
 use clap::{Parser, Subcommand};
 
@@ -42,16 +43,31 @@ pub enum Command {
     Compare(compare::CompareArgs),
 }
 
+/// The main job, what `cargo run --release` does without arguments: solve the
+/// built-in Cornell box hierarchically at the defaults, print the summary, and
+/// write the run record, the conforming mesh, an image from the scene's camera
+/// and the convergence plot under `out/`.
+pub const DEFAULT_RUN: [&str; 13] = [
+    "radiosity",
+    "solve",
+    "cornell",
+    "--method",
+    "hierarchical",
+    "--json",
+    "out/cornell.json",
+    "--save",
+    "out/cornell.ply",
+    "--image",
+    "out/cornell.png",
+    "--plot",
+    "out/convergence",
+];
+
 /// Runs the parsed command line.
 pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
         // No subcommand: solve the Cornell box hierarchically at the defaults.
-        None => run(Cli::parse_from([
-            "radiosity",
-            "solve",
-            "--method",
-            "hierarchical",
-        ])),
+        None => run(Cli::parse_from(DEFAULT_RUN)),
         Some(Command::Formfactor(args)) => formfactor::run(&args),
         Some(Command::Experiment(args)) => experiment::run(args),
         Some(Command::Info(args)) => info::run(&args),

@@ -60,6 +60,9 @@ pub struct SolveArgs {
     /// Options of `--method hierarchical`.
     #[command(flatten)]
     pub hierarchical: super::hierarchical_args::HierarchicalArgs,
+    /// The mesh, image and plot to write.
+    #[command(flatten)]
+    pub outputs: super::solve_outputs::SolveOutputArgs,
 }
 
 /// What any method's run hands to the printing and JSON code.
@@ -202,6 +205,13 @@ pub fn run(args: SolveArgs) -> anyhow::Result<()> {
         write_atomic(path, &bytes).with_context(|| format!("writing {}", path.display()))?;
         println!("wrote {}", path.display());
     }
+    super::solve_outputs::write(
+        &scene,
+        &outcome.method,
+        &outcome.solution,
+        &outcome.report,
+        &args.outputs,
+    )?;
     Ok(())
 }
 

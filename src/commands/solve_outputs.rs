@@ -1,0 +1,143 @@
+//! What `radiosity solve` writes besides its table: the conforming mesh (PLY or
+//! OBJ), an image from the scene's camera, and a convergence plot. Each is
+//! optional; the default run (`cargo run --release`) asks for all of them.
+
+use super::render::parse_size;
+use anyhow::{Context, bail};
+use clap::Args;
+use radiosity::experiment::plot;
+use radiosity::math::Real;
+use radiosity::mesh::{self, MeshOptions, Reconstruction, SaveOptions};
+use radiosity::render::{self, RenderOptions, ToneMap};
+use radiosity::scene::Scene;
+use radiosity::solution::Solution;
+use radiosity::solve::SolveReport;
+use std::path::PathBuf;
+
+/// Output options of `radiosity solve`.
+#[derive(Debug, Args)]
+pub struct SolveOutputArgs {
+    /// Write the solved, conforming mesh (positions, radiance per vertex, faces
+    /// with their surface) as PLY (`.ply`) or OBJ with vertex colours (`.obj`).
+    #[arg(long)]
+    pub save: Option<PathBuf>,
+    /// Flat radiance per element in the saved mesh and image, instead of smooth
+    /// vertex radiance (default: smooth).
+    #[arg(long)]
+    pub flat: bool,
+    /// Render the solution from the scene's camera to this image (.png, .exr, .pfm).
+    #[arg(long)]
+    pub image: Option<PathBuf>,
+    /// Image size WxH (default: 512x512).
+    #[arg(long, value_parser = parse_size, default_value = "512x512")]
+    pub size: (u32, u32),
+    /// N × N stratified samples per pixel (default: 4).
+    #[arg(long, default_value_t = 4)]
+    pub aa: u32,
+    /// Exposure in stops for PNG output (default: 0).
+    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
+    pub exposure: Real,
+    /// Plot the convergence history (relative residual against iteration) to
+    /// FILE.svg and FILE.png (or just one, by extension).
+    #[arg(long)]
+    pub plot: Option<PathBuf>,
+}
+
+/// Writes the outputs asked for, printing one line per file.
+pub fn write(
+    scene: &Scene,
+    method: &str,
+    solution: &Solution,
+    report: &SolveReport,
+    args: &SolveOutputArgs,
+) -> anyhow::Result<()> {
+    if args.aa == 0 {
+        bail!("--aa 0 takes no samples: pass --aa 1 or more");
+    }
+    let mesh_options = MeshOptions {
+        reconstruction: if args.flat {
+            Reconstruction::Flat
+        } else {
+            Reconstruction::Smooth
+        },
+        ..MeshOptions::default()
+    };
+    let needs_mesh = args.save.is_some() || args.image.is_some();
+    let mesh = if needs_mesh {
+        Some(mesh::build(scene, solution, &mesh_options)?)
+    } else {
+        None
+    };
+    if let (Some(path), Some(m)) = (&args.save, &mesh) {
+        let is_obj = path
+            .extension()
+            .is_some_and(|e| e.eq_ignore_ascii_case("obj"));
+        if is_obj {
+            let names: Vec<String> = scene.surfaces.iter().map(|s| s.name.clone()).collect();
+            mesh::obj::write(path, m, &names)
+                .with_context(|| format!("writing {}", path.display()))?;
+        } else {
+            let opts = SaveOptions {
+                mesh: mesh_options,
+                solve_seconds: Some(report.stats.seconds.total),
+                ..SaveOptions::default()
+            };
+            mesh::save_solution_ply(scene, solution, path, &opts)?;
+        }
+        println!(
+            "wrote {} ({} vertices, {} triangles)",
+            path.display(),
+            m.positions.len(),
+            m.triangles.len()
+        );
+    }
+    if let (Some(path), Some(m)) = (&args.image, &mesh) {
+        let Some(camera) = scene.camera else {
+            bail!(
+                "scene `{}` has no camera: save the mesh with --save FILE.ply and use \
+                 `radiosity render FILE.ply --eye X,Y,Z --look-at X,Y,Z`",
+                scene.name
+            );
+        };
+        let opts = RenderOptions {
+            aa: args.aa,
+            ..RenderOptions::default()
+        };
+        let tone = ToneMap {
+            exposure: args.exposure,
+        };
+        let (_, seconds) = render::render_to_file(m, &camera, args.size, &opts, &tone, path)?;
+        println!(
+            "wrote {} ({}x{}, {}x{} samples per pixel, rendered in {:.3} s against a {:.3} s solve)",
+            path.display(),
+            args.size.0,
+            args.size.1,
+            args.aa,
+            args.aa,
+            seconds,
+            report.stats.seconds.total
+        );
+    }
+    if let Some(path) = &args.plot {
+        let points: Vec<(f64, f64)> = report
+            .history
+            .iter()
+            .filter(|r| r.residual > 0.0 && r.residual.is_finite())
+            .map(|r| (r.iteration as f64, r.residual))
+            .collect();
+        if points.is_empty() {
+            eprintln!("warning: no residual history to plot ({method})");
+        } else {
+            plot::convergence(
+                path,
+                &[(method, points)],
+                &plot::column_label("iteration"),
+                &plot::column_label("residual"),
+                false,
+                true,
+            )?;
+            println!("wrote {} (convergence plot)", path.display());
+        }
+    }
+    Ok(())
+}
