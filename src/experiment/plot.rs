@@ -190,6 +190,23 @@ fn legend_corner(
     best.1
 }
 
+/// A log-axis tick label: only at 1, 2 and 5 × 10ᵏ, so labels never crowd
+/// the top of a decade.
+fn tick_log(v: f64) -> String {
+    if v <= 0.0 {
+        return String::new();
+    }
+    let m = v / 10f64.powf(v.log10().floor());
+    if [1.0, 2.0, 5.0, 10.0]
+        .iter()
+        .any(|c| (m - c).abs() < 1e-6 * c)
+    {
+        tick(v)
+    } else {
+        String::new()
+    }
+}
+
 fn draw_on<DB, X, Y>(
     root: &DrawingArea<DB, Shift>,
     chart: &Chart,
@@ -205,6 +222,7 @@ where
     Y::CoordDescType: ValueFormatter<f64>,
 {
     let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+    let (log_x, log_y) = (chart.log_x, chart.log_y);
     root.fill(&WHITE).map_err(e)?;
     let mut ctx = ChartBuilder::on(root)
         .caption(&chart.title, ("sans-serif", 24))
@@ -216,8 +234,8 @@ where
     ctx.configure_mesh()
         .x_labels(10)
         .y_labels(10)
-        .x_label_formatter(&|v| tick(*v))
-        .y_label_formatter(&|v| tick(*v))
+        .x_label_formatter(&|v| if log_x { tick_log(*v) } else { tick(*v) })
+        .y_label_formatter(&|v| if log_y { tick_log(*v) } else { tick(*v) })
         .x_desc(&chart.x_label)
         .y_desc(&chart.y_label)
         .label_style(("sans-serif", 15))

@@ -1485,8 +1485,9 @@ fn read_sweep(item: Item, def: &ParamDef) -> Result<Vec<ParamValue>, ExperimentE
                 };
                 let v = match def.ty {
                     ParamType::Int { .. } => ParamValue::Int(v.round() as i64),
-                    // Round to 12 significant digits so tables read 1.1, not 1.1000000000000001.
-                    _ => ParamValue::Real(round_sig(v, 12)),
+                    // Round to 6 significant digits so tables read 1.1, not
+                    // 1.1000000000000001, and log steps 6.32456e-2.
+                    _ => ParamValue::Real(round_sig(v, 6)),
                 };
                 if values.last() != Some(&v) {
                     values.push(v);
