@@ -276,3 +276,121 @@ fn surface_comparison_matches_by_name() {
     assert!((c.overall - 0.1).abs() < 1e-12 && (c.max_relative - 0.1).abs() < 1e-12);
     assert_eq!(c.pairs[0].name, b[0].name);
 }
+
+/// The Cornell box by the classical solver and by the hierarchical one at their
+/// defaults, saved as PLY, with each mesh's per-surface means against the
+/// solution's (`cargo test --release -- --ignored cornell_solved`; writes
+/// target/cornell_{classic,hierarchical}.ply and _surfaces.json for the CLI).
+#[test]
+#[ignore]
+fn cornell_solved_saved_and_rendered() {
+    let scene = presets::cornell();
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let t = std::time::Instant::now();
+    let classic = radiosity::classic::run(&scene, &Default::default()).unwrap();
+    let classic_s = t.elapsed().as_secs_f64();
+    let t = std::time::Instant::now();
+    let hier = radiosity::hierarchy::run(&scene, &Default::default()).unwrap();
+    let hier_s = t.elapsed().as_secs_f64();
+    for (name, sol, solve) in [
+        ("classic", &classic.solution, classic_s),
+        ("hierarchical", &hier.solution, hier_s),
+    ] {
+        let path = root.join(format!("target/cornell_{name}.ply"));
+        let t = std::time::Instant::now();
+        let m = mesh::save_solution_ply(
+            &scene,
+            sol,
+            &path,
+            &mesh::SaveOptions {
+                solve_seconds: Some(solve),
+                ..Default::default()
+            },
+        )
+        .unwrap();
+        println!(
+            "{name}: {} leaves solved in {solve:.2} s; mesh of {} triangles built and saved in {:.3} s",
+            sol.elements.len(),
+            m.triangles.len(),
+            t.elapsed().as_secs_f64()
+        );
+        let want = sol.surface_radiance(&scene);
+        let json = root.join(format!("target/cornell_{name}_surfaces.json"));
+        std::fs::write(&json, serde_json::to_vec_pretty(&want).unwrap()).unwrap();
+        let (_, got) = m.surface_mean_radiance(scene.surfaces.len());
+        for (w, g) in want.iter().zip(&got) {
+            let rel = (0..3)
+                .map(|c| (g[c] - w.radiance[c]).abs() / w.radiance[c])
+                .fold(0.0, Real::max);
+            println!("  {:<20} mesh mean vs solution {:.3}%", w.name, 100.0 * rel);
+        }
+    }
+}
+
+fn cli(args: &[&str]) -> (bool, String) {
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_radiosity"))
+        .args(args)
+        .output()
+        .unwrap();
+    let text =
+        String::from_utf8_lossy(&out.stdout).into_owned() + &String::from_utf8_lossy(&out.stderr);
+    (out.status.success(), text)
+}
+
+#[test]
+fn cli_renders_a_saved_mesh_path_traces_and_compares() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = |name: &str| dir.path().join(name).to_str().unwrap().to_string();
+    // The furnace's exact solution saved as PLY, rendered by the CLI with the stored camera.
+    let scene = presets::furnace(Default::default());
+    let sol = uniform_solution(&scene, 1, Rgb::splat(PI * FURNACE_L));
+    mesh::save_solution_ply(
+        &scene,
+        &sol,
+        std::path::Path::new(&p("f.ply")),
+        &Default::default(),
+    )
+    .unwrap();
+    let (ok, text) = cli(&[
+        "render",
+        &p("f.ply"),
+        "--size",
+        "8x6",
+        "--aa",
+        "2",
+        "--out",
+        &p("f.pfm"),
+    ]);
+    assert!(ok, "{text}");
+    let img = HdrImage::load(std::path::Path::new(&p("f.pfm"))).unwrap();
+    assert_eq!((img.width, img.height), (8, 6));
+    assert!(
+        img.pixels.iter().all(|c| (c.r() - FURNACE_L).abs() < 1e-6),
+        "{img:?}"
+    );
+    // The reference: image and JSON; compare an image with itself and JSON with itself.
+    let (ok, text) = cli(&[
+        "reference",
+        "furnace",
+        "--spp",
+        "2",
+        "--size",
+        "8x6",
+        "--surface-samples",
+        "16",
+        "--out",
+        &p("r.pfm"),
+        "--json",
+        &p("r.json"),
+    ]);
+    assert!(ok, "{text}");
+    let (ok, text) = cli(&["compare", &p("r.pfm"), &p("f.pfm")]);
+    assert!(ok && text.contains("RMSE"), "{text}");
+    let (ok, text) = cli(&["compare", &p("r.json"), &p("r.json")]);
+    assert!(ok && text.contains("worst surface: 0.000%"), "{text}");
+    // A bad camera and an unreadable file fail with their reason.
+    let (ok, text) = cli(&["render", &p("f.ply"), "--fov", "0", "--out", &p("x.png")]);
+    assert!(!ok && text.contains("field of view"), "{text}");
+    let (ok, text) = cli(&["render", &p("missing.ply"), "--out", &p("x.png")]);
+    assert!(!ok && text.contains("missing.ply"), "{text}");
+}

@@ -2,6 +2,7 @@
 
 mod experiment;
 mod formfactor;
+pub mod hierarchical_args;
 mod info;
 pub(crate) mod scene_args;
 pub mod solve;
@@ -23,11 +24,12 @@ pub struct Cli {
 
 /// The subcommands.
 #[derive(Debug, Subcommand)]
+#[allow(clippy::large_enum_variant)] // parsed once; boxing would only add noise
 pub enum Command {
-    /// Run an experiment spec (or one shard of it), resume it, or merge shards.
-    Experiment(experiment::ExperimentArgs),
     /// The form factor between two surfaces (or a surface's whole row) by each kernel.
     Formfactor(formfactor::FormfactorArgs),
+    /// Run an experiment spec (or one shard of it), resume it, or merge shards.
+    Experiment(experiment::ExperimentArgs),
     /// Print a scene's polygon counts, area, bounds, surfaces, materials and emitted power.
     Info(info::InfoArgs),
     /// Solve a scene with one method and print per-surface radiance and statistics.
@@ -43,9 +45,15 @@ pub enum Command {
 /// Runs the parsed command line.
 pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
-        None => Ok(()),
-        Some(Command::Experiment(args)) => experiment::run(args),
+        // No subcommand: solve the Cornell box hierarchically at the defaults.
+        None => run(Cli::parse_from([
+            "radiosity",
+            "solve",
+            "--method",
+            "hierarchical",
+        ])),
         Some(Command::Formfactor(args)) => formfactor::run(&args),
+        Some(Command::Experiment(args)) => experiment::run(args),
         Some(Command::Info(args)) => info::run(&args),
         Some(Command::Solve(args)) => solve::run(args),
         Some(Command::Render(args)) => render::run(&args),
