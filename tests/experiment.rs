@@ -519,3 +519,26 @@ fn quick_overrides_merge_by_method_name() {
     let expected = line_of(&bad, "method.nosuch");
     assert_eq!((line, key.as_str()), (expected, "quick.method.nosuch"));
 }
+
+#[test]
+fn cell_ids_are_stable_when_the_grid_grows() {
+    let spec = Spec::parse(SMALL, Path::new("s.toml"), false).unwrap();
+    let grown = SMALL.replace("[1.0, 1.2, 1.4]", "[1.0, 1.2, 1.3, 1.4]");
+    let bigger = Spec::parse(&grown, Path::new("s.toml"), false).unwrap();
+    let ids: Vec<String> = spec.cells().into_iter().map(|c| c.id).collect();
+    let new_ids: Vec<String> = bigger.cells().into_iter().map(|c| c.id).collect();
+    assert_eq!(new_ids.len(), ids.len() + 1);
+    // Every old cell keeps its id (so --resume reuses it); ids are distinct.
+    for id in &ids {
+        assert!(new_ids.contains(id), "{id} lost from {new_ids:?}");
+    }
+    let mut unique = new_ids.clone();
+    unique.sort();
+    unique.dedup();
+    assert_eq!(unique.len(), new_ids.len(), "{new_ids:?}");
+    // Grid order: scene, method, then sweeps; the indices count from 0.
+    let cells = bigger.cells();
+    assert!(cells.iter().enumerate().all(|(i, c)| c.index == i));
+    let methods: Vec<usize> = cells.iter().map(|c| c.method).collect();
+    assert_eq!(methods, [0, 1, 1, 1, 1, 2, 2, 2]);
+}
