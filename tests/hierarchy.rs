@@ -457,3 +457,80 @@ fn report_and_params() {
     assert_eq!(p["iteration"], "gauss-seidel");
     assert!(p.contains_key("eps") && p.contains_key("max_links"));
 }
+
+/// Per-surface radiance of a classical solve, as the hierarchy's reference.
+fn classic_reference(
+    scene: &radiosity::scene::Scene,
+    max_edge: Real,
+    samples: usize,
+) -> Vec<radiosity::solution::SurfaceRadiance> {
+    use radiosity::classic::{self, ClassicConfig, DenseMethod};
+    let run = classic::run(
+        scene,
+        &ClassicConfig {
+            max_edge: Some(max_edge),
+            method: DenseMethod::GaussSeidel,
+            visibility_samples: samples,
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    run.solution.surface_radiance(scene)
+}
+
+#[test]
+fn adaptive_plates_within_two_percent_of_fine_classical() {
+    // Two opposed unit squares (no occluders): the classical solve on 1/32-unit
+    // elements (2048 elements, F to ~1e-3) is the reference.
+    let scene = presets::plates(Default::default());
+    let reference = classic_reference(&scene, 1.0 / 32.0, 1);
+    let run = hierarchy::run(&scene, &HierarchyConfig::default()).unwrap();
+    let got = run.solution.surface_radiance(&scene);
+    let e = radiosity::solution::max_surface_relative_error(&got, &reference, 1e-6);
+    eprintln!(
+        "plates: {} leaves, {} links, max error {e:.2e}",
+        run.report.stats.leaves, run.report.stats.links
+    );
+    assert!(e < 0.02, "per-surface error {e}: {got:?} vs {reference:?}");
+}
+
+#[test]
+#[ignore = "slow: a classical solve on 4880 elements (~30 s)"]
+fn adaptive_cornell_against_fine_classical() {
+    // The default adaptive solve against the classical one on 40 mm elements
+    // with the same 3 × 3 jittered visibility. Tolerances: 1.5% on the big
+    // surfaces and 3% on every surface (floor L = 1e-3 for the dim channels):
+    // what the defaults achieve, with the reference itself ~1% from a 28 mm solve.
+    let scene = presets::cornell();
+    let reference = classic_reference(&scene, 40.0, 3);
+    let run = hierarchy::run(&scene, &HierarchyConfig::default()).unwrap();
+    let got = run.solution.surface_radiance(&scene);
+    let big = [
+        "floor",
+        "ceiling",
+        "light",
+        "back_wall",
+        "left_wall",
+        "right_wall",
+    ];
+    for (g, r) in got.iter().zip(&reference) {
+        let e = radiosity::solution::max_surface_relative_error(
+            std::slice::from_ref(g),
+            std::slice::from_ref(r),
+            1e-3,
+        );
+        eprintln!(
+            "{:20} {:?} vs {:?}: {:.2}%",
+            g.name,
+            g.radiance,
+            r.radiance,
+            100.0 * e
+        );
+        let tol = if big.contains(&g.name.as_str()) {
+            0.015
+        } else {
+            0.03
+        };
+        assert!(e < tol, "{}: error {e}", g.name);
+    }
+}

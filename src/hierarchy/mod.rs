@@ -8,6 +8,21 @@
 //! solves by gathering along the links and push-pull, alternating refinement
 //! and solving while the oracle reads the radiosity (`bf`, `bf-vis`).
 //!
+//! - Link transport: the exact point-to-polygon form factor from the receiver's
+//!   centroid (`form_factor::analytic`) times the visibility of k × k jittered
+//!   segments (`form_factor::visibility`, cast only when shaft culling finds a
+//!   possible occluder); the oracles' estimate adds the disk approximation.
+//! - Closure: at each leaf, the gathered irradiance is scaled so that the
+//!   unoccluded form factors along its path (its links and its ancestors', each
+//!   taken at its own receiver's centroid) sum to the leaf's exact unoccluded
+//!   form factor to the patches it is linked to. This removes the error of mixing
+//!   levels for uniform radiosity (the furnace is exact) and is 1 on a uniform mesh.
+//! - Gauss-Seidel runs patch by patch (block Gauss-Seidel in patch order); one
+//!   patch's receivers gather in parallel, as no link joins a patch to itself.
+//! - Determinism: refinement passes decide in parallel, subdivide in link order
+//!   and build links in parallel in order; gathers are per receiver. The same
+//!   input gives the same bits on any number of threads.
+//!
 //! ```
 //! use radiosity::hierarchy::{self, HierarchyConfig};
 //! use radiosity::scene::presets;
