@@ -498,9 +498,9 @@ fn adaptive_plates_within_two_percent_of_fine_classical() {
 #[ignore = "slow: a classical solve on 4880 elements (~30 s)"]
 fn adaptive_cornell_against_fine_classical() {
     // The default adaptive solve against the classical one on 40 mm elements
-    // with the same 3 × 3 jittered visibility. Tolerances: 1.5% on the big
-    // surfaces and 3% on every surface (floor L = 1e-3 for the dim channels):
-    // what the defaults achieve, with the reference itself ~1% from a 28 mm solve.
+    // (4880 elements) with 3 × 3 jittered visibility: the targets, 1% on
+    // the big surfaces and 2% on every surface (floor L = 1e-3 for the dim
+    // channels). The reference itself is ~1% from a 28 mm solve.
     let scene = presets::cornell();
     let reference = classic_reference(&scene, 40.0, 3);
     let run = hierarchy::run(&scene, &HierarchyConfig::default()).unwrap();

@@ -13,17 +13,17 @@ use radiosity::solve::StopRule;
 /// Hierarchical radiosity's options (with `--method hierarchical`).
 #[derive(Debug, Args)]
 pub struct HierarchicalArgs {
-    /// Refinement oracle: ff, bf or bf-vis (default: bf-vis).
-    #[arg(long, default_value = "bf-vis")]
+    /// Refinement oracle: ff, bf or bf-vis (default: bf).
+    #[arg(long, default_value = "bf")]
     pub oracle: String,
     /// The oracle's ε: ε_F for ff; for bf and bf-vis the power a link may carry
-    /// as a fraction of the emitted power (default: 2e-2 for ff, 5e-5 for bf and bf-vis).
+    /// as a fraction of the emitted power (default: 2e-2 for ff, 3e-5 for bf and bf-vis).
     #[arg(long, allow_hyphen_values = true)]
     pub eps: Option<Real>,
-    /// Minimum element area A_ε in scene units² (default: 5e-5 of the scene's area).
+    /// Minimum element area A_ε in scene units² (default: 3e-5 of the scene's area).
     #[arg(long, allow_hyphen_values = true)]
     pub min_area: Option<Real>,
-    /// Minimum element area as a fraction of the scene's total area (default: 5e-5).
+    /// Minimum element area as a fraction of the scene's total area (default: 3e-5).
     #[arg(long, allow_hyphen_values = true, conflicts_with = "min_area")]
     pub min_area_fraction: Option<Real>,
     /// Iteration on the links: gauss-seidel, jacobi or sor (with --omega) (default: gauss-seidel).
@@ -32,7 +32,7 @@ pub struct HierarchicalArgs {
     /// The most links refinement may make before it stops with an error (default: 5e7).
     #[arg(long, default_value_t = 50_000_000)]
     pub max_links: u64,
-    /// Visibility of each hierarchical link: k × k jittered rays (default: 3).
+    /// Visibility of each hierarchical link: k × k jittered rays (default: 2).
     #[arg(long)]
     pub link_samples: Option<usize>,
 }

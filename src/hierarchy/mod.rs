@@ -109,22 +109,22 @@ impl Iteration {
 /// The options of a hierarchical solve.
 #[derive(Clone, Debug, PartialEq)]
 pub struct HierarchyConfig {
-    /// The refinement oracle (default: `bf-vis`).
+    /// The refinement oracle (default: `bf`, the most accurate per cost on the
+    /// Cornell box against the classical solve).
     pub oracle: OracleKind,
     /// The oracle's threshold ε (default: [`HierarchyConfig::default_eps`] of the
     /// oracle): dimensionless ε_F for `ff`; for `bf` and `bf-vis` ε_BF, the power a
     /// link may carry as a fraction of the scene's emitted power (largest channel).
     pub eps: Real,
-    /// The minimum element area A_ε (default: 5·10⁻⁵ of the scene's total area,
-    /// matching the default ε_BF: a link carrying a 5·10⁻⁵ share of the power
-    /// stops at elements holding a 5·10⁻⁵ share of the area).
+    /// The minimum element area A_ε (default: 3·10⁻⁵ of the scene's total area,
+    /// matching the default ε_BF: a link carrying a 3·10⁻⁵ share of the power
+    /// stops at elements holding a 3·10⁻⁵ share of the area).
     pub min_area: MinArea,
     /// The iteration (default: Gauss-Seidel).
     pub iteration: Iteration,
     /// When each solve stops (default: [`StopRule::default`], residual 10⁻⁶).
     pub stop: StopRule,
-    /// k for the k × k jittered visibility rays of each link, 1 to 16 (default: 3;
-    /// 1 casts one segment between the centres).
+    /// k for the k × k jittered visibility rays of each link, 1 to 16 (default: 2).
     pub visibility_samples: usize,
     /// The seed of every jittered ray set (default: 0).
     pub seed: u64,
@@ -143,13 +143,13 @@ pub struct HierarchyConfig {
 }
 
 impl HierarchyConfig {
-    /// The default ε of each oracle: 2·10⁻² for `ff`, 5·10⁻⁵ for `bf` and `bf-vis`.
+    /// The default ε of each oracle: 2·10⁻² for `ff`, 3·10⁻⁵ for `bf` and `bf-vis`.
     /// Both are scene-independent: a form factor is dimensionless, and ε_BF is a
     /// fraction of the emitted power.
     pub fn default_eps(oracle: OracleKind) -> Real {
         match oracle {
             OracleKind::Ff => 2e-2,
-            OracleKind::Bf | OracleKind::BfVis => 5e-5,
+            OracleKind::Bf | OracleKind::BfVis => 3e-5,
         }
     }
 
@@ -223,12 +223,12 @@ impl HierarchyConfig {
 impl Default for HierarchyConfig {
     fn default() -> Self {
         HierarchyConfig {
-            oracle: OracleKind::BfVis,
-            eps: HierarchyConfig::default_eps(OracleKind::BfVis),
-            min_area: MinArea::Fraction(5e-5),
+            oracle: OracleKind::Bf,
+            eps: HierarchyConfig::default_eps(OracleKind::Bf),
+            min_area: MinArea::Fraction(3e-5),
             iteration: Iteration::GaussSeidel,
             stop: StopRule::default(),
-            visibility_samples: 3,
+            visibility_samples: 2,
             seed: 0,
             max_links: 50_000_000,
             reference: None,

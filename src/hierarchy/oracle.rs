@@ -17,13 +17,13 @@ pub enum OracleKind {
     /// exceeds ε_F (HSA91 §4). ε is dimensionless.
     Ff,
     /// `bf`: split while B_source · F · A_receiver, the power the link carries,
-    /// exceeds ε_BF times the scene's emitted power (HSA91 §5).
+    /// exceeds ε_BF times the scene's emitted power (HSA91 §5). The default.
+    #[default]
     Bf,
-    /// `bf-vis` (default): `bf` with a visibility term, (V·F + 2·V_err·F)·B·A with
+    /// `bf-vis`: `bf` with a visibility term, (V·F + 2·V_err·F)·B·A with
     /// V_err = 1 on partially visible links and 1/k² on the others (SPLASH-2's
     /// (V·F_err + V_err·F + V_err·F_err)·B with F_err = F), so shadow boundaries
     /// refine harder and links k × k rays found occluded are still checked.
-    #[default]
     BfVis,
 }
 
