@@ -95,7 +95,6 @@ fn cornell_adaptive_mesh_is_conforming() {
     let (scene, sol) = cornell_adaptive(|_| Rgb::splat(1.0));
     assert!(sol.elements.len() > 300, "{} leaves", sol.elements.len());
     let m = mesh::build(&scene, &sol, &MeshOptions::default()).unwrap();
-    m.check_indices().unwrap();
     let eps = 1e-6; // mm: far below any leaf (≥ 3 mm) and far above rounding (1e-13 mm).
     // The refinement does make T-vertices: mesh vertices strictly inside a leaf's edge.
     let t_vertices = m
@@ -116,6 +115,49 @@ fn cornell_adaptive_mesh_is_conforming() {
         t_vertices > 20,
         "only {t_vertices} T-vertices: the test refines too evenly"
     );
+    assert_conforming(&scene, &m, eps);
+}
+
+#[test]
+fn classical_uniform_elements_mesh_is_conforming() {
+    // The classical solver's elements: each patch split to its own depth, so the
+    // ceiling quads, the light and the walls meet with different leaf sizes.
+    let scene = presets::cornell();
+    let els = radiosity::classic::elements::uniform(&scene, 60.0);
+    let sol = Solution {
+        elements: els
+            .elements
+            .iter()
+            .map(|e| SolvedElement {
+                polygon: e.polygon,
+                patch: e.patch,
+                radiosity: Rgb::ONE,
+            })
+            .collect(),
+    };
+    let m = mesh::build(&scene, &sol, &MeshOptions::default()).unwrap();
+    assert_conforming(&scene, &m, 1e-6);
+}
+
+#[test]
+fn hierarchical_solution_mesh_is_conforming() {
+    // A real hierarchical refinement of the Cornell box (ε 10× the default:
+    // coarser, to stay fast, and still leaves of many depths side by side).
+    let scene = presets::cornell();
+    let config = radiosity::hierarchy::HierarchyConfig {
+        eps: 2e-4,
+        ..Default::default()
+    };
+    let run = radiosity::hierarchy::run(&scene, &config).unwrap();
+    let m = mesh::build(&scene, &run.solution, &MeshOptions::default()).unwrap();
+    assert_conforming(&scene, &m, 1e-6);
+}
+
+/// Per patch: areas sum to the polygon's, interior edges are shared by two
+/// triangles and boundary edges by one, triangles face the patch's way; per
+/// group of coplanar patches: no vertex strictly inside any edge.
+fn assert_conforming(scene: &Scene, m: &Mesh, eps: Real) {
+    m.check_indices().unwrap();
     for (pi, patch) in scene.patches.iter().enumerate() {
         let tris: Vec<usize> = (0..m.triangles.len())
             .filter(|&t| m.triangle_patch[t] as usize == pi)
@@ -294,6 +336,59 @@ fn smooth_reconstruction_approximately_preserves_surface_means() {
     );
     let a3 = smooth_mean_error(3, false);
     assert!(a3 < 3e-4, "averaged, depth 3: {a3}");
+}
+
+/// Vertices of the ceiling's four quads at one position with different
+/// radiance, away from the outer walls and the light's border: seams.
+fn ceiling_seams(merge_coplanar: bool) -> usize {
+    let (scene, sol) = cornell_adaptive(|p| Rgb::new(1.0 + p.x / 100.0, 1.0 + p.z / 50.0, 1.0));
+    let opts = MeshOptions {
+        merge_coplanar,
+        ..Default::default()
+    };
+    let m = mesh::build(&scene, &sol, &opts).unwrap();
+    let ceiling = scene.surface_index("ceiling").unwrap();
+    let mut at: HashMap<[u64; 3], Vec<Rgb>> = HashMap::new();
+    for (t, tri) in m.triangles.iter().enumerate() {
+        if m.triangle_surface[t] == ceiling {
+            for &v in tri {
+                at.entry(key(m.positions[v as usize]))
+                    .or_default()
+                    .push(m.radiance[v as usize]);
+            }
+        }
+    }
+    let near = |a: Real, b: Real| (a - b).abs() < 1e-6;
+    at.iter()
+        .filter(|(k, values)| {
+            let (x, z) = (f64::from_bits(k[0]), f64::from_bits(k[2]));
+            let outer = near(x, 0.0) || near(x, 556.0) || near(z, 0.0) || near(z, 559.2);
+            let light = ((near(x, 213.0) || near(x, 343.0)) && (227.0..=332.0).contains(&z))
+                || ((near(z, 227.0) || near(z, 332.0)) && (213.0..=343.0).contains(&x));
+            !outer && !light && values.iter().any(|v| v != &values[0])
+        })
+        .count()
+}
+
+#[test]
+fn coplanar_patches_of_one_surface_share_vertex_values() {
+    // Merged, the ceiling's quads meet without a seam; unmerged, each quad
+    // extrapolates its own boundary and the seams show.
+    assert_eq!(ceiling_seams(true), 0);
+    assert!(ceiling_seams(false) > 10, "{}", ceiling_seams(false));
+}
+
+#[test]
+fn mesh_is_identical_on_any_thread_count() {
+    let (scene, sol) = cornell_adaptive(|p| Rgb::new(p.x, p.y, p.z));
+    let run = |threads: usize| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap()
+            .install(|| mesh::build(&scene, &sol, &MeshOptions::default()).unwrap())
+    };
+    assert_eq!(run(1), run(3));
 }
 
 #[test]

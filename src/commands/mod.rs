@@ -1,5 +1,6 @@
 //! Subcommands, one file each; every one parses its options and calls the library.
 
+mod experiment;
 mod formfactor;
 pub mod hierarchical_args;
 mod info;
@@ -27,6 +28,8 @@ pub struct Cli {
 pub enum Command {
     /// The form factor between two surfaces (or a surface's whole row) by each kernel.
     Formfactor(formfactor::FormfactorArgs),
+    /// Run an experiment spec (or one shard of it), resume it, or merge shards.
+    Experiment(experiment::ExperimentArgs),
     /// Print a scene's polygon counts, area, bounds, surfaces, materials and emitted power.
     Info(info::InfoArgs),
     /// Solve a scene with one method and print per-surface radiance and statistics.
@@ -50,6 +53,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
             "hierarchical",
         ])),
         Some(Command::Formfactor(args)) => formfactor::run(&args),
+        Some(Command::Experiment(args)) => experiment::run(args),
         Some(Command::Info(args)) => info::run(&args),
         Some(Command::Solve(args)) => solve::run(args),
         Some(Command::Render(args)) => render::run(&args),

@@ -79,12 +79,15 @@ pub(crate) struct PatchMesh {
     pub triangle_leaf: Vec<u32>,
     /// Points on the polygon's boundary.
     boundary: Vec<bool>,
+    /// The polygon's interior angle at each boundary point (π inside an edge,
+    /// the corner's angle at a corner; 0 for interior points).
+    pub angle: Vec<Real>,
     /// Points in the polygon's 2D frame (boundary points snapped onto their edge).
     pos2: Vec<[Real; 2]>,
     /// Σ A·B over the leaves touching each point.
-    sum_ab: Vec<Rgb>,
+    pub sum_ab: Vec<Rgb>,
     /// Σ A over the leaves touching each point.
-    sum_a: Vec<Real>,
+    pub sum_a: Vec<Real>,
     /// Σ A·centroid (2D) over the leaves touching each point.
     sum_ac: Vec<[Real; 2]>,
     /// CSR: the local leaves touching each point.
@@ -224,7 +227,11 @@ pub(crate) fn conform(scene: &Scene, solution: &Solution) -> Result<Vec<PatchMes
                 .flat_map(|&e| solution.elements[e as usize].polygon.vertices().to_vec())
                 .filter(|&v| on_boundary(&poly, v, eps))
                 .collect();
-            c.sort_unstable_by(|a, b| a.to_array().partial_cmp(&b.to_array()).unwrap());
+            c.sort_unstable_by(|a, b| {
+                a.x.total_cmp(&b.x)
+                    .then(a.y.total_cmp(&b.y))
+                    .then(a.z.total_cmp(&b.z))
+            });
             c.dedup();
             c
         })
@@ -449,10 +456,14 @@ fn patch_mesh(
     if n == Vec3::ZERO {
         return Err(MeshError::DegeneratePatch { patch });
     }
-    // The plane frame: origin v0, x along the first edge, y = n × x, so
+    // The plane frame: origin v0, x along the longest edge, y = n × x, so
     // counter-clockwise in 2D is counter-clockwise seen from the lit side.
     let o = poly.vertex(0);
-    let e1 = (poly.vertex(1) - o).normalize();
+    let (ea, eb) = poly
+        .edges()
+        .max_by(|x, y| (x.1 - x.0).length().total_cmp(&(y.1 - y.0).length()))
+        .expect("a polygon has edges");
+    let e1 = (eb - ea).normalize();
     let e2 = n.cross(e1);
     let to2 = |v: Vec3| {
         let d = v - o;
@@ -499,6 +510,16 @@ fn patch_mesh(
     // Mark the polygon's boundary points and snap them onto their edge.
     let poly2: Vec<[Real; 2]> = poly.vertices().iter().map(|&v| to2(v)).collect();
     let mut boundary = vec![false; npts];
+    let mut angle = vec![0.0; npts];
+    let nc = poly2.len();
+    let corner_angle = |k: usize| {
+        let (a, prev, next) = (poly2[k], poly2[(k + nc - 1) % nc], poly2[(k + 1) % nc]);
+        let u = [prev[0] - a[0], prev[1] - a[1]];
+        let v = [next[0] - a[0], next[1] - a[1]];
+        (u[0] * v[1] - u[1] * v[0])
+            .abs()
+            .atan2(u[0] * v[0] + u[1] * v[1])
+    };
     for (i, p) in pos2.iter_mut().enumerate() {
         for k in 0..poly2.len() {
             let (a, b) = (poly2[k], poly2[(k + 1) % poly2.len()]);
@@ -513,12 +534,12 @@ fn patch_mesh(
             let dist = (w[0] * d[1] - w[1] * d[0]).abs() / len;
             if dist <= eps && t * len >= -eps && (1.0 - t) * len >= -eps {
                 boundary[i] = true;
-                *p = if t * len <= eps {
-                    a
+                (*p, angle[i]) = if t * len <= eps {
+                    (a, corner_angle(k))
                 } else if (1.0 - t) * len <= eps {
-                    b
+                    (b, corner_angle((k + 1) % nc))
                 } else {
-                    [a[0] + t * d[0], a[1] + t * d[1]]
+                    ([a[0] + t * d[0], a[1] + t * d[1]], crate::math::PI)
                 };
                 break;
             }
@@ -649,6 +670,7 @@ fn patch_mesh(
         triangles: Vec::with_capacity(cdt.num_inner_faces()),
         triangle_leaf: Vec::with_capacity(cdt.num_inner_faces()),
         boundary,
+        angle,
         pos2,
         sum_ab,
         sum_a,

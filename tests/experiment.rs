@@ -1,0 +1,521 @@
+//! Experiments: a spec runs end to end; shards merge into the unsharded tables;
+//! a killed run resumes to the same tables; malformed specs are refused with the
+//! file, line and key named before anything runs.
+
+use radiosity::experiment::ExperimentError;
+use radiosity::experiment::runner::{self, RunOptions, Shard};
+use radiosity::experiment::spec::Spec;
+use radiosity::experiment::table::TIMING_PREFIX;
+use std::path::{Path, PathBuf};
+
+/// A small grid: classical solvers on the furnace (closed form L = Le/(1 − ρ))
+/// and the exact form-factor kernel against Howell's closed forms, 7 cells.
+const SMALL: &str = r#"
+name = "small"
+description = "solvers on the furnace, a kernel on the closed forms"
+
+[defaults]
+tolerance = 1e-9
+max_edge = 0.25
+
+[[scene]]
+name = "furnace"
+preset = "furnace"
+params = { reflectance = 0.5, emission = 1.0 }
+
+[reference]
+kind = "closed_form"
+
+[[method]]
+name = "jacobi"
+kind = "jacobi"
+
+[[method]]
+name = "sor"
+kind = "sor"
+sweep.omega = [1.0, 1.2, 1.4]
+
+[[method]]
+name = "exact"
+kind = "form_factor"
+kernel = "exact"
+sweep.samples = { from = 1, to = 16, steps = 3, scale = "log" }
+
+[[plot]]
+name = "residual_vs_iteration"
+table = "history"
+x = "iteration"
+y = "residual"
+log_y = true
+
+[[plot]]
+name = "iterations_vs_omega"
+x = "omega"
+y = "iterations"
+methods = ["sor"]
+
+[[plot]]
+name = "error_vs_samples"
+x = "samples"
+y = "error"
+log_x = true
+log_y = true
+"#;
+
+/// The number of cells of [`SMALL`]: 1 Jacobi + 3 ω + 3 sample counts.
+const SMALL_CELLS: usize = 7;
+
+fn write_spec(dir: &Path, name: &str, text: &str) -> PathBuf {
+    let p = dir.join(name);
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+fn run_into(spec: &Spec, out: &Path, shard: Option<Shard>, max_cells: Option<usize>, resume: bool) {
+    let opts = RunOptions {
+        out: out.to_path_buf(),
+        resume,
+        shard,
+        max_cells,
+    };
+    runner::run(spec, &opts, &mut |_| {}).unwrap();
+}
+
+/// A CSV table with its timing columns (names starting with `seconds`) removed:
+/// the part of a table that must be equal between runs.
+fn deterministic_columns(path: &Path) -> Vec<Vec<String>> {
+    let mut r = csv::Reader::from_path(path).unwrap();
+    let header: Vec<String> = r.headers().unwrap().iter().map(String::from).collect();
+    let keep: Vec<usize> = (0..header.len())
+        .filter(|&i| !header[i].starts_with(TIMING_PREFIX))
+        .collect();
+    let mut rows = vec![keep.iter().map(|&i| header[i].clone()).collect::<Vec<_>>()];
+    for rec in r.records() {
+        let rec = rec.unwrap();
+        rows.push(keep.iter().map(|&i| rec[i].to_string()).collect());
+    }
+    rows
+}
+
+fn assert_same_tables(a: &Path, b: &Path) {
+    for table in ["runs.csv", "history.csv"] {
+        let (ta, tb) = (
+            deterministic_columns(&a.join(table)),
+            deterministic_columns(&b.join(table)),
+        );
+        assert_eq!(
+            ta.len(),
+            tb.len(),
+            "{table}: row counts differ between {a:?} and {b:?}"
+        );
+        for (i, (ra, rb)) in ta.iter().zip(&tb).enumerate() {
+            assert_eq!(ra, rb, "{table}: row {i} differs between {a:?} and {b:?}");
+        }
+    }
+}
+
+/// The rows of a CSV file as maps from column name to value.
+fn rows(path: &Path) -> Vec<std::collections::HashMap<String, String>> {
+    let mut r = csv::Reader::from_path(path).unwrap();
+    let header: Vec<String> = r.headers().unwrap().iter().map(String::from).collect();
+    r.records()
+        .map(|rec| {
+            let rec = rec.unwrap();
+            header
+                .iter()
+                .cloned()
+                .zip(rec.iter().map(String::from))
+                .collect()
+        })
+        .collect()
+}
+
+#[test]
+fn small_spec_runs_end_to_end() {
+    let dir = tempfile::tempdir().unwrap();
+    let spec_path = write_spec(dir.path(), "small.toml", SMALL);
+    let spec = Spec::load(&spec_path, false).unwrap();
+    assert_eq!(spec.cells().len(), SMALL_CELLS);
+    let out = dir.path().join("out");
+    run_into(&spec, &out, None, None, false);
+
+    let header = csv::Reader::from_path(out.join("runs.csv"))
+        .unwrap()
+        .headers()
+        .unwrap()
+        .clone();
+    for col in [
+        "index",
+        "id",
+        "scene",
+        "method",
+        "kind",
+        "omega",
+        "samples",
+        "status",
+        "elements",
+        "leaves",
+        "links",
+        "memory_bytes",
+        "form_factor_evals",
+        "rays",
+        "iterations",
+        "converged",
+        "final_residual",
+        "error",
+        "max_relative_error",
+        "iterations_to_target",
+        "seconds_to_target",
+        "seconds_setup",
+        "seconds_refine",
+        "seconds_solve",
+        "seconds_total",
+    ] {
+        assert!(
+            header.iter().any(|c| c == col),
+            "runs.csv lacks column {col}: {header:?}"
+        );
+    }
+    let runs = rows(&out.join("runs.csv"));
+    assert_eq!(runs.len(), SMALL_CELLS, "one row per cell");
+    let history = csv::Reader::from_path(out.join("history.csv"))
+        .unwrap()
+        .headers()
+        .unwrap()
+        .clone();
+    assert_eq!(
+        history.iter().collect::<Vec<_>>(),
+        [
+            "index",
+            "id",
+            "scene",
+            "method",
+            "iteration",
+            "seconds",
+            "residual",
+            "error",
+            "unshot"
+        ]
+    );
+    let hist = rows(&out.join("history.csv"));
+    let num = |r: &std::collections::HashMap<String, String>, k: &str| -> f64 {
+        r[k].parse()
+            .unwrap_or_else(|_| panic!("{k} = {:?} in {r:?}", r[k]))
+    };
+
+    // Physics: the furnace's closed form L = Le/(1 − ρ) = 2. The exact kernel
+    // from element centres covers each hemisphere with the other five faces, so
+    // only the iteration error (tolerance 1e-9) remains: 1e-6 is loose by 10³.
+    for r in runs.iter().filter(|r| r["kind"] != "form_factor") {
+        assert_eq!(r["status"], "ok", "{r:?}");
+        assert_eq!(r["converged"], "true", "{r:?}");
+        assert!(num(r, "error") < 1e-6, "furnace error {r:?}");
+        assert!(num(r, "final_residual") <= 1e-9, "{r:?}");
+        assert_eq!(
+            r["elements"], "96",
+            "6 faces × 4 × 4 elements at max_edge 0.25"
+        );
+        // Every cell's history is in history.csv, ending at its final residual.
+        let last = hist
+            .iter()
+            .rfind(|h| h["id"] == r["id"])
+            .expect("history rows");
+        assert_eq!(last["residual"], r["final_residual"]);
+    }
+    // Gauss-Seidel (SOR at ω = 1) needs no more sweeps than Jacobi.
+    let iters = |m: &str, w: &str| {
+        runs.iter()
+            .find(|r| r["method"] == m && r["omega"] == w)
+            .map(|r| num(r, "iterations"))
+            .unwrap()
+    };
+    assert!(iters("sor", "1.0") <= iters("jacobi", ""), "GS vs Jacobi");
+    // The exact kernel's error falls as the receiver is sampled more finely
+    // (midpoint rule, O(h²)): from 1 to 16 points per side, by well over 10×.
+    let ff: Vec<f64> = runs
+        .iter()
+        .filter(|r| r["kind"] == "form_factor")
+        .map(|r| num(r, "error"))
+        .collect();
+    assert_eq!(ff.len(), 3);
+    assert!(ff[2] < ff[0] / 10.0, "exact kernel errors {ff:?}");
+
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    for field in [
+        "name",
+        "cells",
+        "methods",
+        "runs",
+        "plots",
+        "references",
+        "error_target",
+        "fastest_to_target",
+    ] {
+        assert!(summary.get(field).is_some(), "summary.json lacks {field}");
+    }
+    assert_eq!(summary["cells"]["done"], SMALL_CELLS);
+    assert_eq!(summary["methods"][1]["name"], "sor");
+    assert!(
+        summary["methods"][1]["best_omega"]["omega"].is_number(),
+        "{}",
+        summary["methods"][1]
+    );
+    assert_eq!(summary["references"][0]["scene"], "furnace");
+    assert_eq!(summary["runs"].as_array().unwrap().len(), SMALL_CELLS);
+    for plot in [
+        "residual_vs_iteration",
+        "iterations_vs_omega",
+        "error_vs_samples",
+    ] {
+        for ext in ["svg", "png"] {
+            let p = out.join("plots").join(format!("{plot}.{ext}"));
+            let len = std::fs::metadata(&p).map(|m| m.len()).unwrap_or(0);
+            assert!(len > 1000, "{p:?} missing or tiny ({len} bytes)");
+        }
+    }
+    let svg = std::fs::read_to_string(out.join("plots/residual_vs_iteration.svg")).unwrap();
+    assert!(
+        svg.contains("iteration") && svg.contains("jacobi") && svg.contains("sor ω=1.2"),
+        "axis label and legend entries in the SVG"
+    );
+}
+
+#[test]
+fn merge_of_three_shards_equals_unsharded_run() {
+    let dir = tempfile::tempdir().unwrap();
+    let spec = Spec::parse(SMALL, &dir.path().join("small.toml"), false).unwrap();
+    let whole = dir.path().join("whole");
+    run_into(&spec, &whole, None, None, false);
+    let shards: Vec<PathBuf> = (1..=3)
+        .map(|k| {
+            let d = dir.path().join(format!("shard{k}"));
+            run_into(
+                &spec,
+                &d,
+                Some(Shard {
+                    number: k,
+                    count: 3,
+                }),
+                None,
+                false,
+            );
+            d
+        })
+        .collect();
+    // Each shard holds only its own cells: 7 cells over 3 shards, 3 + 2 + 2.
+    for (d, n) in shards.iter().zip([3, 2, 2]) {
+        let rows = deterministic_columns(&d.join("runs.csv"));
+        assert_eq!(rows.len(), 1 + n, "{d:?}");
+    }
+    let merged = dir.path().join("merged");
+    let outcome = runner::merge(&shards, &merged).unwrap();
+    assert!(outcome.missing.is_empty(), "{:?}", outcome.missing);
+    assert_same_tables(&whole, &merged);
+    assert!(merged.join("plots/residual_vs_iteration.svg").is_file());
+
+    // Shards of different specs are refused.
+    let other = Spec::parse(
+        &SMALL.replace("[2, 4, 8, 16]", "[2, 4]"),
+        Path::new("o.toml"),
+        false,
+    )
+    .unwrap();
+    let odd = dir.path().join("odd");
+    run_into(&other, &odd, None, None, false);
+    let err = runner::merge(&[shards[0].clone(), odd], &dir.path().join("m2")).unwrap_err();
+    assert!(matches!(err, ExperimentError::Usage(_)), "{err}");
+}
+
+#[test]
+fn resume_after_a_kill_gives_the_same_tables() {
+    let dir = tempfile::tempdir().unwrap();
+    let spec = Spec::parse(SMALL, &dir.path().join("small.toml"), false).unwrap();
+    let whole = dir.path().join("whole");
+    run_into(&spec, &whole, None, None, false);
+
+    // Killed after 3 cells, with a temporary file the kill left behind.
+    let part = dir.path().join("part");
+    run_into(&spec, &part, None, Some(3), false);
+    let done = std::fs::read_dir(part.join("cells")).unwrap().count();
+    assert_eq!(done, 3);
+    std::fs::write(part.join("cells/.deadbeef.json.tmp999"), b"{ half").unwrap();
+
+    // Without --resume an occupied folder is refused, and nothing is lost.
+    let opts = RunOptions::new(part.clone());
+    let err = runner::run(&spec, &opts, &mut |_| {}).unwrap_err();
+    assert!(err.to_string().contains("--resume"), "{err}");
+
+    let opts = RunOptions {
+        resume: true,
+        ..RunOptions::new(part.clone())
+    };
+    let outcome = runner::run(&spec, &opts, &mut |_| {}).unwrap();
+    assert_eq!((outcome.ran, outcome.skipped), (SMALL_CELLS - 3, 3));
+    assert_same_tables(&whole, &part);
+
+    // A lost cell file (deleted) is rerun; the tables stay the same.
+    let first = std::fs::read_dir(part.join("cells"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .find(|p| p.extension().is_some_and(|e| e == "json"))
+        .unwrap();
+    std::fs::remove_file(&first).unwrap();
+    let outcome = runner::run(&spec, &opts, &mut |_| {}).unwrap();
+    assert_eq!((outcome.ran, outcome.skipped), (1, SMALL_CELLS - 1));
+    assert_same_tables(&whole, &part);
+}
+
+/// 1-based line of the first line of `text` containing `needle`.
+fn line_of(text: &str, needle: &str) -> usize {
+    1 + text.lines().position(|l| l.contains(needle)).unwrap()
+}
+
+/// Parses `text` and returns the (line, key, message) of its spec error.
+fn refused(text: &str, file: &Path) -> (usize, String, String) {
+    match Spec::parse(text, file, false) {
+        Err(ExperimentError::Spec {
+            path,
+            line,
+            key,
+            message,
+        }) => {
+            assert_eq!(path, file);
+            (line, key, message)
+        }
+        Err(other) => panic!("expected a spec error, got {other}"),
+        Ok(_) => panic!("accepted a malformed spec:\n{text}"),
+    }
+}
+
+#[test]
+fn malformed_specs_are_refused_with_line_and_key() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("bad.toml");
+    let base = "[[method]]\nname = \"m\"\nkind = \"form_factor\"\n";
+
+    // Unknown key at the top level (line 1) and inside a method (line 4).
+    let (line, key, msg) = refused(&format!("colour = 1\n{base}"), &file);
+    assert_eq!((line, key.as_str()), (1, "colour"), "{msg}");
+    let (line, key, msg) = refused(&format!("{base}kernl = \"exact\"\n"), &file);
+    assert_eq!((line, key.as_str()), (4, "method[0].kernl"), "{msg}");
+    assert!(msg.contains("unknown"), "{msg}");
+
+    // Unknown method kind (line 3).
+    let (line, key, msg) = refused("[[method]]\nname = \"m\"\nkind = \"multigrid\"\n", &file);
+    assert_eq!((line, key.as_str()), (3, "method[0].kind"), "{msg}");
+    assert!(
+        msg.contains("multigrid") && msg.contains("form_factor"),
+        "{msg}"
+    );
+
+    // Unknown value of a choice parameter.
+    let (line, key, msg) = refused(&format!("{base}kernel = \"magic\"\n"), &file);
+    assert_eq!((line, key.as_str()), (4, "method[0].kernel"), "{msg}");
+
+    // Empty sweeps: an empty list, and a range of zero steps.
+    let (line, key, msg) = refused(&format!("{base}sweep.samples = []\n"), &file);
+    assert_eq!(
+        (line, key.as_str()),
+        (4, "method[0].sweep.samples"),
+        "{msg}"
+    );
+    assert!(msg.contains("empty sweep"), "{msg}");
+    let (line, _, msg) = refused(
+        &format!("{base}\n[method.sweep]\nsamples = {{ from = 2, to = 8, steps = 0 }}\n"),
+        &file,
+    );
+    assert_eq!(line, 6, "{msg}");
+    assert!(msg.contains("empty sweep"), "{msg}");
+
+    // A value out of range (the sweep's end, on its own line).
+    let (line, key, msg) = refused(&format!("{base}sweep.samples = [4, 0]\n"), &file);
+    assert_eq!(
+        (line, key.as_str()),
+        (4, "method[0].sweep.samples[1]"),
+        "{msg}"
+    );
+
+    // ω out of (0, 2), as a value and as a sweep's end.
+    let sor =
+        "[[scene]]\nname = \"f\"\npreset = \"furnace\"\n[[method]]\nname = \"s\"\nkind = \"sor\"\n";
+    let (line, key, msg) = refused(&format!("{sor}omega = 2.0\n"), &file);
+    assert_eq!((line, key.as_str()), (7, "method[0].omega"), "{msg}");
+    assert!(msg.contains("(0, 2)"), "{msg}");
+    let (line, key, msg) = refused(
+        &format!("{sor}[method.sweep.omega]\nfrom = 1.0\nto = 2.5\nsteps = 4\n"),
+        &file,
+    );
+    assert_eq!(
+        (line, key.as_str()),
+        (9, "method[0].sweep.omega.to"),
+        "{msg}"
+    );
+    // ω for a method that does not relax.
+    let jacobi = sor.replace("kind = \"sor\"", "kind = \"jacobi\"");
+    let (line, key, _) = refused(&format!("{jacobi}omega = 1.5\n"), &file);
+    assert_eq!((line, key.as_str()), (7, "method[0].omega"));
+    // A preset parameter the preset does not have.
+    let (line, key, msg) = refused(
+        "[[scene]]\nname = \"f\"\npreset = \"furnace\"\nparams = { rho = 0.5 }\n[[method]]\nname = \"s\"\nkind = \"sor\"\n",
+        &file,
+    );
+    assert_eq!((line, key.as_str()), (4, "scene[0].params.rho"), "{msg}");
+    assert!(msg.contains("rho"), "{msg}");
+
+    // A missing OBJ file, named with its path.
+    let text = "[[scene]]\nname = \"room\"\nobj = \"no/such/room.obj\"\n[[method]]\nname = \"m\"\nkind = \"form_factor\"\n";
+    let (line, key, msg) = refused(text, &file);
+    assert_eq!((line, key.as_str()), (3, "scene[0].obj"), "{msg}");
+    assert!(
+        msg.contains("room.obj") && msg.contains("not found"),
+        "{msg}"
+    );
+
+    // A TOML syntax error names its line too.
+    let (line, _, _) = refused(&format!("{base}samples = [1,\n"), &file);
+    assert!(line >= 4, "syntax error at line {line}");
+
+    // The message reads file:line: `key`: message.
+    let err = Spec::parse("[[method]]\nname = \"m\"\nkind = \"nope\"\n", &file, false).unwrap_err();
+    let text = err.to_string();
+    assert!(text.contains("bad.toml:3: `method[0].kind`"), "{text}");
+}
+
+#[test]
+fn a_malformed_spec_runs_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = format!("{SMALL}\n[[plot]]\nname = \"p\"\nx = \"samples\"\ny = \"colour\"\n");
+    let line = line_of(&text, "y = \"colour\"");
+    let spec = write_spec(dir.path(), "bad.toml", &text);
+    let out = dir.path().join("out");
+    let status = std::process::Command::new(env!("CARGO_BIN_EXE_radiosity"))
+        .args(["experiment"])
+        .arg(&spec)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(!status.status.success());
+    let stderr = String::from_utf8_lossy(&status.stderr);
+    let expected = format!("bad.toml:{line}: `plot[3].y`");
+    assert!(stderr.contains(&expected), "{expected} in {stderr}");
+    assert!(!out.exists(), "the refused spec must not start any cell");
+}
+
+#[test]
+fn quick_overrides_merge_by_method_name() {
+    let text = format!(
+        "{SMALL}\n[quick]\nmethod.exact.sweep.samples = [2]\nmethod.sor.sweep.omega = [1.5]\ndefaults.max_edge = 0.5\n"
+    );
+    let full = Spec::parse(&text, Path::new("q.toml"), false).unwrap();
+    let quick = Spec::parse(&text, Path::new("q.toml"), true).unwrap();
+    assert_eq!(full.cells().len(), SMALL_CELLS);
+    assert_eq!(quick.cells().len(), 1 + 1 + 1);
+    assert!(quick.quick && !full.quick);
+    assert_eq!(quick.methods[0].fixed["max_edge"].canonical(), "0.5");
+    let bad = format!("{SMALL}\n[quick]\nmethod.nosuch.kernel = \"exact\"\n");
+    let (line, key, _) = refused(&bad, Path::new("q.toml"));
+    let expected = line_of(&bad, "method.nosuch");
+    assert_eq!((line, key.as_str()), (expected, "quick.method.nosuch"));
+}
