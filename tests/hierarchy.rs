@@ -329,6 +329,15 @@ fn exceeding_max_links_is_a_typed_error() {
         }
         other => panic!("expected TooManyLinks, got {other:?}"),
     }
+    // A budget below the initial links (226 on the Cornell box) is refused too.
+    let config = HierarchyConfig {
+        max_links: 100,
+        ..quick(OracleKind::Ff)
+    };
+    assert!(matches!(
+        hierarchy::run(&scene, &config),
+        Err(HierarchyError::TooManyLinks { max: 100, .. })
+    ));
 }
 
 #[test]

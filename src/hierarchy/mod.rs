@@ -446,6 +446,12 @@ fn solve_hierarchy(
     // Setup: the BVH, candidate occluders and the initial links between input polygons.
     let stages = Stages::new(scene, config)?;
     let mut h = stages.link(scene);
+    if h.links.len() as u64 > config.max_links {
+        return Err(HierarchyError::TooManyLinks {
+            needed: h.links.len() as u64,
+            max: config.max_links,
+        });
+    }
     seconds.setup = start.elapsed().as_secs_f64();
     if let Some(observe) = observer.as_mut() {
         observe(&h);
