@@ -308,7 +308,9 @@ fn run_hierarchical(
     let oracle = match text("oracle") {
         Some("ff") => OracleKind::Ff,
         Some("bf") => OracleKind::Bf,
-        _ => OracleKind::BfVis,
+        Some("bf-vis") => OracleKind::BfVis,
+        // Validated by the spec; absent means the library's default.
+        _ => d.oracle,
     };
     let omega = real_param(cell, "omega");
     let iteration = match (text("iteration"), omega) {
