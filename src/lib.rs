@@ -19,6 +19,7 @@
 #![warn(missing_docs)]
 
 pub mod classic;
+pub mod experiment;
 pub mod form_factor;
 pub mod geometry;
 pub mod hierarchy;

@@ -43,10 +43,11 @@ pub struct FormFactors<'a> {
 
 impl<'a> FormFactors<'a> {
     /// Form factors over `elements` with `kernel`; visibility by `bvh` (over the
-    /// scene's input patches: primitive ids = patch indices) with k × k
-    /// jittered segments per element pair (`visibility_samples`, 0: no
-    /// occlusion test; the hemicube has its own visibility and ignores it) and
-    /// `seed`.
+    /// scene's input patches: primitive ids = patch indices) with
+    /// `visibility_samples` k: k × k jittered segments per element pair
+    /// ([`visibility()`], one seed per unordered pair derived from `seed`, as
+    /// the hierarchy's uniform mode derives it); 0: no occlusion test; the
+    /// hemicube has its own visibility and ignores it.
     pub fn new(
         elements: &'a Elements,
         bvh: &'a Bvh,

@@ -176,8 +176,9 @@ pub struct ClassicConfig {
     /// counts shots).
     pub stop: StopRule,
     /// Visibility: k × k jittered segments per element pair
-    /// ([`form_factor::visibility()`]; default: 1; 0 skips the occlusion test,
-    /// right only for convex scenes; the hemicube has its own and ignores it).
+    /// ([`form_factor::visibility()`]; default: 1, one jittered segment; 0
+    /// skips the occlusion test, right only for convex scenes). The hemicube
+    /// has its own and ignores it.
     pub visibility_samples: usize,
     /// Seed of every random choice (default: 0).
     pub seed: u64,

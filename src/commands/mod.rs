@@ -1,9 +1,12 @@
 //! Subcommands, one file each; every one parses its options and calls the library.
 
+mod experiment;
 mod formfactor;
+pub mod hierarchical_args;
 mod info;
 pub(crate) mod scene_args;
 pub mod solve;
+mod solve_outputs;
 
 use clap::{Parser, Subcommand};
 
@@ -22,9 +25,12 @@ pub struct Cli {
 
 /// The subcommands.
 #[derive(Debug, Subcommand)]
+#[allow(clippy::large_enum_variant)] // parsed once; boxing would only add noise
 pub enum Command {
     /// The form factor between two surfaces (or a surface's whole row) by each kernel.
     Formfactor(formfactor::FormfactorArgs),
+    /// Run an experiment spec (or one shard of it), resume it, or merge shards.
+    Experiment(experiment::ExperimentArgs),
     /// Print a scene's polygon counts, area, bounds, surfaces, materials and emitted power.
     Info(info::InfoArgs),
     /// Solve a scene with one method and print per-surface radiance and statistics.
@@ -37,11 +43,33 @@ pub enum Command {
     Compare(compare::CompareArgs),
 }
 
+/// The main job, what `cargo run --release` does without arguments: solve the
+/// built-in Cornell box hierarchically at the defaults, print the summary, and
+/// write the run record, the conforming mesh, an image from the scene's camera
+/// and the convergence plot under `out/`.
+pub const DEFAULT_RUN: [&str; 13] = [
+    "radiosity",
+    "solve",
+    "cornell",
+    "--method",
+    "hierarchical",
+    "--json",
+    "out/cornell.json",
+    "--save",
+    "out/cornell.ply",
+    "--image",
+    "out/cornell.png",
+    "--plot",
+    "out/convergence",
+];
+
 /// Runs the parsed command line.
 pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
-        None => Ok(()),
+        // No subcommand: solve the Cornell box hierarchically at the defaults.
+        None => run(Cli::parse_from(DEFAULT_RUN)),
         Some(Command::Formfactor(args)) => formfactor::run(&args),
+        Some(Command::Experiment(args)) => experiment::run(args),
         Some(Command::Info(args)) => info::run(&args),
         Some(Command::Solve(args)) => solve::run(args),
         Some(Command::Render(args)) => render::run(&args),
