@@ -38,29 +38,43 @@ pub struct SurfaceRadiance {
 impl Solution {
     /// Area-weighted mean radiance of each of the scene's surfaces, in surface order.
     pub fn surface_radiance(&self, scene: &Scene) -> Vec<SurfaceRadiance> {
-        let mut power = vec![Rgb::ZERO; scene.surfaces.len()];
-        let mut area = vec![0.0; scene.surfaces.len()];
-        for e in &self.elements {
-            let s = scene.patches[e.patch as usize].surface as usize;
-            let a = e.polygon.area();
-            power[s] += e.radiosity * a;
-            area[s] += a;
-        }
-        scene
-            .surfaces
-            .iter()
-            .enumerate()
-            .map(|(i, s)| SurfaceRadiance {
-                name: s.name.clone(),
-                area: area[i],
-                radiance: if area[i] > 0.0 {
-                    power[i] / (area[i] * PI)
-                } else {
-                    Rgb::ZERO
-                },
-            })
-            .collect()
+        surface_means(
+            scene,
+            self.elements.iter().map(|e| {
+                let surface = scene.patches[e.patch as usize].surface;
+                (surface, e.polygon.area(), e.radiosity)
+            }),
+        )
     }
+}
+
+/// Area-weighted mean radiance L = B/π of each of the scene's surfaces, from
+/// pieces given as (surface index, area, radiosity B); surfaces without pieces
+/// get zero. The one place every method turns radiosity into the `surfaces` table.
+pub fn surface_means(
+    scene: &Scene,
+    pieces: impl IntoIterator<Item = (u32, Real, Rgb)>,
+) -> Vec<SurfaceRadiance> {
+    let mut power = vec![Rgb::ZERO; scene.surfaces.len()];
+    let mut area = vec![0.0; scene.surfaces.len()];
+    for (s, a, b) in pieces {
+        power[s as usize] += b * a;
+        area[s as usize] += a;
+    }
+    scene
+        .surfaces
+        .iter()
+        .enumerate()
+        .map(|(i, s)| SurfaceRadiance {
+            name: s.name.clone(),
+            area: area[i],
+            radiance: if area[i] > 0.0 {
+                power[i] / (area[i] * PI)
+            } else {
+                Rgb::ZERO
+            },
+        })
+        .collect()
 }
 
 /// The error of per-surface radiance `estimate` against `reference` (both indexed

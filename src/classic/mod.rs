@@ -18,7 +18,7 @@ pub mod matrix;
 
 use crate::form_factor;
 use crate::geometry::Bvh;
-use crate::math::{PI, Real, Rgb};
+use crate::math::{Real, Rgb};
 use crate::scene::Scene;
 use crate::solution::{Solution, SolvedElement, SurfaceRadiance, surface_error};
 use crate::solve::{
@@ -402,26 +402,14 @@ pub struct ClassicRun {
 
 /// Per-surface mean radiance of per-element radiosity `b` over `elements`.
 pub fn surface_radiance(scene: &Scene, elements: &Elements, b: &[Rgb]) -> Vec<SurfaceRadiance> {
-    let mut power = vec![Rgb::ZERO; scene.surfaces.len()];
-    let mut area = vec![0.0; scene.surfaces.len()];
-    for (e, b) in elements.elements.iter().zip(b) {
-        power[e.surface as usize] += *b * e.area;
-        area[e.surface as usize] += e.area;
-    }
-    scene
-        .surfaces
-        .iter()
-        .enumerate()
-        .map(|(i, s)| SurfaceRadiance {
-            name: s.name.clone(),
-            area: area[i],
-            radiance: if area[i] > 0.0 {
-                power[i] / (area[i] * PI)
-            } else {
-                Rgb::ZERO
-            },
-        })
-        .collect()
+    crate::solution::surface_means(
+        scene,
+        elements
+            .elements
+            .iter()
+            .zip(b)
+            .map(|(e, b)| (e.surface, e.area, *b)),
+    )
 }
 
 fn to_solution(elements: &Elements, b: &[Rgb]) -> Solution {

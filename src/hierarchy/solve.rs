@@ -11,7 +11,7 @@
 //! the link system, computed by a full gather of the current B.
 
 use super::element::Hierarchy;
-use crate::math::{PI, Real, Rgb};
+use crate::math::{Real, Rgb};
 use crate::scene::Scene;
 use crate::solution::{SurfaceRadiance, surface_error};
 use crate::solve::IterationRecord;
@@ -190,30 +190,14 @@ impl SolveState {
 
     /// The per-surface mean radiance of the current leaves.
     pub fn surface_radiance(&self, h: &Hierarchy, scene: &Scene) -> Vec<SurfaceRadiance> {
-        let ns = scene.surfaces.len();
-        let mut power = vec![Rgb::ZERO; ns];
-        let mut area = vec![0.0; ns];
-        for (i, e) in h.elements.iter().enumerate() {
-            if e.is_leaf() {
-                let s = scene.patches[e.patch as usize].surface as usize;
-                power[s] += self.b[i] * e.area;
-                area[s] += e.area;
-            }
-        }
-        scene
-            .surfaces
-            .iter()
-            .enumerate()
-            .map(|(i, s)| SurfaceRadiance {
-                name: s.name.clone(),
-                area: area[i],
-                radiance: if area[i] > 0.0 {
-                    power[i] / (area[i] * PI)
-                } else {
-                    Rgb::ZERO
-                },
-            })
-            .collect()
+        crate::solution::surface_means(
+            scene,
+            h.elements
+                .iter()
+                .enumerate()
+                .filter(|(_, e)| e.is_leaf())
+                .map(|(i, e)| (scene.patches[e.patch as usize].surface, e.area, self.b[i])),
+        )
     }
 }
 
