@@ -172,6 +172,13 @@ fn solve_classic(scene: &Scene, args: &SolveArgs) -> anyhow::Result<Outcome> {
 /// `hierarchical`, with its options in its own flattened `Args` struct) adds
 /// its name here, ahead of the classical fall-through.
 fn solve_with(scene: &Scene, args: &SolveArgs) -> anyhow::Result<Outcome> {
+    if args.method != "hierarchical" && !DenseMethod::NAMES.contains(&args.method.as_str()) {
+        anyhow::bail!(
+            "unknown method `{}`: use hierarchical or one of {}",
+            args.method,
+            DenseMethod::NAMES.join(", ")
+        );
+    }
     if args.method == "hierarchical" {
         let reference = args
             .reference
