@@ -992,3 +992,51 @@ fn cli_rows_are_the_same_bits_on_any_thread_count() {
     assert_eq!(one, run("2"));
     assert_eq!(one, run("4"));
 }
+
+/// A source straddling the receiver's plane: the part behind the plane sends
+/// the receiver nothing (the kernels clip it), and the segments to it cross the
+/// receiver's own solid. Visibility must count only the front part, or the
+/// straddling source is darkened twice (regression: the Cornell block faces
+/// whose planes cut the light came out several percent dark).
+#[test]
+fn visibility_ignores_the_part_behind_the_receivers_plane() {
+    // The closed unit cube [0, 1]³ with outward faces; the receiver is its face
+    // x = 1 (normal +x). The source hangs at y = 2, facing down, from x = 0.5 to
+    // x = 2: a third of it lies behind the receiver's plane x = 1, where every
+    // segment from the face would pass through the cube's top.
+    let cube: Vec<Polygon> = {
+        let s = presets::furnace(FurnaceParams::default());
+        s.patches.iter().map(|p| p.polygon.flipped()).collect()
+    };
+    let receiver_id = cube
+        .iter()
+        .position(|p| (p.normal() - Vec3::X).length() < 1e-12 && p.centroid().x > 0.99)
+        .expect("the cube has a face x = 1") as u32;
+    let receiver = cube[receiver_id as usize];
+    let source = quad(
+        [0.5, 2.0, -0.5],
+        [2.0, 2.0, -0.5],
+        [2.0, 2.0, 1.5],
+        [0.5, 2.0, 1.5],
+    );
+    assert!(source.normal().y < 0.0);
+    let mut polys = cube.clone();
+    polys.push(source);
+    let source_id = (polys.len() - 1) as u32;
+    let bvh = Bvh::build(&polys);
+    let mut cost = Cost::default();
+    for seed in 0..4 {
+        let opts = VisibilityOptions { samples: 6, seed };
+        // Nothing but the cube itself lies between the face and the front part.
+        let v = visibility(
+            &bvh,
+            &receiver,
+            receiver_id,
+            &source,
+            source_id,
+            &opts,
+            &mut cost,
+        );
+        assert_eq!(v, 1.0, "seed {seed}");
+    }
+}

@@ -37,6 +37,11 @@ impl Default for VisibilityOptions {
 /// `visibility(a, b) == visibility(b, a)` bit for bit, because the pair is put in
 /// a canonical order first.
 ///
+/// Only segments that leave each polygon on its front side count (the part of
+/// a polygon behind the other's plane exchanges no energy with it, and the
+/// kernels already clip it away); when no sampled segment does, every segment
+/// counts.
+///
 /// Cost: k² rays, added to `cost.rays`. Neutral value: 1 (unoccluded) when every
 /// weight is zero (degenerate polygons).
 pub fn visibility(
@@ -74,7 +79,16 @@ pub fn visibility(
     // π(s) of q, so that each side is stratified and the pairing is not.
     let key = rng.next_u32();
     let inv = 1.0 / k as Real;
-    let (mut seen, mut total) = (0.0, 0.0);
+    let (p_normal, q_normal) = (p.normal(), q.normal());
+    // Segments with an end behind the other polygon's plane carry no energy (the
+    // form factor kernels clip those parts away), and their rays would cross
+    // the polygons' own solids; they are left out of the fraction, so that a
+    // source straddling the receiver's plane is not darkened twice. `front`
+    // counts the segments that do carry energy; `all` every segment, the
+    // fall-back when no sampled segment does.
+    let (mut seen_front, mut front) = (0.0, 0.0);
+    let (mut seen_all, mut all) = (0.0, 0.0);
+    let mut rays = 0;
     for s in 0..count {
         let t = permute(s as u32, count as u32, key) as usize;
         let pa = warp_to_polygon(
@@ -88,14 +102,26 @@ pub fn visibility(
             ((t / k) as Real + rng.next_real()) * inv,
         );
         let w = pa.weight * pb.weight;
-        total += w;
-        if !bvh.occluded(pa.point, pb.point, [p_id, q_id]) {
-            seen += w;
+        let d = pb.point - pa.point;
+        let in_front = d.dot(p_normal) > 0.0 && d.dot(q_normal) < 0.0;
+        rays += 1;
+        let open = !bvh.occluded(pa.point, pb.point, [p_id, q_id]);
+        all += w;
+        if open {
+            seen_all += w;
+        }
+        if in_front {
+            front += w;
+            if open {
+                seen_front += w;
+            }
         }
     }
-    cost.rays += count as u64;
-    if total > 0.0 {
-        (seen / total).clamp(0.0, 1.0)
+    cost.rays += rays;
+    if front > 0.0 {
+        (seen_front / front).clamp(0.0, 1.0)
+    } else if all > 0.0 {
+        (seen_all / all).clamp(0.0, 1.0)
     } else {
         1.0
     }
