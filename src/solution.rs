@@ -77,6 +77,23 @@ pub fn surface_means(
         .collect()
 }
 
+/// A per-surface reference radiance (indexed like the scene's surfaces, as the
+/// solvers' `reference` options take it) as a `surfaces` table with the
+/// surfaces' names and areas, ready for [`surface_error`].
+pub fn reference_surfaces(scene: &Scene, radiance: &[Rgb]) -> Vec<SurfaceRadiance> {
+    scene
+        .surfaces
+        .iter()
+        .zip(radiance)
+        .zip(scene.surface_areas())
+        .map(|((s, &radiance), area)| SurfaceRadiance {
+            name: s.name.clone(),
+            area,
+            radiance,
+        })
+        .collect()
+}
+
 /// The error of per-surface radiance `estimate` against `reference` (both indexed
 /// like the scene's surfaces): the relative, area-weighted L2 norm over surfaces
 /// and channels, √(Σ A_s ‖L_s − L*_s‖²) / √(Σ A_s ‖L*_s‖²). Zero when they agree;

@@ -473,20 +473,10 @@ pub fn run(scene: &Scene, config: &ClassicConfig) -> Result<ClassicRun, ClassicE
     );
 
     // The error against the reference, per surface.
-    let reference: Option<Vec<SurfaceRadiance>> = config.reference.as_ref().map(|r| {
-        let areas = scene.surface_areas();
-        scene
-            .surfaces
-            .iter()
-            .zip(r)
-            .zip(areas)
-            .map(|((s, l), a)| SurfaceRadiance {
-                name: s.name.clone(),
-                area: a,
-                radiance: *l,
-            })
-            .collect()
-    });
+    let reference: Option<Vec<SurfaceRadiance>> = config
+        .reference
+        .as_ref()
+        .map(|r| crate::solution::reference_surfaces(scene, r));
     let error_fn = |b: &[Rgb]| -> Real {
         let est = surface_radiance(scene, &elements, b);
         surface_error(&est, reference.as_deref().unwrap_or(&[]))

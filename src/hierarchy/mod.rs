@@ -457,20 +457,10 @@ fn solve_hierarchy(
         observe(&h);
     }
     let uniform = stages.uniform();
-    let reference: Option<Vec<SurfaceRadiance>> = config.reference.as_ref().map(|r| {
-        let areas = scene.surface_areas();
-        scene
-            .surfaces
-            .iter()
-            .zip(r)
-            .enumerate()
-            .map(|(i, (s, &radiance))| SurfaceRadiance {
-                name: s.name.clone(),
-                area: areas[i],
-                radiance,
-            })
-            .collect()
-    });
+    let reference: Option<Vec<SurfaceRadiance>> = config
+        .reference
+        .as_ref()
+        .map(|r| crate::solution::reference_surfaces(scene, r));
 
     let mut history = Vec::new();
     let mut iterations = 0usize;
