@@ -339,13 +339,13 @@ pub const PARAMS: &[ParamDef] = &[
         name: "visibility_samples",
         ty: ParamType::Int { min: 1, max: 16 },
         kinds: HIER,
-        doc: "k for the k × k jittered visibility rays of each link (default: 4)",
+        doc: "k for the k × k jittered visibility rays of each link (default: 2)",
     },
     ParamDef {
         name: "oracle",
         ty: ParamType::Choice(&["ff", "bf", "bf-vis"]),
         kinds: HIER,
-        doc: "refinement oracle (default: bf-vis)",
+        doc: "refinement oracle (default: bf)",
     },
     ParamDef {
         name: "eps",
@@ -355,7 +355,7 @@ pub const PARAMS: &[ParamDef] = &[
             open: true,
         },
         kinds: HIER,
-        doc: "the oracle's threshold ε (default: 2e-3 for ff, 2e-5 for bf and bf-vis)",
+        doc: "the oracle's threshold ε (default: 2e-2 for ff, 3e-5 of the emitted power for bf and bf-vis)",
     },
     ParamDef {
         name: "min_area",
@@ -365,7 +365,7 @@ pub const PARAMS: &[ParamDef] = &[
             open: false,
         },
         kinds: HIER,
-        doc: "smallest element area, scene units² (default: 2e-5 of the scene's area)",
+        doc: "smallest element area, scene units² (default: 3e-5 of the scene's area)",
     },
     ParamDef {
         name: "min_area_fraction",
@@ -375,7 +375,7 @@ pub const PARAMS: &[ParamDef] = &[
             open: false,
         },
         kinds: HIER,
-        doc: "smallest element area as a fraction of the scene's area (default: 2e-5)",
+        doc: "smallest element area as a fraction of the scene's area (default: 3e-5)",
     },
     ParamDef {
         name: "iteration",

@@ -320,6 +320,13 @@ fn opt(v: Option<Real>) -> Value {
     }
 }
 
+/// The run that reached the error target soonest (the first of equals).
+fn fastest_to_target<'a>(runs: impl Iterator<Item = &'a CellResult>) -> Option<&'a CellResult> {
+    runs.filter_map(|r| r.seconds_to_target.map(|t| (t, r)))
+        .min_by(|a, b| a.0.total_cmp(&b.0))
+        .map(|(_, r)| r)
+}
+
 fn run_brief(spec: &Spec, r: &CellResult) -> Value {
     json!({
         "index": r.index,
@@ -380,15 +387,7 @@ pub fn summary_json(
             } else {
                 None
             };
-            let to_target = rs
-                .iter()
-                .filter(|r| r.seconds_to_target.is_some())
-                .min_by(|a, b| {
-                    a.seconds_to_target
-                        .unwrap()
-                        .total_cmp(&b.seconds_to_target.unwrap())
-                })
-                .map(|r| run_brief(spec, r));
+            let to_target = fastest_to_target(rs.iter().copied()).map(|r| run_brief(spec, r));
             json!({
                 "name": m.name,
                 "kind": m.kind.name(),
@@ -404,15 +403,7 @@ pub fn summary_json(
             })
         })
         .collect();
-    let fastest_to_target = results
-        .iter()
-        .filter(|r| r.seconds_to_target.is_some())
-        .min_by(|a, b| {
-            a.seconds_to_target
-                .unwrap()
-                .total_cmp(&b.seconds_to_target.unwrap())
-        })
-        .map(|r| run_brief(spec, r));
+    let fastest_to_target = fastest_to_target(results.iter()).map(|r| run_brief(spec, r));
     let warnings: Vec<String> = results
         .iter()
         .flat_map(|r| r.warnings.iter().map(move |w| format!("{}: {w}", r.id)))
