@@ -54,6 +54,24 @@ impl Rgb {
         self.0[0].max(self.0[1]).max(self.0[2])
     }
 
+    /// The channel-wise minimum.
+    pub fn min(self, o: Self) -> Self {
+        Rgb([
+            self.0[0].min(o.0[0]),
+            self.0[1].min(o.0[1]),
+            self.0[2].min(o.0[2]),
+        ])
+    }
+
+    /// The channel-wise maximum.
+    pub fn max(self, o: Self) -> Self {
+        Rgb([
+            self.0[0].max(o.0[0]),
+            self.0[1].max(o.0[1]),
+            self.0[2].max(o.0[2]),
+        ])
+    }
+
     /// The smallest channel.
     pub fn min_channel(self) -> Real {
         self.0[0].min(self.0[1]).min(self.0[2])

@@ -305,13 +305,10 @@ fn run_hierarchical(
     })?;
     let text = |k: &str| cell.params.get(k).and_then(ParamValue::as_text);
     let d = HierarchyConfig::default();
-    let oracle = match text("oracle") {
-        Some("ff") => OracleKind::Ff,
-        Some("bf") => OracleKind::Bf,
-        Some("bf-vis") => OracleKind::BfVis,
-        // Validated by the spec; absent means the library's default.
-        _ => d.oracle,
-    };
+    // Validated by the spec; absent means the library's default.
+    let oracle = text("oracle")
+        .and_then(|name| name.parse::<OracleKind>().ok())
+        .unwrap_or(d.oracle);
     let omega = real_param(cell, "omega");
     let iteration = match (text("iteration"), omega) {
         (Some("jacobi"), _) => Iteration::Jacobi,

@@ -3,7 +3,7 @@
 //! (Wallace, Elmquist & Haines 1989; Hanrahan, Salzman & Aupperle 1991 §4).
 
 use super::Cost;
-use crate::geometry::{Bvh, Polygon, Rng, warp_to_polygon};
+use crate::geometry::{Bvh, Polygon, PolygonWarp, Rng};
 use crate::math::Real;
 use std::cmp::Ordering;
 
@@ -89,15 +89,14 @@ pub fn visibility(
     let (mut seen_front, mut front) = (0.0, 0.0);
     let (mut seen_all, mut all) = (0.0, 0.0);
     let mut rays = 0;
+    let (warp_p, warp_q) = (PolygonWarp::new(p), PolygonWarp::new(q));
     for s in 0..count {
         let t = permute(s as u32, count as u32, key) as usize;
-        let pa = warp_to_polygon(
-            p,
+        let pa = warp_p.at(
             ((s % k) as Real + rng.next_real()) * inv,
             ((s / k) as Real + rng.next_real()) * inv,
         );
-        let pb = warp_to_polygon(
-            q,
+        let pb = warp_q.at(
             ((t % k) as Real + rng.next_real()) * inv,
             ((t / k) as Real + rng.next_real()) * inv,
         );

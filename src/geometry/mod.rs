@@ -8,4 +8,4 @@ pub mod sampling;
 
 pub use bvh::{Bvh, BvhOptions, BvhStats, Hit, NO_PRIMITIVE, SEGMENT_T_RANGE, Segment};
 pub use polygon::{Aabb, Polygon};
-pub use sampling::{Rng, WeightedPoint, stratified_points, warp_to_polygon};
+pub use sampling::{PolygonWarp, Rng, WeightedPoint, stratified_points, warp_to_polygon};

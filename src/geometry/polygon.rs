@@ -251,6 +251,15 @@ impl Polygon {
         }
     }
 
+    /// The vertex mean of each of the four [`Polygon::split4`] children: their
+    /// centroids for triangles and parallelograms, close to them for other quads.
+    pub fn split4_centres(&self) -> [Vec3; 4] {
+        self.split4().map(|c| {
+            let v = c.vertices();
+            v.iter().copied().sum::<Vec3>() / v.len() as Real
+        })
+    }
+
     /// The largest distance of a vertex from the plane through v0 with the
     /// polygon's normal (0 for triangles): the non-planarity in scene units.
     pub fn planarity_error(&self) -> Real {

@@ -76,23 +76,46 @@ pub struct WeightedPoint {
 /// triangle (square-root warp, weight 1); bilinear for a quad with weight
 /// J(u, v)/A (exactly 1 for a parallelogram).
 pub fn warp_to_polygon(poly: &Polygon, u: Real, v: Real) -> WeightedPoint {
-    if poly.is_triangle() {
-        let s = u.sqrt();
-        let p = poly.vertices();
-        WeightedPoint {
-            point: p[0] * (1.0 - s) + p[1] * (s * (1.0 - v)) + p[2] * (s * v),
-            weight: 1.0,
-        }
-    } else {
-        let area = poly.area();
-        let weight = if area > 0.0 {
-            poly.jacobian_at(u, v) / area
+    PolygonWarp::new(poly).at(u, v)
+}
+
+/// [`warp_to_polygon`] for many points on one polygon: its area (and whether
+/// it is a triangle) worked out once.
+#[derive(Clone, Copy, Debug)]
+pub struct PolygonWarp<'a> {
+    poly: &'a Polygon,
+    area: Real,
+}
+
+impl<'a> PolygonWarp<'a> {
+    /// The warp of `poly`.
+    #[inline]
+    pub fn new(poly: &'a Polygon) -> Self {
+        let area = if poly.is_triangle() { 0.0 } else { poly.area() };
+        PolygonWarp { poly, area }
+    }
+
+    /// The same point and weight as [`warp_to_polygon`]`(poly, u, v)`.
+    #[inline]
+    pub fn at(&self, u: Real, v: Real) -> WeightedPoint {
+        let poly = self.poly;
+        if poly.is_triangle() {
+            let s = u.sqrt();
+            let p = poly.vertices();
+            WeightedPoint {
+                point: p[0] * (1.0 - s) + p[1] * (s * (1.0 - v)) + p[2] * (s * v),
+                weight: 1.0,
+            }
         } else {
-            1.0
-        };
-        WeightedPoint {
-            point: poly.point_at(u, v),
-            weight,
+            let weight = if self.area > 0.0 {
+                poly.jacobian_at(u, v) / self.area
+            } else {
+                1.0
+            };
+            WeightedPoint {
+                point: poly.point_at(u, v),
+                weight,
+            }
         }
     }
 }

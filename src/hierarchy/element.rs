@@ -61,6 +61,9 @@ pub struct Element {
     /// The exact unoccluded form factor from the centroid to the input patches
     /// its root is linked to (−1 until a solve needs it at a leaf).
     pub closure: Real,
+    /// The range (max − min) of the leaves' radiosity below this element,
+    /// per channel (0 at a leaf): what splitting it as a source would reveal.
+    pub radiosity_spread: Rgb,
 }
 
 impl Element {
@@ -85,29 +88,76 @@ impl Element {
             emission: like.emission,
             reflectance: like.reflectance,
             closure: -1.0,
+            radiosity_spread: Rgb::ZERO,
         }
     }
 }
 
 /// A link: the receiver gathers `ff · B_source` into its irradiance.
 ///
-/// 24 bytes: two `u32` ids and four `f32`s.
+/// 28 bytes: two `u32` ids, four `f32`s and two one-byte flags.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Link {
     /// The element that gathers.
     pub receiver: ElementId,
     /// The element whose radiosity is gathered.
     pub source: ElementId,
-    /// The transport coefficient F·V: the exact point-to-polygon form factor
-    /// from the receiver's centroid to the source, times the visibility.
-    pub ff: f32,
     /// The visibility V ∈ [0, 1], the unoccluded fraction of k × k jittered rays.
     pub vis: f32,
     /// The oracle's estimate of the unoccluded form factor receiver → source
     /// (the larger of the disk approximation and the point value).
     pub ff_estimate: f32,
-    /// The unoccluded point-to-polygon form factor from the receiver's centroid.
+    /// The unoccluded form factor receiver → source: exact point-to-polygon
+    /// at the receiver's centroid, or (with [`Link::f_spread`]) the mean of
+    /// the exact values at its four would-be children's centres.
     pub f_point: f32,
+    /// How much that form factor changes over the receiver: the mean of
+    /// |F(child centre) − F(centroid)| over the receiver's four would-be
+    /// children (0 unless the oracle asks for it).
+    pub f_spread: f32,
+    /// What the rays that decided the link's refinement saw.
+    pub verdict: Verdict,
+    /// True once V has been cast again, with rays of its own, after the
+    /// oracle first kept the link: the rays that decide a link's refinement
+    /// never also give its value, which would bias kept links towards
+    /// all-visible or all-hidden.
+    pub vis_resampled: bool,
+}
+
+/// The visibility verdict a link's oracle reads.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[repr(u8)]
+pub enum Verdict {
+    /// V is known exactly: no polygon can block the pair (shaft culling, no
+    /// ray cast), or they do not face each other.
+    Exact,
+    /// Every ray passed, or every ray was blocked.
+    AllOrNothing,
+    /// Some rays passed and some were blocked.
+    Partial,
+    /// No ray cast yet (lazy visibility).
+    Pending,
+}
+
+impl Verdict {
+    /// The verdict of visibility `v` from `rays` rays.
+    pub fn of(v: Real, rays: u64) -> Verdict {
+        if rays == 0 {
+            Verdict::Exact
+        } else if v > 0.0 && v < 1.0 {
+            Verdict::Partial
+        } else {
+            Verdict::AllOrNothing
+        }
+    }
+}
+
+impl Link {
+    /// The transport coefficient F·V: [`Link::f_point`] times the visibility.
+    #[inline]
+    pub fn ff(&self) -> f32 {
+        self.f_point * self.vis
+    }
 }
 
 /// The quadtree arena and its links.
@@ -150,6 +200,7 @@ impl Hierarchy {
                     emission: e,
                     reflectance: scene.reflectance(i),
                     closure: -1.0,
+                    radiosity_spread: Rgb::ZERO,
                 }
             })
             .collect();
@@ -276,10 +327,12 @@ impl Hierarchy {
             Link {
                 receiver: ElementId::NONE,
                 source: ElementId::NONE,
-                ff: 0.0,
                 vis: 0.0,
                 ff_estimate: 0.0,
                 f_point: 0.0,
+                f_spread: 0.0,
+                verdict: Verdict::Pending,
+                vis_resampled: false,
             };
             links.len()
         ];
@@ -398,10 +451,10 @@ impl Hierarchy {
                     a as usize + k
                 );
                 assert!(
-                    l.ff.is_finite() && l.ff >= 0.0 && (0.0..=1.0).contains(&l.vis),
+                    l.ff().is_finite() && l.ff() >= 0.0 && (0.0..=1.0).contains(&l.vis),
                     "link {}: ff {} vis {}",
                     a as usize + k,
-                    l.ff,
+                    l.ff(),
                     l.vis
                 );
             }

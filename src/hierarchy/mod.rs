@@ -37,8 +37,10 @@ mod refine;
 mod solve;
 mod visibility;
 
-pub use element::{Element, ElementId, Hierarchy, Link};
-pub use oracle::{BfOracle, BfVisOracle, FfOracle, Oracle, OracleKind, UnknownOracle};
+pub use element::{Element, ElementId, Hierarchy, Link, Verdict};
+pub use oracle::{
+    BfDeltaOracle, BfOracle, BfVisOracle, FfOracle, Oracle, OracleKind, Split, UnknownOracle,
+};
 
 use crate::form_factor::Cost;
 use crate::geometry::Bvh;
@@ -143,13 +145,14 @@ pub struct HierarchyConfig {
 }
 
 impl HierarchyConfig {
-    /// The default ε of each oracle: 2·10⁻² for `ff`, 3·10⁻⁵ for `bf` and `bf-vis`.
-    /// Both are scene-independent: a form factor is dimensionless, and ε_BF is a
-    /// fraction of the emitted power.
+    /// The default ε of each oracle: 2·10⁻² for `ff`, 3·10⁻⁵ for `bf` and
+    /// `bf-vis`, 4·10⁻⁵ for `bf-delta`. All are scene-independent: a form factor
+    /// is dimensionless, and the others are fractions of the emitted power.
     pub fn default_eps(oracle: OracleKind) -> Real {
         match oracle {
             OracleKind::Ff => 2e-2,
             OracleKind::Bf | OracleKind::BfVis => 3e-5,
+            OracleKind::BfDelta => 4e-5,
         }
     }
 
@@ -223,8 +226,8 @@ impl HierarchyConfig {
 impl Default for HierarchyConfig {
     fn default() -> Self {
         HierarchyConfig {
-            oracle: OracleKind::Bf,
-            eps: HierarchyConfig::default_eps(OracleKind::Bf),
+            oracle: OracleKind::BfDelta,
+            eps: HierarchyConfig::default_eps(OracleKind::BfDelta),
             min_area: MinArea::Fraction(3e-5),
             iteration: Iteration::GaussSeidel,
             stop: StopRule::default(),
@@ -333,6 +336,8 @@ impl Stages {
             classic_index: h.classic_index.clone(),
             evals: &self.evals,
             rays: &self.rays,
+            spread: self.config.oracle.uses_spread() && !self.uniform(),
+            lazy_visibility: self.uniform() || !self.config.oracle.uses_visibility(),
         }
     }
 

@@ -4,8 +4,8 @@
 //! Every oracle maps a link to an error in its own units and the refinement
 //! splits the link while that error exceeds ε (and an element may still be split).
 
-use super::element::{Element, Link};
-use crate::math::Real;
+use super::element::{Element, Link, Verdict};
+use crate::math::{Real, Rgb};
 use crate::scene::Scene;
 use std::fmt;
 use std::str::FromStr;
@@ -17,23 +17,37 @@ pub enum OracleKind {
     /// exceeds ε_F (HSA91 §4). ε is dimensionless.
     Ff,
     /// `bf`: split while B_source · F · A_receiver, the power the link carries,
-    /// exceeds ε_BF times the scene's emitted power (HSA91 §5). The default.
-    #[default]
+    /// exceeds ε_BF times the scene's emitted power (HSA91 §5).
     Bf,
     /// `bf-vis`: `bf` with a visibility term, (V·F + 2·V_err·F)·B·A with
     /// V_err = 1 on partially visible links and 1/k² on the others (SPLASH-2's
     /// (V·F_err + V_err·F + V_err·F_err)·B with F_err = F), so shadow boundaries
     /// refine harder and links k × k rays found occluded are still checked.
     BfVis,
+    /// `bf-delta`: the power that splitting the link would move, relative to the
+    /// scene's emitted power: A_r·[B_s·V·ΔF_r + F·V·ΔB_s + F·B_s·V_err], with
+    /// ΔF_r how much the receiver's form factor changes over its would-be
+    /// children ([`Link::f_spread`]), ΔB_s how far the source's children stray
+    /// from its mean ([`Element::radiosity_spread`]) and V_err the visibility's
+    /// uncertainty (0 when shaft culling proves the pair unblocked, two rays'
+    /// worth for an all-or-nothing verdict of k × k rays, 8 for a partial one).
+    /// ε shrinks on receivers dimmer than the scene's mean emitted radiosity
+    /// (down to a quarter). A link far away or evenly lit is left coarse however
+    /// much power it carries; the element whose term dominates is split. The
+    /// link's form factor is the mean over the receiver's four child centres.
+    /// The default.
+    #[default]
+    BfDelta,
 }
 
 impl OracleKind {
-    /// The command-line name: `ff`, `bf` or `bf-vis`.
+    /// The command-line name: `ff`, `bf`, `bf-vis` or `bf-delta`.
     pub fn name(self) -> &'static str {
         match self {
             OracleKind::Ff => "ff",
             OracleKind::Bf => "bf",
             OracleKind::BfVis => "bf-vis",
+            OracleKind::BfDelta => "bf-delta",
         }
     }
 
@@ -41,6 +55,18 @@ impl OracleKind {
     /// solving must alternate.
     pub fn uses_radiosity(self) -> bool {
         !matches!(self, OracleKind::Ff)
+    }
+
+    /// True when the oracle reads a link's visibility, so that every link's
+    /// rays are cast when it is made rather than once it is kept.
+    pub fn uses_visibility(self) -> bool {
+        matches!(self, OracleKind::BfVis | OracleKind::BfDelta)
+    }
+
+    /// True when links must record how their form factor varies over the
+    /// receiver ([`Link::f_spread`]).
+    pub fn uses_spread(self) -> bool {
+        matches!(self, OracleKind::BfDelta)
     }
 
     /// The oracle for `scene` with k × k visibility rays, in the units of [`Oracle::error`].
@@ -55,6 +81,11 @@ impl OracleKind {
                 inv_power,
                 sample_err: 1.0 / (visibility_samples.max(1) as Real).powi(2),
             }),
+            OracleKind::BfDelta => Box::new(BfDeltaOracle::new(
+                scene.emitted_power(),
+                scene.total_area(),
+                visibility_samples,
+            )),
         }
     }
 }
@@ -65,9 +96,9 @@ impl fmt::Display for OracleKind {
     }
 }
 
-/// An oracle name that is not `ff`, `bf` or `bf-vis`.
+/// An oracle name that is not `ff`, `bf`, `bf-vis` or `bf-delta`.
 #[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
-#[error("unknown oracle `{0}`: use ff, bf or bf-vis")]
+#[error("unknown oracle `{0}`: use ff, bf, bf-vis or bf-delta")]
 pub struct UnknownOracle(pub String);
 
 impl FromStr for OracleKind {
@@ -77,6 +108,7 @@ impl FromStr for OracleKind {
             "ff" => Ok(OracleKind::Ff),
             "bf" => Ok(OracleKind::Bf),
             "bf-vis" | "bfvis" => Ok(OracleKind::BfVis),
+            "bf-delta" | "bfdelta" => Ok(OracleKind::BfDelta),
             other => Err(UnknownOracle(other.to_string())),
         }
     }
@@ -87,6 +119,23 @@ pub trait Oracle: Sync + Send {
     /// The link's error estimate, given its receiver and source elements (whose
     /// `radiosity` is the current solution).
     fn error(&self, link: &Link, receiver: &Element, source: &Element) -> Real;
+
+    /// Which element a link whose error exceeds ε should split; by default the
+    /// larger (HSA91).
+    fn split(&self, _link: &Link, _receiver: &Element, _source: &Element) -> Split {
+        Split::Larger
+    }
+}
+
+/// The element an oracle asks to split.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Split {
+    /// The larger of the two (the receiver on a tie).
+    Larger,
+    /// The receiver, whose form factor varies over it.
+    Receiver,
+    /// The source, whose radiosity varies over it.
+    Source,
 }
 
 /// The `ff` oracle: max(F_pq, F_qp), the reverse form factor by reciprocity
@@ -142,5 +191,116 @@ impl Oracle for BfVisOracle {
             * source.radiosity.max_channel()
             * receiver.area
             * self.inv_power
+    }
+}
+
+/// How much harder `bf-delta` refines a partially visible link than an
+/// unsplit `bf` link carrying the same power: a shadow boundary across a link
+/// both misplaces the light and, where visibility correlates with the
+/// kernel or with the source's radiosity (a floor hidden under a block is also
+/// dark), biases the product F·V·B of the means. Chosen on the Cornell box
+/// against a fine classical solve and checked on the office scenes (see
+/// `experiments/oracles.toml`).
+pub const PARTIAL_VISIBILITY_WEIGHT: Real = 8.0;
+
+/// The visibility uncertainty of an all-visible or all-occluded verdict of
+/// n = k² rays that might have met an occluder, in units of 1/n: about two
+/// rays' worth.
+pub const VERDICT_UNCERTAINTY_RAYS: Real = 2.0;
+
+/// The smallest factor by which `bf-delta` scales ε on receivers dimmer than
+/// the scene's mean emitted radiosity Φ/A (see [`BfDeltaOracle::error`]).
+pub const DIM_RECEIVER_FLOOR: Real = 0.25;
+
+/// The `bf-delta` oracle: the power a split would move, per channel c,
+/// A_r·[B_s·V·ΔF_r + F·V·ΔB_s + F·B_s·V_err]_c / Φ_c, against ε scaled down
+/// on receivers dim in that channel.
+#[derive(Clone, Copy, Debug)]
+pub struct BfDeltaOracle {
+    /// 1 / the scene's emitted power per channel (0 for a dark channel).
+    pub inv_power: Rgb,
+    /// A / Φ_c: 1 / the scene's mean emitted radiosity per channel.
+    pub inv_mean_radiosity: Rgb,
+    /// V_err of an all-or-nothing verdict of rays that may have met an occluder.
+    pub verdict_err: Real,
+    /// V_err of a partial verdict.
+    pub partial_err: Real,
+}
+
+impl BfDeltaOracle {
+    /// The oracle for a scene of emitted power `power` (per channel) and area
+    /// `area`, with k × k visibility rays.
+    pub fn new(power: Rgb, area: Real, visibility_samples: usize) -> Self {
+        let inv_power = Rgb(power.0.map(|p| if p > 0.0 { 1.0 / p } else { 0.0 }));
+        BfDeltaOracle {
+            inv_power,
+            inv_mean_radiosity: inv_power * area,
+            verdict_err: VERDICT_UNCERTAINTY_RAYS / (visibility_samples.max(1) as Real).powi(2),
+            partial_err: PARTIAL_VISIBILITY_WEIGHT,
+        }
+    }
+
+    /// The visibility error of the link's verdict.
+    #[inline]
+    fn v_err(&self, link: &Link) -> Real {
+        match link.verdict {
+            Verdict::Exact | Verdict::Pending => 0.0,
+            Verdict::AllOrNothing => self.verdict_err,
+            Verdict::Partial => self.partial_err,
+        }
+    }
+
+    /// Per channel, relative to that channel's emitted power: (receiver term
+    /// B_s·V·ΔF_r, source term F·V·ΔB_s, visibility term F·B_s·V_err).
+    #[inline]
+    fn terms(&self, link: &Link, source: &Element) -> (Rgb, Rgb, Rgb) {
+        let v = link.vis.max(0.0) as Real;
+        let f = link.ff_estimate as Real;
+        let b = source.radiosity * self.inv_power;
+        (
+            b * (v * link.f_spread as Real),
+            source.radiosity_spread * self.inv_power * (f * v),
+            b * (f * self.v_err(link)),
+        )
+    }
+}
+
+impl Oracle for BfDeltaOracle {
+    /// The largest channel of the terms' sum times A_r, each channel divided
+    /// by the receiver's dimness in it, clamp(B_r·A/Φ, [`DIM_RECEIVER_FLOOR`],
+    /// 1): the error that matters is relative to what the receiver shows, so a
+    /// receiver four times dimmer than the scene's mean emitted radiosity is
+    /// refined four times harder. A receiver still at B = 0 in a channel
+    /// (before the first solve, or truly black) counts as bright there, so
+    /// that nothing is refined on a guess.
+    #[inline]
+    fn error(&self, link: &Link, receiver: &Element, source: &Element) -> Real {
+        let (r, s, v) = self.terms(link, source);
+        let sum = r + s + v;
+        let mut worst: Real = 0.0;
+        for c in 0..3 {
+            let b_r = receiver.radiosity.0[c];
+            let dimness = if b_r > 0.0 {
+                (b_r * self.inv_mean_radiosity.0[c]).clamp(DIM_RECEIVER_FLOOR, 1.0)
+            } else {
+                1.0
+            };
+            worst = worst.max(sum.0[c] / dimness);
+        }
+        worst * receiver.area
+    }
+
+    /// The receiver when its form factor's variation dominates, the source when
+    /// its radiosity's does, the larger element when visibility does.
+    fn split(&self, link: &Link, _receiver: &Element, source: &Element) -> Split {
+        let (r, s, v) = self.terms(link, source);
+        let (r, s, v) = (r.max_channel(), s.max_channel(), v.max_channel());
+        if v >= r.max(s) {
+            Split::Larger
+        } else if r >= s {
+            Split::Receiver
+        } else {
+            Split::Source
+        }
     }
 }

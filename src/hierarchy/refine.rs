@@ -9,8 +9,8 @@
 //! parallel and regroup them by receiver. Each pass is a pure function of the
 //! previous state, so the result is the same bits on any number of threads.
 
-use super::element::{Element, ElementId, Hierarchy, Link};
-use super::oracle::Oracle;
+use super::element::{Element, ElementId, Hierarchy, Link, Verdict};
+use super::oracle::{Oracle, Split};
 use super::visibility::{Occluders, Side};
 use crate::form_factor::analytic;
 use crate::geometry::Rng;
@@ -44,7 +44,20 @@ pub(crate) struct LinkKernel<'a> {
     pub evals: &'a AtomicU64,
     /// Rays so far.
     pub rays: &'a AtomicU64,
+    /// Whether links record [`Link::f_spread`] and take their form factor as
+    /// the mean over the receiver's child centres (four more kernel
+    /// evaluations each).
+    pub spread: bool,
+    /// Whether refinement casts a link's rays only once the link is kept (the
+    /// oracle does not read V); until then its `vis` is [`VIS_PENDING`].
+    pub lazy_visibility: bool,
 }
+
+/// Flipped into the ray stream of a kept link's second, independent visibility.
+const RESAMPLE_STREAM: u64 = 1 << 62;
+
+/// The `vis` of a link whose rays are not cast yet.
+pub(crate) const VIS_PENDING: f32 = -1.0;
 
 /// Heights closer to a plane than this fraction of the element's size count as in it.
 const PLANE_TOL: Real = 1e-9;
@@ -120,15 +133,17 @@ impl LinkKernel<'_> {
         elements: &[Element],
         receiver: ElementId,
         source: ElementId,
-        vis: Option<Real>,
+        vis: Option<(Real, Verdict)>,
     ) -> Link {
         let r = &elements[receiver.index()];
         let s = &elements[source.index()];
         let (f_point, estimate, face) = self.unoccluded(r, s);
-        let v = if !face || estimate <= 0.0 {
-            0.0
+        let (v, verdict) = if !face || estimate <= 0.0 {
+            (0.0, Verdict::Exact)
         } else if let Some(v) = vis {
             v
+        } else if self.lazy_visibility {
+            (VIS_PENDING as Real, Verdict::Pending)
         } else {
             self.visibility(
                 elements,
@@ -137,14 +152,90 @@ impl LinkKernel<'_> {
                 self.samples,
             )
         };
+        // With the spread, the four child-centre values also give a better
+        // estimate of the receiver's mean form factor than its centroid alone.
+        let (f_spread, f_point) = if self.spread && face {
+            self.spread(r, s, f_point)
+        } else {
+            (0.0, f_point)
+        };
         Link {
             receiver,
             source,
-            ff: (f_point * v) as f32,
             vis: v as f32,
             ff_estimate: estimate as f32,
             f_point: f_point as f32,
+            f_spread: f_spread as f32,
+            verdict,
+            // Lazy links are cast once, after the oracle is done with them.
+            vis_resampled: self.lazy_visibility,
         }
+    }
+
+    /// Casts the rays of a link made with [`VIS_PENDING`] visibility; others
+    /// are returned as they are.
+    pub fn resolve(&self, elements: &[Element], l: Link) -> Link {
+        if l.vis != VIS_PENDING {
+            return l;
+        }
+        let (v, verdict) = self.visibility(
+            elements,
+            (l.receiver, l.source),
+            stream(l.receiver, l.source),
+            self.samples,
+        );
+        Link {
+            vis: v as f32,
+            verdict,
+            ..l
+        }
+    }
+
+    /// Resolves the pending visibility of `links` in parallel.
+    fn resolve_all(&self, elements: &[Element], links: &mut [Link]) {
+        if self.lazy_visibility {
+            links
+                .par_iter_mut()
+                .with_min_len(64)
+                .for_each(|l| *l = self.resolve(elements, *l));
+        }
+    }
+
+    /// Casts V again, with rays of its own, for the links the oracle has just
+    /// kept for the first time after reading their visibility.
+    fn resample_kept(&self, elements: &[Element], links: &mut [Link]) {
+        if self.lazy_visibility {
+            return;
+        }
+        links
+            .par_iter_mut()
+            .with_min_len(64)
+            .filter(|l| !l.vis_resampled)
+            .for_each(|l| {
+                l.vis_resampled = true;
+                if l.verdict != Verdict::Exact {
+                    let pair = stream(l.receiver, l.source) ^ RESAMPLE_STREAM;
+                    l.vis = self
+                        .visibility(elements, (l.receiver, l.source), pair, self.samples)
+                        .0 as f32;
+                }
+            });
+    }
+
+    /// Over the centres c of the receiver's four would-be children: the mean of
+    /// |F(c) − F(centroid)|, how much splitting the receiver would change the
+    /// form factor it gathers with, and the mean of F(c).
+    #[inline]
+    fn spread(&self, r: &Element, s: &Element, f_centroid: Real) -> (Real, Real) {
+        self.evals.fetch_add(4, Ordering::Relaxed);
+        let f = r
+            .polygon
+            .split4_centres()
+            .map(|c| analytic::point_to_polygon(c, r.normal, &s.polygon));
+        (
+            f.iter().map(|&x| (x - f_centroid).abs()).sum::<Real>() * 0.25,
+            f.iter().sum::<Real>() * 0.25,
+        )
     }
 
     fn visibility(
@@ -153,7 +244,7 @@ impl LinkKernel<'_> {
         (a, b): (ElementId, ElementId),
         stream: u64,
         samples: usize,
-    ) -> Real {
+    ) -> (Real, Verdict) {
         let (r, s) = (&elements[a.index()], &elements[b.index()]);
         // One seed per element pair, so that no two links share their jitter; on
         // a uniform mesh keyed by the classical method's element indices, so that
@@ -166,7 +257,8 @@ impl LinkKernel<'_> {
         let seed = ((rng.next_u32() as u64) << 32) | rng.next_u32() as u64;
         let (v, rays) = self.occluders.visibility(&side(r), &side(s), samples, seed);
         self.rays.fetch_add(rays, Ordering::Relaxed);
-        v
+        // No ray cast: shaft culling found nothing that can block the pair.
+        (v, Verdict::of(v, rays))
     }
 }
 
@@ -195,11 +287,11 @@ pub(crate) fn link_roots(h: &mut Hierarchy, kernel: &LinkKernel, keep_occluded: 
                 let (lo, hi) = (a.min(b), a.max(b));
                 let pair = stream(lo, hi);
                 let mut v = kernel.visibility(elements, (lo, hi), pair, kernel.samples);
-                if v == 0.0 && !keep_occluded {
+                if v.0 == 0.0 && !keep_occluded {
                     let retry = (2 * kernel.samples).min(QUICK_TEST_MAX);
                     v = kernel.visibility(elements, (lo, hi), pair ^ (1 << 63), retry);
                 }
-                if v > 0.0 || keep_occluded {
+                if v.0 > 0.0 || keep_occluded {
                     out.push(kernel.link(elements, a, b, Some(v)));
                 }
             }
@@ -338,8 +430,14 @@ impl Criterion<'_> {
                 // An element is split only if its children keep at least A_ε.
                 let r_ok = r.area >= 4.0 * min_area;
                 let s_ok = s.area >= 4.0 * min_area;
-                // Split the larger element (HSA91), else whichever still may be.
-                if r_ok && (r.area >= s.area || !s_ok) {
+                // The element the oracle names, by default the larger (HSA91),
+                // else whichever still may be.
+                let receiver_first = match oracle.split(l, r, s) {
+                    Split::Larger => r.area >= s.area,
+                    Split::Receiver => true,
+                    Split::Source => false,
+                };
+                if r_ok && (receiver_first || !s_ok) {
                     Decision::SplitReceiver
                 } else if s_ok {
                     Decision::SplitSource
@@ -439,6 +537,7 @@ pub(crate) fn refine(
                 })
                 .collect()
         };
+        let first_kept = settled.len();
         settled.extend(
             fresh
                 .iter()
@@ -446,14 +545,23 @@ pub(crate) fn refine(
                 .filter(|(_, d)| **d == Decision::Keep)
                 .map(|(l, _)| *l),
         );
+        kernel.resolve_all(&h.elements, &mut settled[first_kept..]);
+        kernel.resample_kept(&h.elements, &mut settled[first_kept..]);
         fresh = next;
         if observed {
+            // Observers see every link with its visibility (the same rays it
+            // gets when kept: seeds depend only on the pair).
+            kernel.resolve_all(&h.elements, &mut fresh);
             let mut all = settled.clone();
             all.extend_from_slice(&fresh);
             h.set_links(all);
             observe(h);
         }
     };
+    kernel.resolve_all(&h.elements, &mut fresh);
+    if result.is_ok() {
+        kernel.resample_kept(&h.elements, &mut fresh);
+    }
     settled.extend_from_slice(&fresh);
     h.set_links(settled);
     result

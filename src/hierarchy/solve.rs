@@ -36,7 +36,7 @@ fn gather_one(h: &Hierarchy, b: &[Rgb], e: usize) -> Rgb {
     let (lo, hi) = (h.link_start[e] as usize, h.link_start[e + 1] as usize);
     let mut sum = [0.0; 3];
     for l in &h.links[lo..hi] {
-        let f = l.ff as Real;
+        let f = l.ff() as Real;
         let s = b[l.source.index()];
         sum[0] += f * s.0[0];
         sum[1] += f * s.0[1];
@@ -90,11 +90,33 @@ impl SolveState {
         }
     }
 
-    /// Writes B and the gathered irradiance back into the elements.
+    /// Writes B and the gathered irradiance back into the elements, and each
+    /// element's radiosity spread: (max − min) of the leaves' B below it, per
+    /// channel (0 at a leaf).
     pub fn store(&self, h: &mut Hierarchy) {
-        for (i, e) in h.elements.iter_mut().enumerate() {
+        let n = h.elements.len();
+        let mut lo = self.b.clone();
+        let mut hi = self.b.clone();
+        // Children before parents: the tree order reversed.
+        for &e in self.order.iter().rev() {
+            let e = e as usize;
+            let el = &h.elements[e];
+            if !el.is_leaf() {
+                let c = el.first_child.index();
+                let (mut l, mut u) = (lo[c], hi[c]);
+                for k in c + 1..c + 4 {
+                    l = l.min(lo[k]);
+                    u = u.max(hi[k]);
+                }
+                lo[e] = l;
+                hi[e] = u;
+            }
+        }
+        for i in 0..n {
+            let e = &mut h.elements[i];
             e.radiosity = self.b[i];
             e.irradiance = self.g[i];
+            e.radiosity_spread = hi[i] - lo[i];
         }
     }
 
