@@ -517,3 +517,30 @@ fn bvh_build_is_deterministic() {
         "the same nodes and order"
     );
 }
+
+#[test]
+fn split4_centres_are_the_childrens_centroids() {
+    use radiosity::geometry::Polygon;
+    use radiosity::math::Vec3;
+    // Exact for triangles and parallelograms (the vertex mean is the centroid).
+    let tri = Polygon::triangle(
+        Vec3::new(0.0, 0.0, 0.0),
+        Vec3::new(3.0, 0.5, 0.0),
+        Vec3::new(1.0, 2.0, 1.0),
+    );
+    let par = Polygon::quad(
+        Vec3::new(0.0, 0.0, 0.0),
+        Vec3::new(2.0, 0.0, 0.0),
+        Vec3::new(3.0, 1.0, 0.0),
+        Vec3::new(1.0, 1.0, 0.0),
+    );
+    for p in [tri, par] {
+        for (c, child) in p.split4_centres().iter().zip(p.split4()) {
+            assert!(
+                (*c - child.centroid()).length() < 1e-12,
+                "{c:?} vs {:?}",
+                child.centroid()
+            );
+        }
+    }
+}

@@ -33,7 +33,12 @@ fn furnace_every_leaf_is_e_over_one_minus_rho_with_each_oracle() {
     let scene = furnace();
     let p = FurnaceParams::default();
     let exact = std::f64::consts::PI * p.emission / (1.0 - p.reflectance);
-    for oracle in [OracleKind::Ff, OracleKind::Bf, OracleKind::BfVis] {
+    for oracle in [
+        OracleKind::Ff,
+        OracleKind::Bf,
+        OracleKind::BfVis,
+        OracleKind::BfDelta,
+    ] {
         let config = HierarchyConfig {
             stop: StopRule {
                 tolerance: 1e-8,
@@ -205,13 +210,19 @@ fn uniform_mesh_agrees_with_classical_direct_solve() {
 
 #[test]
 fn links_per_leaf_stay_bounded_over_eps_sweep() {
-    // ε_BF and the minimum area (as a fraction of the scene) shrink together, as
+    for oracle in [OracleKind::Bf, OracleKind::BfDelta] {
+        links_per_leaf_sweep(oracle);
+    }
+}
+
+fn links_per_leaf_sweep(oracle: OracleKind) {
+    // ε and the minimum area (as a fraction of the scene) shrink together, as
     // the defaults tie them; one visibility ray per link keeps the sweep fast.
     let scene = presets::cornell();
     let mut curve = Vec::new();
     for eps in [4e-3, 2e-3, 1e-3, 5e-4, 2.5e-4, 1.25e-4, 6e-5] {
         let config = HierarchyConfig {
-            oracle: OracleKind::Bf,
+            oracle,
             eps,
             min_area: MinArea::Fraction(eps),
             visibility_samples: 1,
@@ -221,7 +232,7 @@ fn links_per_leaf_stay_bounded_over_eps_sweep() {
         let s = run.report.stats;
         curve.push((eps, s.leaves, s.links));
     }
-    eprintln!("bf ε = A_ε/A, leaves, links, links/leaf, dense links/leaf (n):");
+    eprintln!("{oracle} ε = A_ε/A, leaves, links, links/leaf, dense links/leaf (n):");
     for (eps, leaves, links) in &curve {
         eprintln!(
             "{eps:10.2e} {leaves:8} {links:10} {:8.1} {leaves:8}",
@@ -231,7 +242,7 @@ fn links_per_leaf_stay_bounded_over_eps_sweep() {
     let (first, last) = (curve[0], curve[curve.len() - 1]);
     assert!(
         last.1 >= 30 * first.1,
-        "the sweep must multiply the leaves by ≥ 30: {curve:?}"
+        "{oracle}: the sweep must multiply the leaves by ≥ 30: {curve:?}"
     );
     let per_leaf: Vec<f64> = curve.iter().map(|c| c.2 as f64 / c.1 as f64).collect();
     // A dense matrix would grow links/leaf as n (×30 or more over the sweep);
@@ -240,7 +251,7 @@ fn links_per_leaf_stay_bounded_over_eps_sweep() {
     for (c, r) in curve.iter().zip(&per_leaf) {
         assert!(
             *r <= 3.0 * per_leaf[0],
-            "links per leaf grew to {r} at ε = {}: {curve:?}",
+            "{oracle}: links per leaf grew to {r} at ε = {}: {curve:?}",
             c.0
         );
     }
@@ -253,6 +264,7 @@ fn well_formed_after_every_refinement_pass() {
         (0, OracleKind::Ff),
         (1, OracleKind::Bf),
         (2, OracleKind::BfVis),
+        (3, OracleKind::BfDelta),
     ] {
         let config = HierarchyConfig {
             seed,
@@ -364,12 +376,23 @@ fn invalid_options_are_typed_errors() {
     }
     assert!("nope".parse::<OracleKind>().is_err());
     assert_eq!("bf-vis".parse::<OracleKind>().unwrap(), OracleKind::BfVis);
+    assert_eq!(
+        "bf-delta".parse::<OracleKind>().unwrap(),
+        OracleKind::BfDelta
+    );
+    assert_eq!(HierarchyConfig::default().oracle, OracleKind::BfDelta);
 }
 
 #[test]
 fn same_bits_on_one_two_and_four_threads() {
+    for oracle in [OracleKind::BfVis, OracleKind::BfDelta, OracleKind::Bf] {
+        same_bits_for(oracle);
+    }
+}
+
+fn same_bits_for(oracle: OracleKind) {
     let scene = presets::cornell();
-    let config = quick(OracleKind::BfVis);
+    let config = quick(oracle);
     let runs: Vec<_> = [1, 2, 4]
         .iter()
         .map(|&t| {
@@ -504,44 +527,56 @@ fn adaptive_plates_within_two_percent_of_fine_classical() {
 }
 
 #[test]
-#[ignore = "slow: a classical solve on 4880 elements (~30 s)"]
-fn adaptive_cornell_against_fine_classical() {
-    // The default adaptive solve against the classical one on 40 mm elements
-    // (4880 elements) with 3 × 3 jittered visibility. Big surfaces: the issue's
-    // 1%. Every surface: 3%, not 2%, because this reference is itself up to 2.8%
-    // from a 28 mm solve on the block faces (measured; the default hierarchy is
-    // within 2.75% of that one), and the dim channels (L ≈ 0.009) of the block
-    // faces turned to the coloured walls carry the largest relative noise.
-    let scene = presets::cornell();
-    let reference = classic_reference(&scene, 40.0, 3);
-    let run = hierarchy::run(&scene, &HierarchyConfig::default()).unwrap();
-    let got = run.solution.surface_radiance(&scene);
-    let big = [
-        "floor",
-        "ceiling",
-        "light",
-        "back_wall",
-        "left_wall",
-        "right_wall",
-    ];
-    for (g, r) in got.iter().zip(&reference) {
-        let e = radiosity::solution::max_surface_relative_error(
-            std::slice::from_ref(g),
-            std::slice::from_ref(r),
-            1e-3,
-        );
-        eprintln!(
-            "{:20} {:?} vs {:?}: {:.2}%",
-            g.name,
-            g.radiance,
-            r.radiance,
-            100.0 * e
-        );
-        let tol = if big.contains(&g.name.as_str()) {
-            0.015
-        } else {
-            0.03
-        };
-        assert!(e < tol, "{}: error {e}", g.name);
+fn bf_delta_spread_is_tiny_far_away_and_large_at_a_shared_edge() {
+    use radiosity::hierarchy::Stages;
+    let config = HierarchyConfig::default();
+    // Unit squares 10 apart: F ≈ 1/(100π) varies by ~(0.25/10)² over a square.
+    let far = presets::plates(presets::PlatesParams {
+        side: 1.0,
+        distance: 10.0,
+    });
+    let h = Stages::new(&far, &config).unwrap().link(&far);
+    assert!(!h.links().is_empty());
+    for l in h.links() {
+        assert!(l.f_point > 0.0 && l.f_spread < 1e-2 * l.f_point, "{l:?}");
     }
+    // The Cornell box's back wall and floor meet at an edge: the back wall's
+    // lower half sees the floor far better than its upper half.
+    let scene = presets::cornell();
+    let h = Stages::new(&scene, &config).unwrap().link(&scene);
+    let patch = |name: &str| {
+        let s = scene.surfaces.iter().position(|s| s.name == name).unwrap();
+        scene
+            .patches
+            .iter()
+            .position(|p| p.surface as usize == s)
+            .unwrap() as u32
+    };
+    let (wall, floor) = (patch("back_wall"), patch("floor"));
+    let l = h
+        .links()
+        .iter()
+        .find(|l| l.receiver.0 == wall && l.source.0 == floor)
+        .expect("back wall ← floor link");
+    assert!(l.f_spread > 0.2 * l.f_point, "{l:?}");
+}
+
+#[test]
+fn bf_delta_gives_every_kept_link_rays_of_its_own() {
+    use radiosity::hierarchy::Verdict;
+    let scene = presets::cornell();
+    let run = hierarchy::run(&scene, &quick(OracleKind::BfDelta)).unwrap();
+    let links = run.hierarchy.links();
+    assert!(links.iter().all(|l| l.vis_resampled));
+    // Two ray sets (the oracle's and the value's) for every link whose
+    // visibility is not exact: at least 2 k² = 8 rays each.
+    let uncertain = links.iter().filter(|l| l.verdict != Verdict::Exact).count() as u64;
+    assert!(uncertain > 0);
+    assert!(run.report.stats.rays >= 8 * uncertain);
+    // `bf` never reads V: each link's rays are cast once, when it is kept.
+    let run = hierarchy::run(&scene, &quick(OracleKind::Bf)).unwrap();
+    let links = run.hierarchy.links();
+    assert!(links.iter().all(|l| l.verdict != Verdict::Pending));
+    let cast = links.iter().filter(|l| l.verdict != Verdict::Exact).count() as u64;
+    assert!(run.report.stats.rays <= 4 * cast + 16 * 16 * scene.patches.len().pow(2) as u64);
 }

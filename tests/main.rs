@@ -1,5 +1,6 @@
 //! Integration tests, one binary (one link); a module per stage.
 
+mod accuracy;
 mod classic;
 mod experiment;
 mod form_factor;

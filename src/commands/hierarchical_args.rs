@@ -18,7 +18,7 @@ pub struct HierarchicalArgs {
     pub oracle: String,
     /// The oracle's ε: ε_F for ff; for bf and bf-vis the power a link may carry,
     /// for bf-delta the power a split would move, as a fraction of the emitted
-    /// power (default: 2e-2 for ff, 3e-5 for bf and bf-vis, 4e-5 for bf-delta).
+    /// power (default: 2e-2 for ff, 3e-5 for bf and bf-vis, 8e-5 for bf-delta).
     #[arg(long, allow_hyphen_values = true)]
     pub eps: Option<Real>,
     /// Minimum element area A_ε in scene units² (default: 3e-5 of the scene's area).

@@ -355,7 +355,7 @@ pub const PARAMS: &[ParamDef] = &[
             open: true,
         },
         kinds: HIER,
-        doc: "the oracle's threshold ε (default: 2e-2 for ff, 3e-5 of the emitted power for bf and bf-vis, 4e-5 for bf-delta)",
+        doc: "the oracle's threshold ε (default: 2e-2 for ff, 3e-5 of the emitted power for bf and bf-vis, 8e-5 for bf-delta)",
     },
     ParamDef {
         name: "min_area",

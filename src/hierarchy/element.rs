@@ -451,6 +451,13 @@ impl Hierarchy {
                     a as usize + k
                 );
                 assert!(
+                    l.verdict != Verdict::Pending && l.f_spread.is_finite() && l.f_spread >= 0.0,
+                    "link {}: verdict {:?}, spread {}",
+                    a as usize + k,
+                    l.verdict,
+                    l.f_spread
+                );
+                assert!(
                     l.ff().is_finite() && l.ff() >= 0.0 && (0.0..=1.0).contains(&l.vis),
                     "link {}: ff {} vis {}",
                     a as usize + k,

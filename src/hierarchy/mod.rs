@@ -146,13 +146,13 @@ pub struct HierarchyConfig {
 
 impl HierarchyConfig {
     /// The default ε of each oracle: 2·10⁻² for `ff`, 3·10⁻⁵ for `bf` and
-    /// `bf-vis`, 4·10⁻⁵ for `bf-delta`. All are scene-independent: a form factor
+    /// `bf-vis`, 8·10⁻⁵ for `bf-delta`. All are scene-independent: a form factor
     /// is dimensionless, and the others are fractions of the emitted power.
     pub fn default_eps(oracle: OracleKind) -> Real {
         match oracle {
             OracleKind::Ff => 2e-2,
             OracleKind::Bf | OracleKind::BfVis => 3e-5,
-            OracleKind::BfDelta => 4e-5,
+            OracleKind::BfDelta => 8e-5,
         }
     }
 

@@ -98,15 +98,23 @@ fn stream(a: ElementId, b: ElementId) -> u64 {
 }
 
 impl LinkKernel<'_> {
-    /// The unoccluded coefficients of a link: (F at the receiver's centroid, oracle estimate).
+    /// The unoccluded coefficients of a link: (F, the oracle's estimate, the
+    /// spread of F over the receiver, facing). F is the exact point-to-polygon
+    /// form factor at the receiver's centroid, or with [`LinkKernel::spread`]
+    /// the mean of the exact values at its four would-be children's centres.
     #[inline]
-    fn unoccluded(&self, r: &Element, s: &Element) -> (Real, Real, bool) {
+    fn unoccluded(&self, r: &Element, s: &Element) -> (Real, Real, Real, bool) {
         let (face, straddle) = facing(r, s);
         if !face {
-            return (0.0, 0.0, false);
+            return (0.0, 0.0, 0.0, false);
         }
-        // Point-to-polygon at the receiver's centroid, exact and clipped at its horizon.
-        let f_point = analytic::point_to_polygon(r.centroid, r.normal, &s.polygon);
+        // Point-to-polygon, exact and clipped at the receiver's horizon.
+        let f_centroid = analytic::point_to_polygon(r.centroid, r.normal, &s.polygon);
+        let (f_point, f_spread) = if self.spread {
+            self.spread(r, s, f_centroid)
+        } else {
+            (f_centroid, 0.0)
+        };
         // Disk estimate A cosθ_r cosθ_s / (πr² + A) between centroids; when
         // either polygon crosses the other's plane the cosines at the centroids
         // say nothing, so take them as 1 (a bound that forces refinement).
@@ -123,7 +131,7 @@ impl LinkKernel<'_> {
         };
         let f_disk = s.area * cos_r * cos_s / (PI * r2 + s.area);
         self.evals.fetch_add(2, Ordering::Relaxed);
-        (f_point, f_point.max(f_disk), true)
+        (f_point, f_point.max(f_disk), f_spread, true)
     }
 
     /// The link receiver ← source with its form factor, visibility and estimate.
@@ -137,7 +145,7 @@ impl LinkKernel<'_> {
     ) -> Link {
         let r = &elements[receiver.index()];
         let s = &elements[source.index()];
-        let (f_point, estimate, face) = self.unoccluded(r, s);
+        let (f_point, estimate, f_spread, face) = self.unoccluded(r, s);
         let (v, verdict) = if !face || estimate <= 0.0 {
             (0.0, Verdict::Exact)
         } else if let Some(v) = vis {
@@ -151,13 +159,6 @@ impl LinkKernel<'_> {
                 stream(receiver, source),
                 self.samples,
             )
-        };
-        // With the spread, the four child-centre values also give a better
-        // estimate of the receiver's mean form factor than its centroid alone.
-        let (f_spread, f_point) = if self.spread && face {
-            self.spread(r, s, f_point)
-        } else {
-            (0.0, f_point)
         };
         Link {
             receiver,
@@ -222,9 +223,13 @@ impl LinkKernel<'_> {
             });
     }
 
-    /// Over the centres c of the receiver's four would-be children: the mean of
-    /// |F(c) − F(centroid)|, how much splitting the receiver would change the
-    /// form factor it gathers with, and the mean of F(c).
+    /// Over the centres c of the receiver's four would-be children: the mean
+    /// F̄ of F(c), a better estimate of the receiver's mean form factor than
+    /// its centroid's, and the mean of |F(c) − F(centroid)|, how much
+    /// splitting the receiver would change the form factor its parts gather
+    /// with (against the centroid, not F̄: on a symmetric pair the four
+    /// children agree with each other while all differ from the centre, which
+    /// is what a leaf's closure falls back to).
     #[inline]
     fn spread(&self, r: &Element, s: &Element, f_centroid: Real) -> (Real, Real) {
         self.evals.fetch_add(4, Ordering::Relaxed);
@@ -233,8 +238,8 @@ impl LinkKernel<'_> {
             .split4_centres()
             .map(|c| analytic::point_to_polygon(c, r.normal, &s.polygon));
         (
-            f.iter().map(|&x| (x - f_centroid).abs()).sum::<Real>() * 0.25,
             f.iter().sum::<Real>() * 0.25,
+            f.iter().map(|&x| (x - f_centroid).abs()).sum::<Real>() * 0.25,
         )
     }
 

@@ -1,0 +1,144 @@
+//! The default hierarchical solve against stored, independent references: a
+//! fine classical solve and the path tracer, on the Cornell box and on two
+//! office scenes (how each reference was made: `tests/data/REFERENCES.md`).
+//!
+//! The references are fixed files, so each test is a single default solve
+//! (well under a second on 2 cores) and its result is the same bits on any
+//! thread count: a tolerance here fails only when the method changes.
+
+use radiosity::hierarchy::{self, HierarchyConfig};
+use radiosity::output::RunRecord;
+use radiosity::scene::Scene;
+use radiosity::scene::presets::{self, OfficeParams};
+use radiosity::solution::{SurfaceRadiance, max_surface_relative_error, surface_error};
+
+/// The per-surface radiance of a stored run record in `tests/data`.
+fn reference(file: &str) -> Vec<SurfaceRadiance> {
+    let path = format!("{}/tests/data/{file}", env!("CARGO_MANIFEST_DIR"));
+    let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{path}: {e}"));
+    let record: RunRecord = serde_json::from_str(&text).unwrap_or_else(|e| panic!("{path}: {e}"));
+    record.surfaces
+}
+
+/// The default solve's per-surface radiance.
+fn default_solve(scene: &Scene) -> Vec<SurfaceRadiance> {
+    let run = hierarchy::run(scene, &HierarchyConfig::default()).unwrap();
+    run.solution.surface_radiance(scene)
+}
+
+/// (area-weighted relative L2 error, worst surface's relative error, its name)
+/// of `got` against `want`, leaving out the surfaces named in `skip` (the
+/// emitters, whose radiance is E/π plus a little and would hide the rest).
+fn errors(got: &[SurfaceRadiance], want: &[SurfaceRadiance], skip: &str) -> (f64, f64, String) {
+    let keep = |s: &&SurfaceRadiance| s.name != skip;
+    let g: Vec<_> = got.iter().filter(keep).cloned().collect();
+    let w: Vec<_> = want.iter().filter(keep).cloned().collect();
+    assert_eq!(
+        g.iter().map(|s| &s.name).collect::<Vec<_>>(),
+        w.iter().map(|s| &s.name).collect::<Vec<_>>(),
+        "surfaces differ from the reference's"
+    );
+    let mut worst = (0.0, String::new());
+    for (a, b) in g.iter().zip(&w) {
+        let e = max_surface_relative_error(std::slice::from_ref(a), std::slice::from_ref(b), 1e-12);
+        eprintln!(
+            "{:20} {:?} vs {:?}: {:.2}%",
+            a.name,
+            a.radiance,
+            b.radiance,
+            100.0 * e
+        );
+        if e > worst.0 {
+            worst = (e, a.name.clone());
+        }
+    }
+    (surface_error(&g, &w), worst.0, worst.1)
+}
+
+#[test]
+fn default_cornell_within_two_percent_of_fine_classical_on_every_surface() {
+    // Reference: Gauss-Seidel on 28 mm elements (9 152), 3 × 3 rays per pair.
+    // The bound, 2 % on every surface (max over channels); measured
+    // 1.6 % (tall_block_left, green channel ≈ 0.009). Area-weighted: 0.6 %.
+    let scene = presets::cornell();
+    let (overall, worst, name) = errors(
+        &default_solve(&scene),
+        &reference("cornell_classical_28mm.json"),
+        "light",
+    );
+    eprintln!(
+        "overall {:.2}%, worst {:.2}% ({name})",
+        100.0 * overall,
+        100.0 * worst
+    );
+    assert!(worst < 0.02, "{name}: {worst}");
+    assert!(overall < 0.01, "overall {overall}");
+}
+
+#[test]
+fn default_cornell_against_path_traced_ground_truth() {
+    // Reference: the path tracer, 400 000 points per surface (standard errors
+    // ≈ 0.2 %). Measured: 0.70 % area-weighted, worst 3.0 % on short_block_left,
+    // where the fine classical solve itself is 2.1 % low: the two radiosity
+    // methods share a bias on the faces in the gap between the blocks that
+    // only finer elements remove. Bounds: 1 % overall, 3.5 % worst.
+    let scene = presets::cornell();
+    let (overall, worst, name) = errors(
+        &default_solve(&scene),
+        &reference("cornell_path_traced.json"),
+        "light",
+    );
+    eprintln!(
+        "overall {:.2}%, worst {:.2}% ({name})",
+        100.0 * overall,
+        100.0 * worst
+    );
+    assert!(overall < 0.01, "overall {overall}");
+    assert!(worst < 0.035, "{name}: {worst}");
+}
+
+#[test]
+fn default_office_within_two_percent_of_classical_and_path_traced() {
+    // An office with 102 input polygons (desks and chairs on a tiled floor),
+    // against Gauss-Seidel on 13 cm elements (31 488, 3 × 3 rays) and the path
+    // tracer (10⁶ points per surface); the two references agree to 0.2 %.
+    // Measured: worst 0.9 % (chairs) and 1.1 % against the path tracer.
+    let scene = presets::office(OfficeParams {
+        polygons: 100,
+        ..Default::default()
+    });
+    let got = default_solve(&scene);
+    for file in [
+        "office100_classical_13cm.json",
+        "office100_path_traced.json",
+    ] {
+        let (overall, worst, name) = errors(&got, &reference(file), "lights");
+        eprintln!(
+            "{file}: overall {:.2}%, worst {:.2}% ({name})",
+            100.0 * overall,
+            100.0 * worst
+        );
+        assert!(worst < 0.02, "{file}: {name}: {worst}");
+        assert!(overall < 0.01, "{file}: overall {overall}");
+    }
+}
+
+#[test]
+fn default_office_of_a_thousand_polygons_against_path_traced() {
+    // 994 input polygons, 10⁶ path-traced points per surface. Measured: worst
+    // 0.9 % (chairs), 0.2 % area-weighted; the `bf` oracle at its default ε is
+    // 6.7 % off on the walls here, which is why `bf-delta` is the default.
+    let scene = presets::office(OfficeParams::default());
+    let (overall, worst, name) = errors(
+        &default_solve(&scene),
+        &reference("office1000_path_traced.json"),
+        "lights",
+    );
+    eprintln!(
+        "overall {:.2}%, worst {:.2}% ({name})",
+        100.0 * overall,
+        100.0 * worst
+    );
+    assert!(worst < 0.02, "{name}: {worst}");
+    assert!(overall < 0.01, "overall {overall}");
+}
