@@ -345,7 +345,7 @@ pub const PARAMS: &[ParamDef] = &[
         name: "oracle",
         ty: ParamType::Choice(&["ff", "bf", "bf-vis", "bf-delta"]),
         kinds: HIER,
-        doc: "refinement oracle (default: bf)",
+        doc: "refinement oracle (default: bf-delta)",
     },
     ParamDef {
         name: "eps",

@@ -6,12 +6,17 @@
 //! [`run`] builds one quadtree root per input polygon, links every pair of
 //! roots that can see each other, refines the links with an [`Oracle`] and
 //! solves by gathering along the links and push-pull, alternating refinement
-//! and solving while the oracle reads the radiosity (`bf`, `bf-vis`).
+//! and solving while the oracle reads the radiosity (`bf`, `bf-vis`, `bf-delta`).
 //!
 //! - Link transport: the exact point-to-polygon form factor from the receiver's
-//!   centroid (`form_factor::analytic`) times the visibility of k × k jittered
+//!   centroid (with `bf-delta`: the mean at its four would-be children's
+//!   centres) (`form_factor::analytic`) times the visibility of k × k jittered
 //!   segments (`form_factor::visibility`, cast only when shaft culling finds a
 //!   possible occluder); the oracles' estimate adds the disk approximation.
+//! - Visibility and the oracle: `ff` and `bf` never read V, so a link's rays are
+//!   cast once it is kept. `bf-vis` and `bf-delta` read the verdict of one ray
+//!   set and, once a link is first kept, take its value from a second,
+//!   independent set, so that the choice to keep a link does not bias its V.
 //! - Closure: at each leaf, the gathered irradiance is scaled so that the
 //!   unoccluded form factors along its path (its links and its ancestors', each
 //!   taken at its own receiver's centroid) sum to the leaf's exact unoccluded
@@ -111,8 +116,9 @@ impl Iteration {
 /// The options of a hierarchical solve.
 #[derive(Clone, Debug, PartialEq)]
 pub struct HierarchyConfig {
-    /// The refinement oracle (default: `bf`, the most accurate per cost on the
-    /// Cornell box against the classical solve).
+    /// The refinement oracle (default: `bf-delta`, the most accurate per cost
+    /// on the Cornell box and the office scenes against fine classical and
+    /// path-traced references).
     pub oracle: OracleKind,
     /// The oracle's threshold ε (default: [`HierarchyConfig::default_eps`] of the
     /// oracle): dimensionless ε_F for `ff`; for `bf` and `bf-vis` ε_BF, the power a
