@@ -24,11 +24,11 @@ pub enum OracleKind {
     /// (V·F_err + V_err·F + V_err·F_err)·B with F_err = F), so shadow boundaries
     /// refine harder and links k × k rays found occluded are still checked.
     BfVis,
-    /// `bf-delta`: the power that splitting the link would move, relative to the
-    /// scene's emitted power: A_r·[B_s·V·ΔF_r + F·V·ΔB_s + F·B_s·V_err], with
-    /// ΔF_r how much the receiver's form factor changes over its would-be
-    /// children ([`Link::f_spread`]), ΔB_s how far the source's children stray
-    /// from its mean ([`Element::radiosity_spread`]) and V_err the visibility's
+    /// `bf-delta`: the power that splitting the link would move, per channel
+    /// relative to that channel's emitted power: A_r·[B_s·V·ΔF_r + F·V·ΔB_s +
+    /// F·B_s·V_err], with ΔF_r how much the receiver's form factor changes over
+    /// its would-be children ([`Link::f_spread`]), ΔB_s the range of the leaf
+    /// radiosity under the source ([`Element::radiosity_spread`]) and V_err the visibility's
     /// uncertainty (0 when shaft culling proves the pair unblocked, two rays'
     /// worth for an all-or-nothing verdict of k × k rays, 8 for a partial one).
     /// ε shrinks on receivers dimmer than the scene's mean emitted radiosity
@@ -198,9 +198,9 @@ impl Oracle for BfVisOracle {
 /// unsplit `bf` link carrying the same power: a shadow boundary across a link
 /// both misplaces the light and, where visibility correlates with the
 /// kernel or with the source's radiosity (a floor hidden under a block is also
-/// dark), biases the product F·V·B of the means. Chosen on the Cornell box
-/// against a fine classical solve and checked on the office scenes (see
-/// `experiments/oracles.toml`).
+/// dark), biases the product F·V·B of the means. Chosen (among 1, 2, 4, 8
+/// and 16) on the Cornell box against a fine classical solve and checked on
+/// two office scenes against the path tracer (`tests/accuracy.rs`).
 pub const PARTIAL_VISIBILITY_WEIGHT: Real = 8.0;
 
 /// The visibility uncertainty of an all-visible or all-occluded verdict of
