@@ -55,24 +55,33 @@ fn errors(got: &[SurfaceRadiance], want: &[SurfaceRadiance], skip: &str) -> (f64
     (surface_error(&g, &w), worst.0, worst.1)
 }
 
+/// Asserts that `got` is within `worst_bound` of the reference `file` on
+/// every surface but `skip` and within `overall_bound` area-weighted.
+fn assert_within(
+    got: &[SurfaceRadiance],
+    file: &str,
+    skip: &str,
+    worst_bound: f64,
+    overall_bound: f64,
+) {
+    let (overall, worst, name) = errors(got, &reference(file), skip);
+    eprintln!(
+        "{file}: overall {:.2}%, worst {:.2}% ({name})",
+        100.0 * overall,
+        100.0 * worst
+    );
+    assert!(worst < worst_bound, "{file}: {name}: {worst}");
+    assert!(overall < overall_bound, "{file}: overall {overall}");
+}
+
 #[test]
 fn default_cornell_within_two_percent_of_fine_classical_on_every_surface() {
     // Reference: Gauss-Seidel on 28 mm elements (9 152), 3 × 3 rays per pair.
     // The bound, 2 % on every surface (max over channels); measured
     // 1.6 % (tall_block_left, green channel ≈ 0.009). Area-weighted: 0.6 %.
     let scene = presets::cornell();
-    let (overall, worst, name) = errors(
-        &default_solve(&scene),
-        &reference("cornell_classical_28mm.json"),
-        "light",
-    );
-    eprintln!(
-        "overall {:.2}%, worst {:.2}% ({name})",
-        100.0 * overall,
-        100.0 * worst
-    );
-    assert!(worst < 0.02, "{name}: {worst}");
-    assert!(overall < 0.01, "overall {overall}");
+    let got = default_solve(&scene);
+    assert_within(&got, "cornell_classical_28mm.json", "light", 0.02, 0.01);
 }
 
 #[test]
@@ -83,18 +92,8 @@ fn default_cornell_against_path_traced_ground_truth() {
     // methods share a bias on the faces in the gap between the blocks that
     // only finer elements remove. Bounds: 1 % overall, 3.5 % worst.
     let scene = presets::cornell();
-    let (overall, worst, name) = errors(
-        &default_solve(&scene),
-        &reference("cornell_path_traced.json"),
-        "light",
-    );
-    eprintln!(
-        "overall {:.2}%, worst {:.2}% ({name})",
-        100.0 * overall,
-        100.0 * worst
-    );
-    assert!(overall < 0.01, "overall {overall}");
-    assert!(worst < 0.035, "{name}: {worst}");
+    let got = default_solve(&scene);
+    assert_within(&got, "cornell_path_traced.json", "light", 0.035, 0.01);
 }
 
 #[test]
@@ -112,14 +111,7 @@ fn default_office_within_two_percent_of_classical_and_path_traced() {
         "office100_classical_13cm.json",
         "office100_path_traced.json",
     ] {
-        let (overall, worst, name) = errors(&got, &reference(file), "lights");
-        eprintln!(
-            "{file}: overall {:.2}%, worst {:.2}% ({name})",
-            100.0 * overall,
-            100.0 * worst
-        );
-        assert!(worst < 0.02, "{file}: {name}: {worst}");
-        assert!(overall < 0.01, "{file}: overall {overall}");
+        assert_within(&got, file, "lights", 0.02, 0.01);
     }
 }
 
@@ -129,16 +121,6 @@ fn default_office_of_a_thousand_polygons_against_path_traced() {
     // 0.9 % (chairs), 0.2 % area-weighted; the `bf` oracle at its default ε is
     // 6.7 % off on the walls here, which is why `bf-delta` is the default.
     let scene = presets::office(OfficeParams::default());
-    let (overall, worst, name) = errors(
-        &default_solve(&scene),
-        &reference("office1000_path_traced.json"),
-        "lights",
-    );
-    eprintln!(
-        "overall {:.2}%, worst {:.2}% ({name})",
-        100.0 * overall,
-        100.0 * worst
-    );
-    assert!(worst < 0.02, "{name}: {worst}");
-    assert!(overall < 0.01, "overall {overall}");
+    let got = default_solve(&scene);
+    assert_within(&got, "office1000_path_traced.json", "lights", 0.02, 0.01);
 }

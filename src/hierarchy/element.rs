@@ -135,12 +135,13 @@ pub enum Verdict {
     AllOrNothing,
     /// Some rays passed and some were blocked.
     Partial,
-    /// No ray cast yet (lazy visibility).
+    /// No ray cast yet (lazy visibility; `vis` is 0 until then).
     Pending,
 }
 
 impl Verdict {
-    /// The verdict of visibility `v` from `rays` rays.
+    /// The verdict of visibility `v` from `rays` rays (none: shaft culling
+    /// found nothing that can block the pair).
     pub fn of(v: Real, rays: u64) -> Verdict {
         if rays == 0 {
             Verdict::Exact

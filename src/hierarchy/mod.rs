@@ -19,7 +19,7 @@
 //!   independent set, so that the choice to keep a link does not bias its V.
 //! - Closure: at each leaf, the gathered irradiance is scaled so that the
 //!   unoccluded form factors along its path (its links and its ancestors', each
-//!   taken at its own receiver's centroid) sum to the leaf's exact unoccluded
+//!   taken at its own receiver) sum to the leaf's exact unoccluded
 //!   form factor to the patches it is linked to. This removes the error of mixing
 //!   levels for uniform radiosity (the furnace is exact) and is 1 on a uniform mesh.
 //! - Gauss-Seidel runs patch by patch (block Gauss-Seidel in patch order); one

@@ -254,7 +254,7 @@ impl BfDeltaOracle {
     /// B_s·V·ΔF_r, source term F·V·ΔB_s, visibility term F·B_s·V_err).
     #[inline]
     fn terms(&self, link: &Link, source: &Element) -> (Rgb, Rgb, Rgb) {
-        let v = link.vis.max(0.0) as Real;
+        let v = link.vis as Real;
         let f = link.ff_estimate as Real;
         let b = source.radiosity * self.inv_power;
         (

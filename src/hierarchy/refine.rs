@@ -49,15 +49,12 @@ pub(crate) struct LinkKernel<'a> {
     /// evaluations each).
     pub spread: bool,
     /// Whether refinement casts a link's rays only once the link is kept (the
-    /// oracle does not read V); until then its `vis` is [`VIS_PENDING`].
+    /// oracle does not read V); until then its verdict is [`Verdict::Pending`].
     pub lazy_visibility: bool,
 }
 
 /// Flipped into the ray stream of a kept link's second, independent visibility.
 const RESAMPLE_STREAM: u64 = 1 << 62;
-
-/// The `vis` of a link whose rays are not cast yet.
-pub(crate) const VIS_PENDING: f32 = -1.0;
 
 /// Heights closer to a plane than this fraction of the element's size count as in it.
 const PLANE_TOL: Real = 1e-9;
@@ -151,7 +148,7 @@ impl LinkKernel<'_> {
         } else if let Some(v) = vis {
             v
         } else if self.lazy_visibility {
-            (VIS_PENDING as Real, Verdict::Pending)
+            (0.0, Verdict::Pending)
         } else {
             self.visibility(
                 elements,
@@ -173,10 +170,10 @@ impl LinkKernel<'_> {
         }
     }
 
-    /// Casts the rays of a link made with [`VIS_PENDING`] visibility; others
+    /// Casts the rays of a link whose verdict is [`Verdict::Pending`]; others
     /// are returned as they are.
     pub fn resolve(&self, elements: &[Element], l: Link) -> Link {
-        if l.vis != VIS_PENDING {
+        if l.verdict != Verdict::Pending {
             return l;
         }
         let (v, verdict) = self.visibility(
@@ -262,7 +259,6 @@ impl LinkKernel<'_> {
         let seed = ((rng.next_u32() as u64) << 32) | rng.next_u32() as u64;
         let (v, rays) = self.occluders.visibility(&side(r), &side(s), samples, seed);
         self.rays.fetch_add(rays, Ordering::Relaxed);
-        // No ray cast: shaft culling found nothing that can block the pair.
         (v, Verdict::of(v, rays))
     }
 }

@@ -94,7 +94,6 @@ impl SolveState {
     /// element's radiosity spread: (max − min) of the leaves' B below it, per
     /// channel (0 at a leaf).
     pub fn store(&self, h: &mut Hierarchy) {
-        let n = h.elements.len();
         let mut lo = self.b.clone();
         let mut hi = self.b.clone();
         // Children before parents: the tree order reversed.
@@ -112,8 +111,7 @@ impl SolveState {
                 hi[e] = u;
             }
         }
-        for i in 0..n {
-            let e = &mut h.elements[i];
+        for (i, e) in h.elements.iter_mut().enumerate() {
             e.radiosity = self.b[i];
             e.irradiance = self.g[i];
             e.radiosity_spread = hi[i] - lo[i];
