@@ -562,21 +562,47 @@ fn bf_delta_spread_is_tiny_far_away_and_large_at_a_shared_edge() {
 }
 
 #[test]
-fn bf_delta_gives_every_kept_link_rays_of_its_own() {
-    use radiosity::hierarchy::Verdict;
+fn kept_links_get_rays_of_their_own_and_lazy_oracles_cast_only_kept_links() {
+    use radiosity::hierarchy::{Stages, Verdict};
     let scene = presets::cornell();
-    let run = hierarchy::run(&scene, &quick(OracleKind::BfDelta)).unwrap();
+    // k = 2: k² = 4 rays per set. The initial links' rays, one set per pair
+    // of input polygons (retried with 4k² when all blocked), are counted apart.
+    let initial_rays = |config: &HierarchyConfig| {
+        let stages = Stages::new(&scene, config).unwrap();
+        stages.link(&scene);
+        stages.cost().rays
+    };
+    let is_root = |l: &radiosity::hierarchy::Link| {
+        (l.receiver.0 as usize) < scene.patches.len() && (l.source.0 as usize) < scene.patches.len()
+    };
+    let config = quick(OracleKind::BfDelta);
+    let run = hierarchy::run(&scene, &config).unwrap();
     let links = run.hierarchy.links();
     assert!(links.iter().all(|l| l.vis_resampled));
-    // Two ray sets (the oracle's and the value's) for every link whose
-    // visibility is not exact: at least 2 k² = 8 rays each.
-    let uncertain = links.iter().filter(|l| l.verdict != Verdict::Exact).count() as u64;
-    assert!(uncertain > 0);
-    assert!(run.report.stats.rays >= 8 * uncertain);
-    // `bf` never reads V: each link's rays are cast once, when it is kept.
-    let run = hierarchy::run(&scene, &quick(OracleKind::Bf)).unwrap();
+    // Every link whose visibility is not exact had its value cast again (4
+    // rays); one made by refinement also had the oracle's own set (4 more).
+    let uncertain = |root: bool| {
+        links
+            .iter()
+            .filter(|l| l.verdict != Verdict::Exact && is_root(l) == root)
+            .count() as u64
+    };
+    assert!(uncertain(false) > 0);
+    assert!(
+        run.report.stats.rays >= initial_rays(&config) + 8 * uncertain(false) + 4 * uncertain(true)
+    );
+    // `ff` never reads V and refines in one round: a link made by refinement
+    // is cast once, when it is kept, so every ray beyond the initial ones
+    // belongs to a final link. (`bf` casts lazily too, but a link kept in one
+    // refine ↔ solve round may be split in the next.)
+    let config = quick(OracleKind::Ff);
+    let run = hierarchy::run(&scene, &config).unwrap();
     let links = run.hierarchy.links();
     assert!(links.iter().all(|l| l.verdict != Verdict::Pending));
-    let cast = links.iter().filter(|l| l.verdict != Verdict::Exact).count() as u64;
-    assert!(run.report.stats.rays <= 4 * cast + 16 * 16 * scene.patches.len().pow(2) as u64);
+    let cast = links
+        .iter()
+        .filter(|l| l.verdict != Verdict::Exact && !is_root(l))
+        .count() as u64;
+    assert!(cast > 0);
+    assert_eq!(run.report.stats.rays, initial_rays(&config) + 4 * cast);
 }
