@@ -544,3 +544,59 @@ fn split4_centres_are_the_childrens_centroids() {
         }
     }
 }
+
+#[test]
+fn polygon_distances_on_known_configurations() {
+    let square = |z: Real, shift: Vec3| {
+        Polygon::quad(
+            Vec3::new(0.0, 0.0, z) + shift,
+            Vec3::new(1.0, 0.0, z) + shift,
+            Vec3::new(1.0, 1.0, z) + shift,
+            Vec3::new(0.0, 1.0, z) + shift,
+        )
+    };
+    let floor = square(0.0, Vec3::ZERO);
+    // Parallel, directly above: the plane distance, both ways.
+    let above = square(0.7, Vec3::ZERO);
+    assert!((floor.distance_to(&above) - 0.7).abs() < 1e-12);
+    assert!((above.distance_to(&floor) - 0.7).abs() < 1e-12);
+    // Sharing an edge (a wall on the floor's edge) and standing inside it (a
+    // box face whose bottom edge lies on the floor's interior): 0.
+    let wall = Polygon::quad(
+        Vec3::new(0.0, 0.0, 0.0),
+        Vec3::new(0.0, 1.0, 0.0),
+        Vec3::new(0.0, 1.0, 1.0),
+        Vec3::new(0.0, 0.0, 1.0),
+    );
+    let standing = Polygon::quad(
+        Vec3::new(0.5, 0.2, 0.0),
+        Vec3::new(0.5, 0.8, 0.0),
+        Vec3::new(0.5, 0.8, 0.3),
+        Vec3::new(0.5, 0.2, 0.3),
+    );
+    assert_eq!(floor.distance_to(&wall), 0.0);
+    assert!(floor.distance_to(&standing) < 1e-15);
+    // Beside, in the same plane, with a gap of 0.25 along x: edge to edge.
+    let beside = square(0.0, Vec3::new(1.25, 0.4, 0.0));
+    assert!((floor.distance_to(&beside) - 0.25).abs() < 1e-12);
+    // Two edges crossing at right angles 0.5 apart, neither polygon's vertex
+    // nearest to the other: only the edge-edge term finds 0.5.
+    let a = Polygon::triangle(
+        Vec3::new(-1.0, 0.0, 0.0),
+        Vec3::new(1.0, 0.0, 0.0),
+        Vec3::new(0.0, -1.0, -1.0),
+    );
+    let b = Polygon::triangle(
+        Vec3::new(0.0, -1.0, 0.5),
+        Vec3::new(0.0, 1.0, 0.5),
+        Vec3::new(1.0, 0.0, 1.5),
+    );
+    assert!(
+        (a.distance_to(&b) - 0.5).abs() < 1e-12,
+        "{}",
+        a.distance_to(&b)
+    );
+    // A point's distance: in the plane over the interior, else to an edge.
+    assert!((floor.distance_to_point(Vec3::new(0.5, 0.5, -2.0)) - 2.0).abs() < 1e-12);
+    assert!((floor.distance_to_point(Vec3::new(2.0, 0.5, 0.0)) - 1.0).abs() < 1e-12);
+}

@@ -592,8 +592,8 @@ fn kept_links_get_rays_of_their_own_and_lazy_oracles_cast_only_kept_links() {
         run.report.stats.rays >= initial_rays(&config) + 8 * uncertain(false) + 4 * uncertain(true)
     );
     // `ff` never reads V and refines in one round: a link made by refinement
-    // is cast once, when it is kept, so every ray beyond the initial ones
-    // belongs to a final link. (`bf` casts lazily too, but a link kept in one
+    // is cast once, when it is kept, so every ray beyond the initial ones and
+    // the leaves' covered tests belongs to a final link. (`bf` casts lazily too, but a link kept in one
     // refine ↔ solve round may be split in the next.)
     let config = quick(OracleKind::Ff);
     let run = hierarchy::run(&scene, &config).unwrap();
@@ -604,5 +604,109 @@ fn kept_links_get_rays_of_their_own_and_lazy_oracles_cast_only_kept_links() {
         .filter(|l| l.verdict != Verdict::Exact && !is_root(l))
         .count() as u64;
     assert!(cast > 0);
-    assert_eq!(run.report.stats.rays, initial_rays(&config) + 4 * cast);
+    let cover = run.hierarchy.cover_rays();
+    // At least one ray from each of a leaf's four points.
+    assert!(cover >= 4 * run.hierarchy.leaf_count() as u64);
+    assert_eq!(
+        run.report.stats.rays,
+        initial_rays(&config) + 4 * cast + cover
+    );
+}
+
+#[test]
+fn covered_area_is_the_blocks_footprint_and_shows_only_emission() {
+    // The Cornell blocks stand on the floor without a bottom face: the floor
+    // under them is inside a closed solid, seen by nothing. Each leaf tests its
+    // four children's centres, so the covered area is exact up to the leaves
+    // that straddle the blocks' outline.
+    let scene = presets::cornell();
+    let run = hierarchy::run(&scene, &HierarchyConfig::default()).unwrap();
+    let h = &run.hierarchy;
+    let floor = scene.surface_index("floor").unwrap();
+    let footprint: Real = ["short_block_top", "tall_block_top"]
+        .iter()
+        .map(|s| scene.surface_areas()[scene.surface_index(s).unwrap() as usize])
+        .sum();
+    let (mut covered, mut floor_area) = (0.0, 0.0);
+    for e in h.leaves().map(|l| h.element(l)) {
+        assert!((0.0..=1.0).contains(&e.covered), "{e:?}");
+        if scene.patches[e.patch as usize].surface == floor {
+            covered += e.area * e.covered;
+            floor_area += e.area;
+        } else {
+            assert_eq!(e.covered, 0.0, "only the floor is covered: {e:?}");
+        }
+    }
+    // Measured: 17.89 % of the floor against a footprint of 17.93 %.
+    let (got, want) = (covered / floor_area, footprint / floor_area);
+    assert!(
+        (got - want).abs() < 0.005,
+        "covered {got} vs footprint {want}"
+    );
+    // A wholly covered leaf reports its emission (here none); a partly
+    // covered one the open part's radiosity diluted by its covered fraction.
+    let mut whole = 0;
+    for (e, s) in h.leaves().map(|l| h.element(l)).zip(&run.solution.elements) {
+        let want = e.radiosity * (1.0 - e.covered) + e.emission * e.covered;
+        assert_eq!(s.radiosity, want);
+        if e.covered == 1.0 {
+            assert_eq!(s.radiosity, Rgb::ZERO);
+            whole += 1;
+        }
+    }
+    assert!(whole > 0);
+}
+
+#[test]
+fn closure_groups_of_the_cornell_links() {
+    use radiosity::hierarchy::{ClosureGroup, Stages};
+    let scene = presets::cornell();
+    let stages = Stages::new(&scene, &HierarchyConfig::default()).unwrap();
+    let h = stages.link(&scene);
+    let surface = |id: radiosity::hierarchy::ElementId| {
+        let s = scene.patches[h.element(id).patch as usize].surface;
+        scene.surfaces[s as usize].name.as_str()
+    };
+    // The groups of the links receiver ← source between two surfaces.
+    let groups = |r: &str, s: &str| {
+        let mut g: Vec<ClosureGroup> = h
+            .links()
+            .iter()
+            .filter(|l| surface(l.receiver) == r && surface(l.source) == s)
+            .map(|l| l.group)
+            .collect();
+        g.dedup();
+        assert!(!g.is_empty(), "no link {r} ← {s}");
+        g
+    };
+    use ClosureGroup::{Emitter, Far, Touching};
+    // Sharing an edge, or standing on the floor: touching.
+    assert_eq!(groups("floor", "back_wall"), [Touching]);
+    assert_eq!(groups("floor", "short_block_front"), [Touching]);
+    assert_eq!(groups("short_block_front", "floor"), [Touching]);
+    // The ceiling is four patches round the light; two of them meet the left wall.
+    let mut g = groups("ceiling", "left_wall");
+    g.sort_by_key(|g| *g as u8);
+    g.dedup();
+    assert_eq!(g, [Far, Touching]);
+    // The light, apart from everything it faces.
+    assert_eq!(groups("floor", "light"), [Emitter]);
+    assert_eq!(groups("short_block_top", "light"), [Emitter]);
+    // Apart and dark.
+    assert_eq!(groups("floor", "ceiling"), [Far]);
+    assert_eq!(groups("short_block_top", "back_wall"), [Far]);
+    // Refinement hands the group down to every link made from a root link.
+    let run = hierarchy::run(&scene, &HierarchyConfig::default()).unwrap();
+    let h = &run.hierarchy;
+    let initial: std::collections::HashMap<(u32, u32), ClosureGroup> = stages
+        .link(&scene)
+        .links()
+        .iter()
+        .map(|m| ((m.receiver.0, m.source.0), m.group))
+        .collect();
+    let root = |id: radiosity::hierarchy::ElementId| h.element(id).patch;
+    for l in h.links() {
+        let want = initial.get(&(root(l.receiver), root(l.source)));
+        assert_eq!(Some(&l.group), want, "{l:?}");
+    }
 }

@@ -308,6 +308,81 @@ impl Polygon {
     }
 }
 
+/// The distance from `p` to the segment a–b.
+fn point_segment_distance(p: Vec3, a: Vec3, b: Vec3) -> Real {
+    let e = b - a;
+    let len2 = e.length_squared();
+    let t = if len2 > 0.0 {
+        ((p - a).dot(e) / len2).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    (a + e * t - p).length()
+}
+
+/// The distance between the segments a0–a1 and b0–b1 (Ericson 2005, §5.1.9).
+fn segment_distance(a0: Vec3, a1: Vec3, b0: Vec3, b1: Vec3) -> Real {
+    let (d1, d2, r) = (a1 - a0, b1 - b0, a0 - b0);
+    let (a, e, f) = (d1.length_squared(), d2.length_squared(), d2.dot(r));
+    if a <= 0.0 || e <= 0.0 {
+        return if a <= 0.0 {
+            point_segment_distance(a0, b0, b1)
+        } else {
+            point_segment_distance(b0, a0, a1)
+        };
+    }
+    let (b, c) = (d1.dot(d2), d1.dot(r));
+    let denom = a * e - b * b;
+    let mut s = if denom > 0.0 {
+        ((b * f - c * e) / denom).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    let mut t = (b * s + f) / e;
+    if t < 0.0 {
+        t = 0.0;
+        s = (-c / a).clamp(0.0, 1.0);
+    } else if t > 1.0 {
+        t = 1.0;
+        s = ((b - c) / a).clamp(0.0, 1.0);
+    }
+    (a0 + d1 * s - (b0 + d2 * t)).length()
+}
+
+impl Polygon {
+    /// The distance from `p` to the polygon (0 on it).
+    pub fn distance_to_point(&self, p: Vec3) -> Real {
+        let n = self.normal();
+        let h = (p - self.vertices()[0]).dot(n);
+        let q = p - n * h;
+        if self.contains_in_plane(q, 0.0) {
+            h.abs()
+        } else {
+            self.edges()
+                .map(|(a, b)| point_segment_distance(p, a, b))
+                .fold(Real::INFINITY, Real::min)
+        }
+    }
+
+    /// The distance between two convex polygons: the least over each one's
+    /// vertices to the other and over pairs of edges (0 when they touch; when
+    /// one pierces the other's interior without a vertex or an edge meeting it,
+    /// the value is an upper bound).
+    pub fn distance_to(&self, other: &Polygon) -> Real {
+        let vertices = self
+            .vertices()
+            .iter()
+            .map(|&v| other.distance_to_point(v))
+            .chain(other.vertices().iter().map(|&v| self.distance_to_point(v)));
+        let edges = self.edges().flat_map(|(a0, a1)| {
+            other
+                .edges()
+                .map(move |(b0, b1)| segment_distance(a0, a1, b0, b1))
+        });
+        vertices.chain(edges).fold(Real::INFINITY, Real::min)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

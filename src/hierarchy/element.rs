@@ -58,15 +58,32 @@ pub struct Element {
     pub emission: Rgb,
     /// Reflectance ρ.
     pub reflectance: Rgb,
-    /// The exact unoccluded form factor from the centroid to the input patches
-    /// its root is linked to (−1 until a solve needs it at a leaf).
-    pub closure: Real,
+    /// Per [`ClosureGroup`]: the unoccluded form factor to the group's input
+    /// patches that its root is linked to, the mean of the exact point values
+    /// at its four children's centres (−1 until a solve needs it at a leaf).
+    pub closure: [Real; ClosureGroup::COUNT],
+    /// The fraction of the element's area inside a closed solid (every
+    /// direction from it meets a back face): seen by nothing (−1 until a
+    /// solve needs it at a leaf).
+    pub covered: Real,
     /// The range (max − min) of the leaves' radiosity below this element,
     /// per channel (0 at a leaf): what splitting it as a source would reveal.
     pub radiosity_spread: Rgb,
 }
 
 impl Element {
+    /// The mean over the element's whole area of a leaf whose open part has
+    /// radiosity `b`: its covered part only emits.
+    #[inline]
+    pub fn area_mean(&self, b: Rgb) -> Rgb {
+        let c = self.covered.max(0.0);
+        if c > 0.0 {
+            b * (1.0 - c) + self.emission * c
+        } else {
+            b
+        }
+    }
+
     /// True when the element has no children.
     #[inline]
     pub fn is_leaf(&self) -> bool {
@@ -87,7 +104,8 @@ impl Element {
             irradiance: Rgb::ZERO,
             emission: like.emission,
             reflectance: like.reflectance,
-            closure: -1.0,
+            closure: [-1.0; ClosureGroup::COUNT],
+            covered: -1.0,
             radiosity_spread: Rgb::ZERO,
         }
     }
@@ -122,6 +140,30 @@ pub struct Link {
     /// never also give its value, which would bias kept links towards
     /// all-visible or all-hidden.
     pub vis_resampled: bool,
+    /// Which leaf closure the link's form factor belongs to.
+    pub group: ClosureGroup,
+}
+
+/// The groups of links whose form factors the leaf closure scales apart
+/// (each to the leaf's own unoccluded form factor to the group's patches),
+/// so that a leaf short of F towards one kind of source is not filled with
+/// the radiance of another.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[repr(u8)]
+pub enum ClosureGroup {
+    /// Sources whose patch neither touches the receiver's nor emits.
+    Far,
+    /// Sources whose patch touches the receiver's (closer than 10⁻³ of the
+    /// smaller one's longest edge): F is singular along the contact.
+    Touching,
+    /// Sources whose patch emits (and does not touch the receiver's): the
+    /// brightest, whose radiance must not fill other sources' deficits.
+    Emitter,
+}
+
+impl ClosureGroup {
+    /// The number of groups.
+    pub const COUNT: usize = 3;
 }
 
 /// The visibility verdict a link's oracle reads.
@@ -174,6 +216,10 @@ pub struct Hierarchy {
     /// `initial_sources[initial_start[r]..initial_start[r + 1]]`.
     pub(crate) initial_sources: Vec<u32>,
     pub(crate) initial_start: Vec<u32>,
+    /// Parallel to `initial_sources`: the closure group of each.
+    pub(crate) initial_group: Vec<ClosureGroup>,
+    /// Rays cast by the leaves' covered tests (part of the run's rays).
+    pub(crate) cover_rays: u64,
     /// On a uniform mesh, each leaf's index in the classical element order.
     pub(crate) classic_index: Option<Vec<u32>>,
 }
@@ -200,7 +246,8 @@ impl Hierarchy {
                     irradiance: Rgb::ZERO,
                     emission: e,
                     reflectance: scene.reflectance(i),
-                    closure: -1.0,
+                    closure: [-1.0; ClosureGroup::COUNT],
+                    covered: -1.0,
                     radiosity_spread: Rgb::ZERO,
                 }
             })
@@ -213,6 +260,8 @@ impl Hierarchy {
             link_start: vec![0; n + 1],
             initial_sources: Vec::new(),
             initial_start: vec![0; n + 1],
+            initial_group: Vec::new(),
+            cover_rays: 0,
             classic_index: None,
         }
     }
@@ -262,6 +311,12 @@ impl Hierarchy {
             .map(|(i, _)| ElementId(i as u32))
     }
 
+    /// The rays the leaves' covered tests cast ([`Element::covered`]), part
+    /// of the run's `rays`.
+    pub fn cover_rays(&self) -> u64 {
+        self.cover_rays
+    }
+
     /// The number of leaves.
     pub fn leaf_count(&self) -> usize {
         self.elements.iter().filter(|e| e.is_leaf()).count()
@@ -287,7 +342,7 @@ impl Hierarchy {
                 .map(|e| SolvedElement {
                     polygon: e.polygon,
                     patch: e.patch,
-                    radiosity: e.radiosity,
+                    radiosity: e.area_mean(e.radiosity),
                 })
                 .collect(),
         }
@@ -334,6 +389,7 @@ impl Hierarchy {
                 f_spread: 0.0,
                 verdict: Verdict::Pending,
                 vis_resampled: false,
+                group: ClosureGroup::Far,
             };
             links.len()
         ];

@@ -42,7 +42,7 @@ mod refine;
 mod solve;
 mod visibility;
 
-pub use element::{Element, ElementId, Hierarchy, Link, Verdict};
+pub use element::{ClosureGroup, Element, ElementId, Hierarchy, Link, Verdict};
 pub use oracle::{
     BfDeltaOracle, BfOracle, BfVisOracle, FfOracle, Oracle, OracleKind, Split, UnknownOracle,
 };
@@ -399,9 +399,9 @@ impl Stages {
         })
     }
 
-    fn update_closure(&self, h: &mut Hierarchy) {
+    fn update_leaf_terms(&self, h: &mut Hierarchy) {
         let kernel = self.kernel(h);
-        refine::update_closure(h, &kernel);
+        refine::update_leaf_terms(h, &kernel, self.uniform());
     }
 
     /// Kernel evaluations and rays so far.
@@ -501,7 +501,7 @@ fn solve_hierarchy(
         } else {
             config.stop.tolerance.max(ROUND_TOLERANCE)
         };
-        stages.update_closure(&mut h);
+        stages.update_leaf_terms(&mut h);
         let mut state = SolveState::new(&h);
         let rec = solve::record(
             &mut state,

@@ -9,7 +9,7 @@
 //! parallel and regroup them by receiver. Each pass is a pure function of the
 //! previous state, so the result is the same bits on any number of threads.
 
-use super::element::{Element, ElementId, Hierarchy, Link, Verdict};
+use super::element::{ClosureGroup, Element, ElementId, Hierarchy, Link, Verdict};
 use super::oracle::{Oracle, Split};
 use super::visibility::{Occluders, Side};
 use crate::form_factor::analytic;
@@ -167,6 +167,7 @@ impl LinkKernel<'_> {
             verdict,
             // Lazy links are cast once, after the oracle is done with them.
             vis_resampled: self.lazy_visibility,
+            group: ClosureGroup::Far,
         }
     }
 
@@ -293,7 +294,10 @@ pub(crate) fn link_roots(h: &mut Hierarchy, kernel: &LinkKernel, keep_occluded: 
                     v = kernel.visibility(elements, (lo, hi), pair ^ (1 << 63), retry);
                 }
                 if v.0 > 0.0 || keep_occluded {
-                    out.push(kernel.link(elements, a, b, Some(v)));
+                    out.push(Link {
+                        group: closure_group(&elements[i], &elements[j]),
+                        ..kernel.link(elements, a, b, Some(v))
+                    });
                 }
             }
             out
@@ -302,40 +306,76 @@ pub(crate) fn link_roots(h: &mut Hierarchy, kernel: &LinkKernel, keep_occluded: 
     h.set_links(links);
     h.initial_sources = h.links.iter().map(|l| l.source.0).collect();
     h.initial_start = h.link_start[..=n].to_vec();
+    h.initial_group = h.links.iter().map(|l| l.group).collect();
 }
 
-/// Fills in [`Element::closure`] on every leaf that lacks it: the exact
-/// unoccluded form factor from its centroid to the patches its root is linked to.
-pub(crate) fn update_closure(h: &mut Hierarchy, kernel: &LinkKernel) {
+/// Two input patches touch when they are closer than this fraction of the
+/// smaller one's longest edge.
+pub(crate) const TOUCH_FRACTION: Real = 1e-3;
+
+/// The closure group of links from root `source` to root `receiver`.
+fn closure_group(receiver: &Element, source: &Element) -> ClosureGroup {
+    let (r, s) = (&receiver.polygon, &source.polygon);
+    let size = r.max_edge_length().min(s.max_edge_length());
+    if r.distance_to(s) <= TOUCH_FRACTION * size {
+        ClosureGroup::Touching
+    } else if source.emission.max_channel() > 0.0 {
+        ClosureGroup::Emitter
+    } else {
+        ClosureGroup::Far
+    }
+}
+
+/// Fills in [`Element::closure`] and [`Element::covered`] on every leaf that
+/// lacks them. The closure is the unoccluded form factor from the leaf to the
+/// patches its root is linked to, per [`ClosureGroup`], as the mean of the
+/// exact values at its four children's centres (the rule its own links use). With `plain` (a uniform mesh, which must match the classical method
+/// exactly) there is no closure and nothing is covered.
+pub(crate) fn update_leaf_terms(h: &mut Hierarchy, kernel: &LinkKernel, plain: bool) {
     let todo: Vec<usize> = (0..h.elements.len())
-        .filter(|&i| h.elements[i].is_leaf() && h.elements[i].closure < 0.0)
+        .filter(|&i| h.elements[i].is_leaf() && h.elements[i].covered < 0.0)
         .collect();
-    let values: Vec<Real> = {
+    if plain {
+        for i in todo {
+            h.elements[i].covered = 0.0;
+        }
+        return;
+    }
+    let terms: Vec<([Real; ClosureGroup::COUNT], Real, u64, u64)> = {
         let h = &*h;
         todo.par_iter()
             .with_min_len(64)
             .map(|&i| {
                 let e = &h.elements[i];
-                h.initial_sources(e.patch as usize)
+                let r = e.patch as usize;
+                let range = h.initial_start[r] as usize..h.initial_start[r + 1] as usize;
+                let centres = e.polygon.split4_centres();
+                let mut closure = [0.0; ClosureGroup::COUNT];
+                for (&q, &group) in h.initial_sources[range.clone()]
                     .iter()
-                    .map(|&q| {
-                        analytic::point_to_polygon(
-                            e.centroid,
-                            e.normal,
-                            &h.elements[q as usize].polygon,
-                        )
-                    })
-                    .sum()
+                    .zip(&h.initial_group[range.clone()])
+                {
+                    let source = &h.elements[q as usize].polygon;
+                    closure[group as usize] += centres
+                        .iter()
+                        .map(|&c| analytic::point_to_polygon(c, e.normal, source))
+                        .sum::<Real>()
+                        * 0.25;
+                }
+                let (covered, rays) = kernel
+                    .occluders
+                    .covered_fraction(&e.polygon, e.patch, e.normal);
+                (closure, covered, 4 * range.len() as u64, rays)
             })
             .collect()
     };
-    let evals: u64 = todo
-        .iter()
-        .map(|&i| h.initial_sources(h.elements[i].patch as usize).len() as u64)
-        .sum();
+    let (evals, rays) = terms.iter().fold((0, 0), |(e, r), t| (e + t.2, r + t.3));
     kernel.evals.fetch_add(evals, Ordering::Relaxed);
-    for (i, v) in todo.into_iter().zip(values) {
-        h.elements[i].closure = v;
+    kernel.rays.fetch_add(rays, Ordering::Relaxed);
+    h.cover_rays += rays;
+    for (i, (closure, covered, _, _)) in todo.into_iter().zip(terms) {
+        h.elements[i].closure = closure;
+        h.elements[i].covered = covered;
     }
 }
 
@@ -529,10 +569,14 @@ pub(crate) fn refine(
                     };
                     (0..4u32).map(move |k| {
                         let child = ElementId(c + k);
-                        if split_receiver {
+                        let link = if split_receiver {
                             kernel.link(elements, child, l.source, None)
                         } else {
                             kernel.link(elements, l.receiver, child, None)
+                        };
+                        Link {
+                            group: l.group,
+                            ..link
                         }
                     })
                 })

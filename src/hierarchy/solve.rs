@@ -10,7 +10,9 @@
 //! residual ‖E + ρFB − B‖/‖E‖ is the area-weighted L2 norm over the leaves of
 //! the link system, computed by a full gather of the current B.
 
-use super::element::Hierarchy;
+use super::element::{ClosureGroup, Hierarchy};
+
+const G: usize = ClosureGroup::COUNT;
 use crate::math::{Real, Rgb};
 use crate::scene::Scene;
 use crate::solution::{SurfaceRadiance, surface_error};
@@ -23,26 +25,37 @@ pub(crate) struct SolveState {
     order: Vec<u32>,
     start: Vec<u32>,
     pub b: Vec<Rgb>,
-    pub g: Vec<Rgb>,
-    down: Vec<Rgb>,
-    /// Per element: the closure factor applied at a leaf.
-    scale: Vec<Real>,
+    /// Per element: the irradiance gathered along its own links, per
+    /// [`ClosureGroup`].
+    pub g: Vec<[Rgb; G]>,
+    /// Per element: the irradiance of its open part, its own and its
+    /// ancestors', per group.
+    down: Vec<[Rgb; G]>,
+    /// Per element: the closure factors applied at a leaf, per group.
+    scale: Vec<[Real; G]>,
+    /// Per element: the area its pulled radiosity averages over, its open
+    /// (not covered) area.
+    weight: Vec<Real>,
+    /// Per element: area / open area, what its gathered irradiance is divided
+    /// by to be the irradiance of its open part (0 when wholly covered).
+    open_gain: Vec<Real>,
     e2: Real,
 }
 
-/// Σ ff · B_source over the links of receiver `e`.
+/// Σ ff · B_source over the links of receiver `e`, per [`ClosureGroup`].
 #[inline]
-fn gather_one(h: &Hierarchy, b: &[Rgb], e: usize) -> Rgb {
+fn gather_one(h: &Hierarchy, b: &[Rgb], e: usize) -> [Rgb; G] {
     let (lo, hi) = (h.link_start[e] as usize, h.link_start[e + 1] as usize);
-    let mut sum = [0.0; 3];
+    let mut sum = [[0.0; 3]; G];
     for l in &h.links[lo..hi] {
         let f = l.ff() as Real;
         let s = b[l.source.index()];
-        sum[0] += f * s.0[0];
-        sum[1] += f * s.0[1];
-        sum[2] += f * s.0[2];
+        let acc = &mut sum[l.group as usize];
+        acc[0] += f * s.0[0];
+        acc[1] += f * s.0[1];
+        acc[2] += f * s.0[2];
     }
-    Rgb(sum)
+    sum.map(Rgb)
 }
 
 impl SolveState {
@@ -56,35 +69,68 @@ impl SolveState {
             .filter(|e| e.is_leaf())
             .map(|e| e.area * e.emission.norm_squared())
             .sum();
-        // Closure at the leaves: the unoccluded form factors along each leaf's
-        // path (links at the leaf and its ancestors, each taken at its own
-        // receiver's centroid) are scaled to sum to the leaf's exact unoccluded
-        // form factor to the patches it gathers from.
-        let mut path = vec![0.0; n];
-        let mut scale = vec![1.0; n];
+        // Open area. A leaf's covered part (inside a closed solid: the floor
+        // under a box) is seen by nothing, so B means the radiosity of the open
+        // part: the means pulled up leave covered parts out (else every link
+        // to a coarse source would count them twice, once as V = 0 and once as
+        // B = 0), and what an element gathers, an average over its whole area
+        // (its covered points' rays all fail, or their F is 0 behind the
+        // source), is divided by its open fraction.
+        let mut weight = vec![0.0; n];
+        for &e in order.iter().rev() {
+            let e = e as usize;
+            let el = &h.elements[e];
+            weight[e] = if el.is_leaf() {
+                el.area * (1.0 - el.covered.max(0.0))
+            } else {
+                let c = el.first_child.index();
+                weight[c..c + 4].iter().sum()
+            };
+        }
+        let open_gain: Vec<Real> = h
+            .elements
+            .iter()
+            .zip(&weight)
+            .map(|(e, &w)| if w > 0.0 { e.area / w } else { 0.0 })
+            .collect();
+        // Closure at the leaves: per closure group, the unoccluded form
+        // factors of the links along a leaf's path (each at its own receiver)
+        // are scaled to sum to the leaf's own (Element::closure), which makes
+        // the link system exact for uniform radiosity. Apart, so that a deficit
+        // is filled with the radiance of its own kind of source: one scale for
+        // all links fills a leaf's deficit towards the dim patches along its
+        // edges with a mean incident radiance that the light dominates
+        // (Cornell: ceiling and back wall +1.1 %).
+        let mut path = vec![[0.0; G]; n];
+        let mut scale = vec![[1.0; G]; n];
         for &e in &order {
             let e = e as usize;
             let el = &h.elements[e];
-            let own: Real = h.links[h.link_start[e] as usize..h.link_start[e + 1] as usize]
-                .iter()
-                .map(|l| l.f_point as Real)
-                .sum();
-            path[e] = own
-                + if el.parent.is_some() {
-                    path[el.parent.index()]
-                } else {
-                    0.0
-                };
-            if el.is_leaf() && path[e] > 0.0 && el.closure >= 0.0 {
-                scale[e] = el.closure / path[e];
+            let mut p = if el.parent.is_some() {
+                path[el.parent.index()]
+            } else {
+                [0.0; G]
+            };
+            for l in &h.links[h.link_start[e] as usize..h.link_start[e + 1] as usize] {
+                p[l.group as usize] += l.f_point as Real;
+            }
+            path[e] = p;
+            if el.is_leaf() {
+                for k in 0..G {
+                    if el.closure[k] >= 0.0 && p[k] > 0.0 {
+                        scale[e][k] = el.closure[k] / p[k];
+                    }
+                }
             }
         }
         SolveState {
+            weight,
+            open_gain,
             order,
             start,
             b: h.elements.iter().map(|e| e.radiosity).collect(),
-            g: vec![Rgb::ZERO; n],
-            down: vec![Rgb::ZERO; n],
+            g: vec![[Rgb::ZERO; G]; n],
+            down: vec![[Rgb::ZERO; G]; n],
             scale,
             e2,
         }
@@ -94,8 +140,26 @@ impl SolveState {
     /// element's radiosity spread: (max − min) of the leaves' B below it, per
     /// channel (0 at a leaf).
     pub fn store(&self, h: &mut Hierarchy) {
-        let mut lo = self.b.clone();
-        let mut hi = self.b.clone();
+        // Wholly covered leaves are seen by nothing: they take no part.
+        let open = |i: usize| self.weight[i] > 0.0;
+        let mut lo: Vec<Rgb> = (0..self.b.len())
+            .map(|i| {
+                if open(i) {
+                    self.b[i]
+                } else {
+                    Rgb([Real::INFINITY; 3])
+                }
+            })
+            .collect();
+        let mut hi: Vec<Rgb> = (0..self.b.len())
+            .map(|i| {
+                if open(i) {
+                    self.b[i]
+                } else {
+                    Rgb([Real::NEG_INFINITY; 3])
+                }
+            })
+            .collect();
         // Children before parents: the tree order reversed.
         for &e in self.order.iter().rev() {
             let e = e as usize;
@@ -113,8 +177,8 @@ impl SolveState {
         }
         for (i, e) in h.elements.iter_mut().enumerate() {
             e.radiosity = self.b[i];
-            e.irradiance = self.g[i];
-            e.radiosity_spread = hi[i] - lo[i];
+            e.irradiance = self.g[i].iter().fold(Rgb::ZERO, |a, &g| a + g);
+            e.radiosity_spread = if open(i) { hi[i] - lo[i] } else { Rgb::ZERO };
         }
     }
 
@@ -144,9 +208,10 @@ impl SolveState {
             let above = if el.parent.is_some() {
                 self.down[el.parent.index()]
             } else {
-                Rgb::ZERO
+                [Rgb::ZERO; G]
             };
-            self.down[e as usize] = self.g[e as usize] + above;
+            let (g, k) = (self.g[e as usize], self.open_gain[e as usize]);
+            self.down[e as usize] = std::array::from_fn(|i| g[i] * k + above[i]);
         }
         // Pull: leaves take E + ρ·G, interior nodes the area-weighted mean of their children.
         let mut r2 = 0.0;
@@ -154,7 +219,12 @@ impl SolveState {
             let e = e as usize;
             let el = &h.elements[e];
             if el.is_leaf() {
-                let new = el.emission + el.reflectance * self.down[e] * self.scale[e];
+                let (d, s) = (self.down[e], self.scale[e]);
+                let mut irradiance = Rgb::ZERO;
+                for k in 0..G {
+                    irradiance += d[k] * s[k];
+                }
+                let new = el.emission + el.reflectance * irradiance;
                 let d = new - self.b[e];
                 r2 += el.area * d.norm_squared();
                 if let Some(w) = omega {
@@ -163,10 +233,17 @@ impl SolveState {
             } else if omega.is_some() {
                 let c = el.first_child.index();
                 let mut sum = Rgb::ZERO;
-                for k in c..c + 4 {
-                    sum += self.b[k] * h.elements[k].area;
+                if self.weight[e] > 0.0 {
+                    for k in c..c + 4 {
+                        sum += self.b[k] * self.weight[k];
+                    }
+                    self.b[e] = sum / self.weight[e];
+                } else {
+                    for k in c..c + 4 {
+                        sum += self.b[k] * h.elements[k].area;
+                    }
+                    self.b[e] = sum / el.area;
                 }
-                self.b[e] = sum / el.area;
             }
         }
         r2
@@ -196,7 +273,7 @@ impl SolveState {
             let range = self.start[r] as usize..self.start[r + 1] as usize;
             let ids = &self.order[range.clone()];
             let b = &self.b;
-            let gathered: Vec<Rgb> = ids
+            let gathered: Vec<[Rgb; G]> = ids
                 .par_iter()
                 .with_min_len(256)
                 .map(|&e| gather_one(h, b, e as usize))
@@ -216,7 +293,13 @@ impl SolveState {
                 .iter()
                 .enumerate()
                 .filter(|(_, e)| e.is_leaf())
-                .map(|(i, e)| (scene.patches[e.patch as usize].surface, e.area, self.b[i])),
+                .map(|(i, e)| {
+                    (
+                        scene.patches[e.patch as usize].surface,
+                        e.area,
+                        e.area_mean(self.b[i]),
+                    )
+                }),
         )
     }
 }

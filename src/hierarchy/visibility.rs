@@ -151,6 +151,44 @@ impl Occluders {
     }
 }
 
+/// The covered test's directions: (polar angle from the normal in degrees,
+/// azimuths), the normal first, so that most open points stop after one ray.
+const COVER_RINGS: [(Real, usize); 3] = [(0.0, 1), (60.0, 6), (85.0, 6)];
+
+impl Occluders {
+    /// The fraction of the four child centres of `polygon` (of patch `patch`,
+    /// facing `normal`) from which every direction of [`COVER_RINGS`] meets the
+    /// back face of some polygon: points inside a closed solid, such as the
+    /// floor under a box or the ceiling behind a light, which nothing sees.
+    pub fn covered_fraction(&self, polygon: &Polygon, patch: u32, normal: Vec3) -> (Real, u64) {
+        let (t, b) = normal.any_orthonormal_pair();
+        let mut covered = 0;
+        let mut rays = 0;
+        for p in polygon.split4_centres() {
+            let mut inside = true;
+            'dirs: for &(theta, count) in &COVER_RINGS {
+                let (s, c) = theta.to_radians().sin_cos();
+                for k in 0..count {
+                    let phi = (k as Real + 0.5 * (theta / 85.0).floor()) * std::f64::consts::TAU
+                        / count as Real;
+                    let d = normal * c + (t * phi.cos() + b * phi.sin()) * s;
+                    rays += 1;
+                    match self.bvh.closest_hit(p, d, 1e-9, Real::INFINITY, patch) {
+                        Some(hit)
+                            if self.polygons[hit.primitive as usize].normal().dot(d) > 0.0 => {}
+                        _ => {
+                            inside = false;
+                            break 'dirs;
+                        }
+                    }
+                }
+            }
+            covered += inside as u32;
+        }
+        (covered as Real * 0.25, rays)
+    }
+}
+
 /// True when either polygon has a vertex behind the other's plane.
 #[inline]
 fn crosses(a: &Side, b: &Side, tol: Real) -> bool {
