@@ -96,11 +96,11 @@ fn assert_surfaces_within(got: &[SurfaceRadiance], file: &str, names: &[&str], b
 #[test]
 fn default_cornell_against_fine_classical() {
     // Reference: Gauss-Seidel on 28 mm elements (9 152), 3 × 3 rays per pair.
-    // The bounds: 1 % on the big surfaces (measured: 0.33 % at most,
-    // the back wall) and 2 % on every surface, which is NOT met: the two
-    // dimmest faces of the short block are 2.6 % (right, facing the green
-    // wall) and 2.2 % (front, facing the opening) too bright, and stay 1.2 %
-    // too bright at ε = 10⁻⁵, so the bound here is 3 %. Area-weighted: 0.27 %.
+    // The bounds: 1 % on the big surfaces (measured: 0.36 % at most,
+    // the ceiling) and 2 % on every surface, which is NOT met: the two dimmest
+    // faces of the short block are 2.5 % (right, facing the green wall) and
+    // 2.0 % (front, facing the opening) too bright, and still 1.2 % too bright
+    // at ε = 10⁻⁵, so the bound here is 3 %. Area-weighted: 0.20 %.
     let scene = presets::cornell();
     let got = default_solve(&scene);
     let file = "cornell_classical_28mm.json";
@@ -111,9 +111,10 @@ fn default_cornell_against_fine_classical() {
 #[test]
 fn default_cornell_against_path_traced_ground_truth() {
     // Reference: the path tracer, 400 000 points per surface (standard errors
-    // ≈ 0.2 %). Measured: 0.31 % area-weighted, big surfaces within 0.65 %,
-    // worst 3.0 % on short_block_front (see above). Bounds: 1 % on the big
-    // surfaces, 0.5 % overall, 3.5 % worst.
+    // ≈ 0.2 %). Measured: 0.26 % area-weighted, big surfaces within 0.65 %,
+    // worst 2.9 % on short_block_front (see above; the fine classical solve is
+    // 0.8 % high there itself). Bounds: 1 % on the big surfaces, 0.5 %
+    // overall, 3.5 % worst.
     let scene = presets::cornell();
     let got = default_solve(&scene);
     let file = "cornell_path_traced.json";
@@ -126,7 +127,7 @@ fn default_office_within_two_percent_of_classical_and_path_traced() {
     // An office with 102 input polygons (desks and chairs on a tiled floor),
     // against Gauss-Seidel on 13 cm elements (31 488, 3 × 3 rays) and the path
     // tracer (10⁶ points per surface); the two references agree to 0.2 %.
-    // Measured: worst 0.63 % (chairs) and 0.84 % against the path tracer.
+    // Measured: worst 0.25 % (floor) and 0.39 % (chairs) against the path tracer.
     let scene = presets::office(OfficeParams {
         polygons: 100,
         ..Default::default()
@@ -143,7 +144,7 @@ fn default_office_within_two_percent_of_classical_and_path_traced() {
 #[test]
 fn default_office_of_a_thousand_polygons_against_path_traced() {
     // 994 input polygons, 10⁶ path-traced points per surface. Measured: worst
-    // 0.91 % (chairs), 0.28 % area-weighted; the `bf` oracle at its default ε is
+    // 0.68 % (chairs), 0.21 % area-weighted; the `bf` oracle at its default ε is
     // 6.7 % off on the walls here, which is why `bf-delta` is the default.
     let scene = presets::office(OfficeParams::default());
     let got = default_solve(&scene);

@@ -58,9 +58,9 @@ pub struct Element {
     pub emission: Rgb,
     /// Reflectance ρ.
     pub reflectance: Rgb,
-    /// Per [`ClosureGroup`]: the unoccluded form factor to the group's input
-    /// patches that its root is linked to, the mean of the exact point values
-    /// at its four children's centres (−1 until a solve needs it at a leaf).
+    /// Per [`ClosureGroup`]: the unoccluded form factor from the centroid to
+    /// the group's input patches that its root is linked to (−1 until a solve
+    /// needs it at a leaf).
     pub closure: [Real; ClosureGroup::COUNT],
     /// The fraction of the element's area inside a closed solid (every
     /// direction from it meets a back face): seen by nothing (−1 until a

@@ -267,7 +267,7 @@ impl BfDeltaOracle {
 
 impl Oracle for BfDeltaOracle {
     /// The largest channel of the terms' sum times A_r, each channel divided
-    /// by the receiver's dimness in it, clamp(B_r·A/Φ, [`DIM_RECEIVER_FLOOR`],
+    /// by the receiver's dimness in it, clamp(B_r·A/Φ, `DIM_RECEIVER_FLOOR`,
     /// 1): the error that matters is relative to what the receiver shows, so a
     /// receiver four times dimmer than the scene's mean emitted radiosity is
     /// refined four times harder. A receiver still at B = 0 in a channel

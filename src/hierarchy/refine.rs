@@ -316,8 +316,11 @@ pub(crate) const TOUCH_FRACTION: Real = 1e-3;
 /// The closure group of links from root `source` to root `receiver`.
 fn closure_group(receiver: &Element, source: &Element) -> ClosureGroup {
     let (r, s) = (&receiver.polygon, &source.polygon);
-    let size = r.max_edge_length().min(s.max_edge_length());
-    if r.distance_to(s) <= TOUCH_FRACTION * size {
+    let tol = TOUCH_FRACTION * r.max_edge_length().min(s.max_edge_length());
+    // Boxes further apart than the tolerance along some axis cannot touch.
+    let (a, b) = (r.bbox(), s.bbox());
+    let apart = (a.min - b.max).max(b.min - a.max).max_element() > tol;
+    if !apart && r.distance_to(s) <= tol {
         ClosureGroup::Touching
     } else if source.emission.max_channel() > 0.0 {
         ClosureGroup::Emitter
@@ -328,8 +331,9 @@ fn closure_group(receiver: &Element, source: &Element) -> ClosureGroup {
 
 /// Fills in [`Element::closure`] and [`Element::covered`] on every leaf that
 /// lacks them. The closure is the unoccluded form factor from the leaf to the
-/// patches its root is linked to, per [`ClosureGroup`], as the mean of the
-/// exact values at its four children's centres (the rule its own links use). With `plain` (a uniform mesh, which must match the classical method
+/// patches its root is linked to, per [`ClosureGroup`], exact at its
+/// centroid (every group at the same point, so that in a closed scene they
+/// sum to exactly 1). With `plain` (a uniform mesh, which must match the classical method
 /// exactly) there is no closure and nothing is covered.
 pub(crate) fn update_leaf_terms(h: &mut Hierarchy, kernel: &LinkKernel, plain: bool) {
     let todo: Vec<usize> = (0..h.elements.len())
@@ -349,23 +353,19 @@ pub(crate) fn update_leaf_terms(h: &mut Hierarchy, kernel: &LinkKernel, plain: b
                 let e = &h.elements[i];
                 let r = e.patch as usize;
                 let range = h.initial_start[r] as usize..h.initial_start[r + 1] as usize;
-                let centres = e.polygon.split4_centres();
                 let mut closure = [0.0; ClosureGroup::COUNT];
                 for (&q, &group) in h.initial_sources[range.clone()]
                     .iter()
                     .zip(&h.initial_group[range.clone()])
                 {
                     let source = &h.elements[q as usize].polygon;
-                    closure[group as usize] += centres
-                        .iter()
-                        .map(|&c| analytic::point_to_polygon(c, e.normal, source))
-                        .sum::<Real>()
-                        * 0.25;
+                    closure[group as usize] +=
+                        analytic::point_to_polygon(e.centroid, e.normal, source);
                 }
                 let (covered, rays) = kernel
                     .occluders
                     .covered_fraction(&e.polygon, e.patch, e.normal);
-                (closure, covered, 4 * range.len() as u64, rays)
+                (closure, covered, range.len() as u64, rays)
             })
             .collect()
     };

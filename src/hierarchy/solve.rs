@@ -1,6 +1,9 @@
 //! Solving on the hierarchy (Hanrahan, Salzman & Aupperle 1991, §3; Cohen &
 //! Wallace 1993, §7.4): gather Σ F·B along each receiver's links, push the
 //! irradiance down to the leaves, pull the area-weighted radiosity back up.
+//! B means the radiosity of an element's open part (not inside a closed solid,
+//! [`Element::covered`](super::Element::covered)), and each leaf's gathered
+//! irradiance is closed per [`ClosureGroup`].
 //!
 //! Jacobi gathers every receiver from the previous B. Gauss-Seidel works patch
 //! by patch in patch order (a block Gauss-Seidel): the receivers of one patch's
@@ -12,6 +15,7 @@
 
 use super::element::{ClosureGroup, Hierarchy};
 
+/// The number of closure groups.
 const G: usize = ClosureGroup::COUNT;
 use crate::math::{Real, Rgb};
 use crate::scene::Scene;
