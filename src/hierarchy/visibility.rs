@@ -17,6 +17,12 @@ use crate::math::{Real, Vec3};
 /// The most patches for which candidate lists per pair are kept (n² table, n³ build).
 pub(crate) const PAIR_TABLE_MAX: usize = 256;
 
+/// The covered test's directions, ring by ring: (polar angle from the normal
+/// in degrees, azimuths, azimuth offset in steps). The normal comes first, so
+/// that most open points stop after one ray; the last ring is near grazing,
+/// so that a point under a table or a shelf (open at the sides) is not covered.
+const COVER_RINGS: [(Real, usize, Real); 3] = [(0.0, 1, 0.0), (60.0, 6, 0.0), (85.0, 6, 0.5)];
+
 /// One side of a shaft: a polygon's plane, its box.
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct Side<'a> {
@@ -149,37 +155,33 @@ impl Occluders {
         );
         (v, cost.rays)
     }
-}
 
-/// The covered test's directions: (polar angle from the normal in degrees,
-/// azimuths), the normal first, so that most open points stop after one ray.
-const COVER_RINGS: [(Real, usize); 3] = [(0.0, 1), (60.0, 6), (85.0, 6)];
-
-impl Occluders {
     /// The fraction of the four child centres of `polygon` (of patch `patch`,
     /// facing `normal`) from which every direction of [`COVER_RINGS`] meets the
     /// back face of some polygon: points inside a closed solid, such as the
-    /// floor under a box or the ceiling behind a light, which nothing sees.
+    /// floor under a box or a wall behind a cupboard, which nothing sees; and
+    /// the rays cast.
     pub fn covered_fraction(&self, polygon: &Polygon, patch: u32, normal: Vec3) -> (Real, u64) {
         let (t, b) = normal.any_orthonormal_pair();
         let mut covered = 0;
         let mut rays = 0;
         for p in polygon.split4_centres() {
             let mut inside = true;
-            'dirs: for &(theta, count) in &COVER_RINGS {
-                let (s, c) = theta.to_radians().sin_cos();
+            'rings: for &(theta, count, offset) in &COVER_RINGS {
+                let (sin, cos) = theta.to_radians().sin_cos();
                 for k in 0..count {
-                    let phi = (k as Real + 0.5 * (theta / 85.0).floor()) * std::f64::consts::TAU
-                        / count as Real;
-                    let d = normal * c + (t * phi.cos() + b * phi.sin()) * s;
+                    let phi = (k as Real + offset) * std::f64::consts::TAU / count as Real;
+                    let d = normal * cos + (t * phi.cos() + b * phi.sin()) * sin;
                     rays += 1;
-                    match self.bvh.closest_hit(p, d, 1e-9, Real::INFINITY, patch) {
-                        Some(hit)
-                            if self.polygons[hit.primitive as usize].normal().dot(d) > 0.0 => {}
-                        _ => {
-                            inside = false;
-                            break 'dirs;
-                        }
+                    let back = self
+                        .bvh
+                        .closest_hit(p, d, 1e-9, Real::INFINITY, patch)
+                        .is_some_and(|hit| {
+                            self.polygons[hit.primitive as usize].normal().dot(d) > 0.0
+                        });
+                    if !back {
+                        inside = false;
+                        break 'rings;
                     }
                 }
             }
