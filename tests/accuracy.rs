@@ -26,10 +26,14 @@ fn default_solve(scene: &Scene) -> Vec<SurfaceRadiance> {
     run.solution.surface_radiance(scene)
 }
 
-/// (area-weighted relative L2 error, worst surface's relative error, its name)
-/// of `got` against `want`, leaving out the surfaces named in `skip` (the
-/// emitters, whose radiance is E/π plus a little and would hide the rest).
-fn errors(got: &[SurfaceRadiance], want: &[SurfaceRadiance], skip: &str) -> (f64, f64, String) {
+/// (area-weighted relative L2 error, each surface's relative error) of `got`
+/// against `want`, leaving out the surfaces named in `skip` (the emitters,
+/// whose radiance is E/π plus a little and would hide the rest).
+fn errors(
+    got: &[SurfaceRadiance],
+    want: &[SurfaceRadiance],
+    skip: &str,
+) -> (f64, Vec<(String, f64)>) {
     let keep = |s: &&SurfaceRadiance| s.name != skip;
     let g: Vec<_> = got.iter().filter(keep).cloned().collect();
     let w: Vec<_> = want.iter().filter(keep).cloned().collect();
@@ -38,33 +42,39 @@ fn errors(got: &[SurfaceRadiance], want: &[SurfaceRadiance], skip: &str) -> (f64
         w.iter().map(|s| &s.name).collect::<Vec<_>>(),
         "surfaces differ from the reference's"
     );
-    let mut worst = (0.0, String::new());
-    for (a, b) in g.iter().zip(&w) {
-        let e = max_surface_relative_error(std::slice::from_ref(a), std::slice::from_ref(b), 1e-12);
-        eprintln!(
-            "{:20} {:?} vs {:?}: {:.2}%",
-            a.name,
-            a.radiance,
-            b.radiance,
-            100.0 * e
-        );
-        if e > worst.0 {
-            worst = (e, a.name.clone());
-        }
-    }
-    (surface_error(&g, &w), worst.0, worst.1)
+    let each = g
+        .iter()
+        .zip(&w)
+        .map(|(a, b)| {
+            let e =
+                max_surface_relative_error(std::slice::from_ref(a), std::slice::from_ref(b), 1e-12);
+            eprintln!(
+                "{:20} {:?} vs {:?}: {:.2}%",
+                a.name,
+                a.radiance,
+                b.radiance,
+                100.0 * e
+            );
+            (a.name.clone(), e)
+        })
+        .collect();
+    (surface_error(&g, &w), each)
 }
 
 /// Asserts that `got` is within `worst_bound` of the reference `file` on
-/// every surface but `skip` and within `overall_bound` area-weighted.
+/// every surface but `skip` and within `overall_bound` area-weighted; returns
+/// each surface's error.
 fn assert_within(
     got: &[SurfaceRadiance],
     file: &str,
     skip: &str,
     worst_bound: f64,
     overall_bound: f64,
-) {
-    let (overall, worst, name) = errors(got, &reference(file), skip);
+) -> Vec<(String, f64)> {
+    let (overall, each) = errors(got, &reference(file), skip);
+    let (name, worst) = each
+        .iter()
+        .fold(("", 0.0), |w, (n, e)| if *e > w.1 { (n, *e) } else { w });
     eprintln!(
         "{file}: overall {:.2}%, worst {:.2}% ({name})",
         100.0 * overall,
@@ -72,24 +82,22 @@ fn assert_within(
     );
     assert!(worst < worst_bound, "{file}: {name}: {worst}");
     assert!(overall < overall_bound, "{file}: overall {overall}");
+    each
 }
 
 /// The Cornell box's big surfaces: floor, ceiling and walls (the light is
 /// left out, as everywhere here).
 const CORNELL_BIG: [&str; 5] = ["floor", "ceiling", "back_wall", "right_wall", "left_wall"];
 
-/// Asserts that each of `names` in `got` is within `bound` of the reference `file`.
-fn assert_surfaces_within(got: &[SurfaceRadiance], file: &str, names: &[&str], bound: f64) {
-    let want = reference(file);
+/// Asserts that each of `names` has an error in `each` (from [`assert_within`]
+/// against `file`) below `bound`.
+fn assert_named_within(each: &[(String, f64)], file: &str, names: &[&str], bound: f64) {
     for name in names {
-        let pick = |v: &[SurfaceRadiance]| {
-            v.iter()
-                .find(|s| s.name == *name)
-                .unwrap_or_else(|| panic!("{file}: no surface {name}"))
-                .clone()
-        };
-        let e = max_surface_relative_error(&[pick(got)], &[pick(&want)], 1e-12);
-        assert!(e < bound, "{file}: {name}: {e}");
+        let (_, e) = each
+            .iter()
+            .find(|(n, _)| n == name)
+            .unwrap_or_else(|| panic!("{file}: no surface {name}"));
+        assert!(*e < bound, "{file}: {name}: {e}");
     }
 }
 
@@ -104,8 +112,8 @@ fn default_cornell_against_fine_classical() {
     let scene = presets::cornell();
     let got = default_solve(&scene);
     let file = "cornell_classical_28mm.json";
-    assert_surfaces_within(&got, file, &CORNELL_BIG, 0.01);
-    assert_within(&got, file, "light", 0.03, 0.005);
+    let each = assert_within(&got, file, "light", 0.03, 0.005);
+    assert_named_within(&each, file, &CORNELL_BIG, 0.01);
 }
 
 #[test]
@@ -118,8 +126,8 @@ fn default_cornell_against_path_traced_ground_truth() {
     let scene = presets::cornell();
     let got = default_solve(&scene);
     let file = "cornell_path_traced.json";
-    assert_surfaces_within(&got, file, &CORNELL_BIG, 0.01);
-    assert_within(&got, file, "light", 0.035, 0.005);
+    let each = assert_within(&got, file, "light", 0.035, 0.005);
+    assert_named_within(&each, file, &CORNELL_BIG, 0.01);
 }
 
 #[test]

@@ -593,8 +593,8 @@ fn kept_links_get_rays_of_their_own_and_lazy_oracles_cast_only_kept_links() {
     );
     // `ff` never reads V and refines in one round: a link made by refinement
     // is cast once, when it is kept, so every ray beyond the initial ones and
-    // the leaves' covered tests belongs to a final link. (`bf` casts lazily too, but a link kept in one
-    // refine ↔ solve round may be split in the next.)
+    // the leaves' covered tests belongs to a final link. (`bf` casts lazily
+    // too, but a link kept in one refine ↔ solve round may be split in the next.)
     let config = quick(OracleKind::Ff);
     let run = hierarchy::run(&scene, &config).unwrap();
     let links = run.hierarchy.links();

@@ -7,5 +7,5 @@ pub mod polygon;
 pub mod sampling;
 
 pub use bvh::{Bvh, BvhOptions, BvhStats, Hit, NO_PRIMITIVE, SEGMENT_T_RANGE, Segment};
-pub use polygon::{Aabb, Polygon};
+pub use polygon::{Aabb, Polygon, point_segment_distance};
 pub use sampling::{PolygonWarp, Rng, WeightedPoint, stratified_points, warp_to_polygon};

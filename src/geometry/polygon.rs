@@ -67,6 +67,17 @@ impl Aabb {
     pub fn is_empty(&self) -> bool {
         self.min.x > self.max.x
     }
+
+    /// True when the boxes overlap or lie within `tol` of each other on every axis.
+    #[inline]
+    pub fn overlaps(&self, o: &Aabb, tol: Real) -> bool {
+        !(self.min.x > o.max.x + tol
+            || self.min.y > o.max.y + tol
+            || self.min.z > o.max.z + tol
+            || self.max.x < o.min.x - tol
+            || self.max.y < o.min.y - tol
+            || self.max.z < o.min.z - tol)
+    }
 }
 
 /// A planar convex triangle or quad, stored inline (no heap).
@@ -308,8 +319,8 @@ impl Polygon {
     }
 }
 
-/// The distance from `p` to the segment a–b.
-fn point_segment_distance(p: Vec3, a: Vec3, b: Vec3) -> Real {
+/// The distance from `p` to the segment a–b (to `a` when the segment is a point).
+pub fn point_segment_distance(p: Vec3, a: Vec3, b: Vec3) -> Real {
     let e = b - a;
     let len2 = e.length_squared();
     let t = if len2 > 0.0 {

@@ -77,11 +77,7 @@ impl Element {
     #[inline]
     pub fn area_mean(&self, b: Rgb) -> Rgb {
         let c = self.covered.max(0.0);
-        if c > 0.0 {
-            b * (1.0 - c) + self.emission * c
-        } else {
-            b
-        }
+        b * (1.0 - c) + self.emission * c
     }
 
     /// True when the element has no children.
@@ -325,6 +321,11 @@ impl Hierarchy {
     /// The patches root `r` was initially linked to, as a receiver.
     pub fn initial_sources(&self, r: usize) -> &[u32] {
         &self.initial_sources[self.initial_start[r] as usize..self.initial_start[r + 1] as usize]
+    }
+
+    /// The closure groups of the links of [`Hierarchy::initial_sources`]`(r)`.
+    pub(crate) fn initial_groups(&self, r: usize) -> &[ClosureGroup] {
+        &self.initial_group[self.initial_start[r] as usize..self.initial_start[r + 1] as usize]
     }
 
     /// The bytes one link takes.

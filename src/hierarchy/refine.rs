@@ -139,6 +139,7 @@ impl LinkKernel<'_> {
         receiver: ElementId,
         source: ElementId,
         vis: Option<(Real, Verdict)>,
+        group: ClosureGroup,
     ) -> Link {
         let r = &elements[receiver.index()];
         let s = &elements[source.index()];
@@ -167,7 +168,7 @@ impl LinkKernel<'_> {
             verdict,
             // Lazy links are cast once, after the oracle is done with them.
             vis_resampled: self.lazy_visibility,
-            group: ClosureGroup::Far,
+            group,
         }
     }
 
@@ -294,10 +295,8 @@ pub(crate) fn link_roots(h: &mut Hierarchy, kernel: &LinkKernel, keep_occluded: 
                     v = kernel.visibility(elements, (lo, hi), pair ^ (1 << 63), retry);
                 }
                 if v.0 > 0.0 || keep_occluded {
-                    out.push(Link {
-                        group: closure_group(&elements[i], &elements[j]),
-                        ..kernel.link(elements, a, b, Some(v))
-                    });
+                    let group = closure_group(&elements[i], &elements[j]);
+                    out.push(kernel.link(elements, a, b, Some(v), group));
                 }
             }
             out
@@ -317,10 +316,8 @@ pub(crate) const TOUCH_FRACTION: Real = 1e-3;
 fn closure_group(receiver: &Element, source: &Element) -> ClosureGroup {
     let (r, s) = (&receiver.polygon, &source.polygon);
     let tol = TOUCH_FRACTION * r.max_edge_length().min(s.max_edge_length());
-    // Boxes further apart than the tolerance along some axis cannot touch.
-    let (a, b) = (r.bbox(), s.bbox());
-    let apart = (a.min - b.max).max(b.min - a.max).max_element() > tol;
-    if !apart && r.distance_to(s) <= tol {
+    // Boxes further apart than the tolerance cannot touch.
+    if r.bbox().overlaps(&s.bbox(), tol) && r.distance_to(s) <= tol {
         ClosureGroup::Touching
     } else if source.emission.max_channel() > 0.0 {
         ClosureGroup::Emitter
@@ -333,8 +330,8 @@ fn closure_group(receiver: &Element, source: &Element) -> ClosureGroup {
 /// lacks them. The closure is the unoccluded form factor from the leaf to the
 /// patches its root is linked to, per [`ClosureGroup`], exact at its
 /// centroid (every group at the same point, so that in a closed scene they
-/// sum to exactly 1). With `plain` (a uniform mesh, which must match the classical method
-/// exactly) there is no closure and nothing is covered.
+/// sum to exactly 1). With `plain` (a uniform mesh, which must match the
+/// classical method exactly) there is no closure and nothing is covered.
 pub(crate) fn update_leaf_terms(h: &mut Hierarchy, kernel: &LinkKernel, plain: bool) {
     let todo: Vec<usize> = (0..h.elements.len())
         .filter(|&i| h.elements[i].is_leaf() && h.elements[i].covered < 0.0)
@@ -352,12 +349,9 @@ pub(crate) fn update_leaf_terms(h: &mut Hierarchy, kernel: &LinkKernel, plain: b
             .map(|&i| {
                 let e = &h.elements[i];
                 let r = e.patch as usize;
-                let range = h.initial_start[r] as usize..h.initial_start[r + 1] as usize;
+                let sources = h.initial_sources(r);
                 let mut closure = [0.0; ClosureGroup::COUNT];
-                for (&q, &group) in h.initial_sources[range.clone()]
-                    .iter()
-                    .zip(&h.initial_group[range.clone()])
-                {
+                for (&q, &group) in sources.iter().zip(h.initial_groups(r)) {
                     let source = &h.elements[q as usize].polygon;
                     closure[group as usize] +=
                         analytic::point_to_polygon(e.centroid, e.normal, source);
@@ -365,7 +359,7 @@ pub(crate) fn update_leaf_terms(h: &mut Hierarchy, kernel: &LinkKernel, plain: b
                 let (covered, rays) = kernel
                     .occluders
                     .covered_fraction(&e.polygon, e.patch, e.normal);
-                (closure, covered, range.len() as u64, rays)
+                (closure, covered, sources.len() as u64, rays)
             })
             .collect()
     };
@@ -569,14 +563,11 @@ pub(crate) fn refine(
                     };
                     (0..4u32).map(move |k| {
                         let child = ElementId(c + k);
-                        let link = if split_receiver {
-                            kernel.link(elements, child, l.source, None)
+                        // Refined links keep the closure group of their input pair.
+                        if split_receiver {
+                            kernel.link(elements, child, l.source, None, l.group)
                         } else {
-                            kernel.link(elements, l.receiver, child, None)
-                        };
-                        Link {
-                            group: l.group,
-                            ..link
+                            kernel.link(elements, l.receiver, child, None, l.group)
                         }
                     })
                 })

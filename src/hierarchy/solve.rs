@@ -14,14 +14,14 @@
 //! the link system, computed by a full gather of the current B.
 
 use super::element::{ClosureGroup, Hierarchy};
-
-/// The number of closure groups.
-const G: usize = ClosureGroup::COUNT;
 use crate::math::{Real, Rgb};
 use crate::scene::Scene;
 use crate::solution::{SurfaceRadiance, surface_error};
 use crate::solve::IterationRecord;
 use rayon::prelude::*;
+
+/// The number of closure groups.
+const G: usize = ClosureGroup::COUNT;
 
 /// The working state of a solve: B, gathered irradiance, pushed irradiance per
 /// element, and each tree's elements with parents first.
@@ -146,24 +146,15 @@ impl SolveState {
     pub fn store(&self, h: &mut Hierarchy) {
         // Wholly covered leaves are seen by nothing: they take no part.
         let open = |i: usize| self.weight[i] > 0.0;
-        let mut lo: Vec<Rgb> = (0..self.b.len())
+        let (mut lo, mut hi): (Vec<Rgb>, Vec<Rgb>) = (0..self.b.len())
             .map(|i| {
                 if open(i) {
-                    self.b[i]
+                    (self.b[i], self.b[i])
                 } else {
-                    Rgb([Real::INFINITY; 3])
+                    (Rgb([Real::INFINITY; 3]), Rgb([Real::NEG_INFINITY; 3]))
                 }
             })
-            .collect();
-        let mut hi: Vec<Rgb> = (0..self.b.len())
-            .map(|i| {
-                if open(i) {
-                    self.b[i]
-                } else {
-                    Rgb([Real::NEG_INFINITY; 3])
-                }
-            })
-            .collect();
+            .unzip();
         // Children before parents: the tree order reversed.
         for &e in self.order.iter().rev() {
             let e = e as usize;
@@ -217,7 +208,8 @@ impl SolveState {
             let (g, k) = (self.g[e as usize], self.open_gain[e as usize]);
             self.down[e as usize] = std::array::from_fn(|i| g[i] * k + above[i]);
         }
-        // Pull: leaves take E + ρ·G, interior nodes the area-weighted mean of their children.
+        // Pull: leaves take E + ρ·G (G closed per group), interior nodes the
+        // mean of their children weighted by open area.
         let mut r2 = 0.0;
         for &e in ids.iter().rev() {
             let e = e as usize;
@@ -235,19 +227,22 @@ impl SolveState {
                     self.b[e] += d * w;
                 }
             } else if omega.is_some() {
+                // Weighted by open area; a wholly covered element (seen by
+                // nothing) by area.
+                let by_open = self.weight[e] > 0.0;
+                let weight = |k: usize| {
+                    if by_open {
+                        self.weight[k]
+                    } else {
+                        h.elements[k].area
+                    }
+                };
                 let c = el.first_child.index();
                 let mut sum = Rgb::ZERO;
-                if self.weight[e] > 0.0 {
-                    for k in c..c + 4 {
-                        sum += self.b[k] * self.weight[k];
-                    }
-                    self.b[e] = sum / self.weight[e];
-                } else {
-                    for k in c..c + 4 {
-                        sum += self.b[k] * h.elements[k].area;
-                    }
-                    self.b[e] = sum / el.area;
+                for k in c..c + 4 {
+                    sum += self.b[k] * weight(k);
                 }
+                self.b[e] = sum / if by_open { self.weight[e] } else { el.area };
             }
         }
         r2

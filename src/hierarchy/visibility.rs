@@ -36,6 +36,7 @@ pub(crate) struct Side<'a> {
 pub(crate) struct Occluders {
     bvh: Bvh,
     polygons: Vec<Polygon>,
+    normals: Vec<Vec3>,
     boxes: Vec<Aabb>,
     /// For patches (i, j), i < j: the range of `list` holding their candidates.
     table: Vec<(u32, u32)>,
@@ -56,13 +57,7 @@ fn may_block(
     b: &Side,
     planes: bool,
 ) -> bool {
-    if ob.min.x > shaft.max.x + tol
-        || ob.min.y > shaft.max.y + tol
-        || ob.min.z > shaft.max.z + tol
-        || ob.max.x < shaft.min.x - tol
-        || ob.max.y < shaft.min.y - tol
-        || ob.max.z < shaft.min.z - tol
-    {
+    if !ob.overlaps(shaft, tol) {
         return false;
     }
     if planes {
@@ -124,6 +119,7 @@ impl Occluders {
         Occluders {
             bvh,
             polygons,
+            normals: normals.to_vec(),
             boxes,
             table,
             list,
@@ -176,9 +172,7 @@ impl Occluders {
                     let back = self
                         .bvh
                         .closest_hit(p, d, 1e-9, Real::INFINITY, patch)
-                        .is_some_and(|hit| {
-                            self.polygons[hit.primitive as usize].normal().dot(d) > 0.0
-                        });
+                        .is_some_and(|hit| self.normals[hit.primitive as usize].dot(d) > 0.0);
                     if !back {
                         inside = false;
                         break 'rings;

@@ -4,7 +4,7 @@
 //! edge, then triangulate them with every leaf edge, split at those points, as
 //! a constraint of `spade`'s constrained Delaunay triangulation.
 
-use crate::geometry::Polygon;
+use crate::geometry::{Polygon, point_segment_distance};
 use crate::math::{Real, Rgb, Vec3};
 use crate::scene::Scene;
 use crate::solution::Solution;
@@ -174,16 +174,8 @@ fn on_edge_interior(poly: &Polygon, v: Vec3, eps: Real) -> bool {
 
 /// True when `v` lies within `eps` of `poly`'s boundary (edges, ends included).
 fn on_boundary(poly: &Polygon, v: Vec3, eps: Real) -> bool {
-    poly.edges().any(|(a, b)| {
-        let d = b - a;
-        let len2 = d.length_squared();
-        let t = if len2 > 0.0 {
-            ((v - a).dot(d) / len2).clamp(0.0, 1.0)
-        } else {
-            0.0
-        };
-        (v - (a + d * t)).length() <= eps
-    })
+    poly.edges()
+        .any(|(a, b)| point_segment_distance(v, a, b) <= eps)
 }
 
 /// Meshes every patch of `scene` covered by `solution`'s leaves.
