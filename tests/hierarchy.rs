@@ -710,3 +710,94 @@ fn closure_groups_of_the_cornell_links() {
         assert_eq!(Some(&l.group), want, "{l:?}");
     }
 }
+
+/// tall_block_left's plane cuts the back wall: it sees only a strip about 37 mm
+/// wide of it (x > 519), edge-on, so few of the quick test's segments join
+/// parts in front of each other. The pair must be linked with every seed
+/// (before the straddling retry, seed 1 dropped it: 1.6 % of the face's
+/// green irradiance lost for good).
+#[test]
+fn a_sliver_of_mutual_view_is_linked_with_every_seed() {
+    use radiosity::hierarchy::Stages;
+    let scene = presets::cornell();
+    let patch = |name: &str| {
+        let s = scene.surfaces.iter().position(|s| s.name == name).unwrap() as u32;
+        scene.patches.iter().position(|p| p.surface == s).unwrap() as u32
+    };
+    let (face, wall) = (patch("tall_block_left"), patch("back_wall"));
+    for seed in 0..16 {
+        let config = HierarchyConfig {
+            seed,
+            ..HierarchyConfig::default()
+        };
+        let h = Stages::new(&scene, &config).unwrap().link(&scene);
+        assert!(
+            h.initial_sources(face as usize).contains(&wall),
+            "seed {seed}: tall_block_left ← back_wall not linked"
+        );
+        assert!(
+            h.initial_sources(wall as usize).contains(&face),
+            "seed {seed}"
+        );
+    }
+}
+
+/// A floor element that reaches under a block crosses the plane of the
+/// block's faces, and the point rule may find F = 0 at all four of its child
+/// centres (all under the block) though a sliver in front of the face sees
+/// it. Unless such receivers are split, the leaves in that sliver lose the
+/// face from their path and the closure fills it with the rest of the
+/// touching group (the walls, far brighter): before, the leaves within 15 mm
+/// of the short block's front face gathered with a touching scale of 1.8.
+#[test]
+fn leaves_beside_a_block_keep_the_face_in_their_path() {
+    use radiosity::hierarchy::ClosureGroup;
+    let scene = presets::cornell();
+    let run = hierarchy::run(&scene, &HierarchyConfig::default()).unwrap();
+    let h = &run.hierarchy;
+    let surface = |name: &str| scene.surfaces.iter().position(|s| s.name == name).unwrap() as u32;
+    let (floor, front) = (surface("floor"), surface("short_block_front"));
+    let face = &scene.patches[scene
+        .patches
+        .iter()
+        .position(|p| p.surface == front)
+        .unwrap()]
+    .polygon;
+    let touching = ClosureGroup::Touching as usize;
+    let mut checked = 0;
+    for id in h.leaves() {
+        let leaf = h.element(id);
+        let d = (leaf.centroid - face.centroid()).dot(face.normal());
+        if scene.patches[leaf.patch as usize].surface != floor
+            || leaf.covered > 0.0
+            || !(0.0..15.0).contains(&d)
+            || face.distance_to_point(leaf.centroid) > 15.0
+        {
+            continue;
+        }
+        // The unoccluded form factors of the touching links along the path.
+        let mut path = 0.0;
+        let mut e = id;
+        while e.is_some() {
+            path += h
+                .links_of(e)
+                .iter()
+                .filter(|l| l.group as usize == touching)
+                .map(|l| l.f_point as Real)
+                .sum::<Real>();
+            e = h.element(e).parent;
+        }
+        let scale = leaf.closure[touching] / path;
+        // Measured 0.92–1.12 along the face and 1.22–1.23 at the block's
+        // corner, where a second face's plane crosses the same leaves (1.77
+        // before receivers crossing a source's plane were split): the point
+        // rule's error at a shared edge and the mixing of levels.
+        assert!(
+            (scale - 1.0).abs() < 0.3,
+            "leaf at {:?}, {d:.1} mm in front: touching closure scale {scale:.3}",
+            leaf.centroid
+        );
+        checked += 1;
+    }
+    assert!(checked >= 4, "only {checked} leaves beside the face");
+}

@@ -84,6 +84,14 @@ fn facing(r: &Element, s: &Element) -> (bool, bool) {
     (facing, straddle)
 }
 
+/// True when the receiver has vertices on both sides of the source's plane.
+#[inline]
+fn receiver_crosses(r: &Element, s: &Element) -> bool {
+    let tol = PLANE_TOL * r.polygon.max_edge_length().max(s.polygon.max_edge_length());
+    let (lo, hi) = height_range(s, r);
+    lo < -tol && hi > tol
+}
+
 /// The largest k of the 2k × 2k rays that confirm an input pair fully occluded
 /// before it goes unlinked.
 const QUICK_TEST_MAX: usize = 16;
@@ -128,7 +136,18 @@ impl LinkKernel<'_> {
         };
         let f_disk = s.area * cos_r * cos_s / (PI * r2 + s.area);
         self.evals.fetch_add(2, Ordering::Relaxed);
-        (f_point, f_point.max(f_disk), f_spread, true)
+        let estimate = f_point.max(f_disk);
+        // A receiver that crosses the source's plane has F = 0 on its part
+        // behind it: the rule may find 0 at all four centres while its front
+        // part sees the source, or average the two parts. Its spread is
+        // unknown, as large as the form factor itself, so that the oracle
+        // splits the receiver until each part lies on one side.
+        let f_spread = if self.spread && receiver_crosses(r, s) {
+            f_spread.max(estimate)
+        } else {
+            f_spread
+        };
+        (f_point, estimate, f_spread, true)
     }
 
     /// The link receiver ← source with its form factor, visibility and estimate.
@@ -281,18 +300,26 @@ pub(crate) fn link_roots(h: &mut Hierarchy, kernel: &LinkKernel, keep_occluded: 
                     continue;
                 }
                 let (a, b) = (ElementId(i as u32), ElementId(j as u32));
-                if !facing(&elements[i], &elements[j]).0 {
+                let (face, straddle) = facing(&elements[i], &elements[j]);
+                if !face {
                     continue;
                 }
                 // One ray set per unordered pair, seeded by (min, max). A pair that
                 // k × k rays find occluded is tried again with 2k × 2k before it is
-                // dropped: a link never made is light lost for good.
+                // dropped: a link never made is light lost for good. When either
+                // polygon crosses the other's plane, only segments between the
+                // parts in front of each other count, which may be a sliver of
+                // both (a wall seen edge-on past a block's face): such a pair gets
+                // QUICK_TEST_MAX² rays before it is dropped.
                 let (lo, hi) = (a.min(b), a.max(b));
                 let pair = stream(lo, hi);
                 let mut v = kernel.visibility(elements, (lo, hi), pair, kernel.samples);
                 if v.0 == 0.0 && !keep_occluded {
                     let retry = (2 * kernel.samples).min(QUICK_TEST_MAX);
                     v = kernel.visibility(elements, (lo, hi), pair ^ (1 << 63), retry);
+                    if v.0 == 0.0 && straddle && retry < QUICK_TEST_MAX {
+                        v = kernel.visibility(elements, (lo, hi), pair ^ (3 << 62), QUICK_TEST_MAX);
+                    }
                 }
                 if v.0 > 0.0 || keep_occluded {
                     let group = closure_group(&elements[i], &elements[j]);
