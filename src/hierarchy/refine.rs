@@ -291,48 +291,75 @@ impl LinkKernel<'_> {
 pub(crate) fn link_roots(h: &mut Hierarchy, kernel: &LinkKernel, keep_occluded: bool) {
     let n = h.roots;
     let elements = &h.elements;
-    let links: Vec<Link> = (0..n)
+    // The visibility of each unordered pair i < j that faces, cast once for
+    // both directions (seeded by the pair), kept where the pair is linked;
+    // each row sorted by j.
+    let visible: Vec<Vec<(u32, (Real, Verdict))>> = (0..n)
         .into_par_iter()
-        .flat_map_iter(|i| {
-            let mut out = Vec::new();
-            for j in 0..n {
-                if i == j {
-                    continue;
-                }
-                let (a, b) = (ElementId(i as u32), ElementId(j as u32));
+        .map(|i| {
+            let mut row = Vec::new();
+            for j in i + 1..n {
                 let (face, straddle) = facing(&elements[i], &elements[j]);
                 if !face {
                     continue;
                 }
-                // One ray set per unordered pair, seeded by (min, max). A pair that
-                // k × k rays find occluded is tried again with 2k × 2k before it is
-                // dropped: a link never made is light lost for good. When either
-                // polygon crosses the other's plane, only segments between the
-                // parts in front of each other count, which may be a sliver of
-                // both (a wall seen edge-on past a block's face): such a pair gets
-                // QUICK_TEST_MAX² rays before it is dropped.
-                let (lo, hi) = (a.min(b), a.max(b));
-                let pair = stream(lo, hi);
-                let mut v = kernel.visibility(elements, (lo, hi), pair, kernel.samples);
-                if v.0 == 0.0 && !keep_occluded {
-                    let retry = (2 * kernel.samples).min(QUICK_TEST_MAX);
-                    v = kernel.visibility(elements, (lo, hi), pair ^ (1 << 63), retry);
-                    if v.0 == 0.0 && straddle && retry < QUICK_TEST_MAX {
-                        v = kernel.visibility(elements, (lo, hi), pair ^ (3 << 62), QUICK_TEST_MAX);
-                    }
-                }
+                let v = root_visibility(elements, kernel, (i, j), straddle, keep_occluded);
                 if v.0 > 0.0 || keep_occluded {
-                    let group = closure_group(&elements[i], &elements[j]);
-                    out.push(kernel.link(elements, a, b, Some(v), group));
+                    row.push((j as u32, v));
                 }
             }
-            out
+            row
+        })
+        .collect();
+    let lookup = |i: usize, j: usize| {
+        let (lo, hi) = (i.min(j), i.max(j));
+        let row = &visible[lo];
+        row.binary_search_by_key(&(hi as u32), |e| e.0)
+            .ok()
+            .map(|k| row[k].1)
+    };
+    let links: Vec<Link> = (0..n)
+        .into_par_iter()
+        .flat_map_iter(|i| {
+            (0..n).filter(move |&j| j != i).filter_map(move |j| {
+                lookup(i, j).map(|v| {
+                    let (a, b) = (ElementId(i as u32), ElementId(j as u32));
+                    let group = closure_group(&elements[i], &elements[j]);
+                    kernel.link(elements, a, b, Some(v), group)
+                })
+            })
         })
         .collect();
     h.set_links(links);
     h.initial_sources = h.links.iter().map(|l| l.source.0).collect();
     h.initial_start = h.link_start[..=n].to_vec();
     h.initial_group = h.links.iter().map(|l| l.group).collect();
+}
+
+/// The visibility of input pair (i, j), i < j, that faces: k × k rays; a pair
+/// they find occluded is tried again with 2k × 2k before it is dropped (a
+/// link never made is light lost for good). When either polygon crosses the
+/// other's plane, only segments between the parts in front of each other
+/// count, which may be a sliver of both (a wall seen edge-on past a block's
+/// face): such a pair gets QUICK_TEST_MAX² rays before it is dropped.
+fn root_visibility(
+    elements: &[Element],
+    kernel: &LinkKernel,
+    (i, j): (usize, usize),
+    straddle: bool,
+    keep_occluded: bool,
+) -> (Real, Verdict) {
+    let pair_ids = (ElementId(i as u32), ElementId(j as u32));
+    let pair = stream(pair_ids.0, pair_ids.1);
+    let mut v = kernel.visibility(elements, pair_ids, pair, kernel.samples);
+    if v.0 == 0.0 && !keep_occluded {
+        let retry = (2 * kernel.samples).min(QUICK_TEST_MAX);
+        v = kernel.visibility(elements, pair_ids, pair ^ (1 << 63), retry);
+        if v.0 == 0.0 && straddle && retry < QUICK_TEST_MAX {
+            v = kernel.visibility(elements, pair_ids, pair ^ (3 << 62), QUICK_TEST_MAX);
+        }
+    }
+    v
 }
 
 /// Two input patches touch when they are closer than this fraction of the
