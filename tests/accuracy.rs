@@ -104,12 +104,12 @@ fn assert_named_within(each: &[(String, f64)], file: &str, names: &[&str], bound
 #[test]
 fn default_cornell_against_fine_classical() {
     // Reference: Gauss-Seidel on 28 mm elements (9 152), 3 × 3 rays per pair.
-    // The bounds: 1 % on the big surfaces (measured: 0.36 % at most,
+    // The bounds: 1 % on the big surfaces (measured: 0.31 % at most,
     // the ceiling) and 2 % on every surface, which is NOT met: the dim faces
-    // that look at shadowed floor are too bright, short_block_right 2.4 %,
-    // short_block_front 2.4 %, tall_block_left 1.9 % (2.0–2.7 % at worst over
+    // that look at shadowed floor are too bright, short_block_right 2.3 %,
+    // short_block_front 2.2 %, tall_block_left 1.7 % (2.1–2.3 % at worst over
     // seeds 0–3; still 1.2 % at ε = 10⁻⁵, under 1 % at 3·10⁻⁶), so the bound
-    // here is 3 %. Area-weighted: 0.20 %.
+    // here is 3 %. Area-weighted: 0.18 %.
     let scene = presets::cornell();
     let got = default_solve(&scene);
     let file = "cornell_classical_28mm.json";
@@ -120,8 +120,8 @@ fn default_cornell_against_fine_classical() {
 #[test]
 fn default_cornell_against_path_traced_ground_truth() {
     // Reference: the path tracer, 400 000 points per surface (standard errors
-    // ≈ 0.2 %). Measured: 0.26 % area-weighted, big surfaces within 0.68 %,
-    // worst 3.2 % on short_block_front (see above; the fine classical solve is
+    // ≈ 0.2 %). Measured: 0.26 % area-weighted, big surfaces within 0.62 %,
+    // worst 3.0 % on short_block_front (see above; the fine classical solve is
     // 0.8 % high there itself). Bounds: 1 % on the big surfaces, 0.5 %
     // overall, 3.5 % worst.
     let scene = presets::cornell();

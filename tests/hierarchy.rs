@@ -801,3 +801,38 @@ fn leaves_beside_a_block_keep_the_face_in_their_path() {
     }
     assert!(checked >= 4, "only {checked} leaves beside the face");
 }
+
+/// After a solve every element carries the least radiosity and the range of
+/// the open leaves below it (what `bf-delta` weighs its error against and
+/// what splitting it as a source would reveal); a leaf carries its own B.
+#[test]
+fn each_element_knows_the_least_and_the_range_of_its_leaves() {
+    let scene = presets::cornell();
+    let run = hierarchy::run(&scene, &HierarchyConfig::default()).unwrap();
+    let h = &run.hierarchy;
+    // Children before parents: arena order puts every child after its parent.
+    let n = h.elements().len();
+    let mut lo = vec![Rgb([Real::INFINITY; 3]); n];
+    let mut hi = vec![Rgb([Real::NEG_INFINITY; 3]); n];
+    for i in (0..n).rev() {
+        let e = &h.elements()[i];
+        let id = radiosity::hierarchy::ElementId(i as u32);
+        if let Some(children) = h.children(id) {
+            for c in children {
+                lo[i] = lo[i].min(lo[c.index()]);
+                hi[i] = hi[i].max(hi[c.index()]);
+            }
+        } else if e.covered < 1.0 {
+            lo[i] = e.radiosity;
+            hi[i] = e.radiosity;
+        }
+        if lo[i].0[0].is_finite() {
+            assert_eq!(e.radiosity_min, lo[i], "element {i}");
+            assert_eq!(e.radiosity_spread, hi[i] - lo[i], "element {i}");
+        } else {
+            // Wholly covered: its own B, no spread.
+            assert_eq!(e.radiosity_min, e.radiosity, "element {i}");
+            assert_eq!(e.radiosity_spread, Rgb::ZERO, "element {i}");
+        }
+    }
+}

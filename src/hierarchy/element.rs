@@ -69,6 +69,10 @@ pub struct Element {
     /// The range (max − min) of the leaves' radiosity below this element,
     /// per channel (0 at a leaf): what splitting it as a source would reveal.
     pub radiosity_spread: Rgb,
+    /// The least radiosity of the open leaves below this element, per channel
+    /// (its own B at a leaf, and where it is wholly covered): what the
+    /// dimmest part of it shows, against which the oracle weighs a link's error.
+    pub radiosity_min: Rgb,
 }
 
 impl Element {
@@ -103,6 +107,7 @@ impl Element {
             closure: [-1.0; ClosureGroup::COUNT],
             covered: -1.0,
             radiosity_spread: Rgb::ZERO,
+            radiosity_min: like.radiosity,
         }
     }
 }
@@ -245,6 +250,7 @@ impl Hierarchy {
                     closure: [-1.0; ClosureGroup::COUNT],
                     covered: -1.0,
                     radiosity_spread: Rgb::ZERO,
+                    radiosity_min: e,
                 }
             })
             .collect();

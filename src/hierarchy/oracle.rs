@@ -267,19 +267,24 @@ impl BfDeltaOracle {
 
 impl Oracle for BfDeltaOracle {
     /// The largest channel of the terms' sum times A_r, each channel divided
-    /// by the receiver's dimness in it, clamp(B_r·A/Φ, `DIM_RECEIVER_FLOOR`,
-    /// 1): the error that matters is relative to what the receiver shows, so a
-    /// receiver four times dimmer than the scene's mean emitted radiosity is
-    /// refined four times harder. A receiver still at B = 0 in a channel
-    /// (before the first solve, or truly black) counts as bright there, so
-    /// that nothing is refined on a guess.
+    /// by the receiver's dimness in it, B_min·A/Φ clamped to
+    /// [`DIM_RECEIVER_FLOOR`, 1], where B_min is the least radiosity of the
+    /// open leaves below the receiver ([`Element::radiosity_min`]): the error
+    /// that matters is relative to what the receiver shows, and a coarse
+    /// link's error lands on every leaf below it, the dimmest included (a
+    /// floor element reaching into a block's shadow), so a receiver whose
+    /// dimmest part is four times dimmer than the scene's mean emitted
+    /// radiosity is refined four times harder.
+    /// A receiver still at B = 0 in a channel (before the first solve, or
+    /// truly black) counts as bright there, so that nothing is refined on a
+    /// guess.
     #[inline]
     fn error(&self, link: &Link, receiver: &Element, source: &Element) -> Real {
         let (r, s, v) = self.terms(link, source);
         let sum = r + s + v;
         let mut worst: Real = 0.0;
         for c in 0..3 {
-            let b_r = receiver.radiosity.0[c];
+            let b_r = receiver.radiosity_min.0[c];
             let dimness = if b_r > 0.0 {
                 (b_r * self.inv_mean_radiosity.0[c]).clamp(DIM_RECEIVER_FLOOR, 1.0)
             } else {

@@ -141,8 +141,8 @@ impl SolveState {
     }
 
     /// Writes B and the gathered irradiance back into the elements, and each
-    /// element's radiosity spread: (max − min) of the leaves' B below it, per
-    /// channel (0 at a leaf).
+    /// element's radiosity spread and least radiosity: (max − min) and min of
+    /// the open leaves' B below it, per channel (0 and B at a leaf).
     pub fn store(&self, h: &mut Hierarchy) {
         // Wholly covered leaves are seen by nothing: they take no part.
         let open = |i: usize| self.weight[i] > 0.0;
@@ -173,7 +173,11 @@ impl SolveState {
         for (i, e) in h.elements.iter_mut().enumerate() {
             e.radiosity = self.b[i];
             e.irradiance = self.g[i].iter().fold(Rgb::ZERO, |a, &g| a + g);
-            e.radiosity_spread = if open(i) { hi[i] - lo[i] } else { Rgb::ZERO };
+            (e.radiosity_spread, e.radiosity_min) = if open(i) {
+                (hi[i] - lo[i], lo[i])
+            } else {
+                (Rgb::ZERO, self.b[i])
+            };
         }
     }
 
