@@ -104,24 +104,22 @@ fn assert_named_within(each: &[(String, f64)], file: &str, names: &[&str], bound
 #[test]
 fn default_cornell_against_fine_classical() {
     // Reference: Gauss-Seidel on 28 mm elements (9 152), 3 × 3 rays per pair.
-    // The bounds: 1 % on the big surfaces (measured: 0.31 % at most,
-    // the ceiling) and 2 % on every surface, which is NOT met: the dim faces
-    // that look at shadowed floor are too bright, short_block_right 2.3 %,
-    // short_block_front 2.2 %, tall_block_left 1.7 % (2.1–2.3 % at worst over
-    // seeds 0–3; still 1.2 % at ε = 10⁻⁵, under 1 % at 3·10⁻⁶), so the bound
-    // here is 3 %. Area-weighted: 0.18 %.
+    // The bounds: 1 % on the big surfaces (measured: 0.61 % at most,
+    // the ceiling) and 2 % on every surface (measured: 1.79 %, short_block_right;
+    // the dim faces that look at shadowed floor are the worst: 1.5–2.1 % over
+    // seeds 0–3, under 1 % at ε = 3·10⁻⁶). Area-weighted: 0.22 %.
     let scene = presets::cornell();
     let got = default_solve(&scene);
     let file = "cornell_classical_28mm.json";
-    let each = assert_within(&got, file, "light", 0.03, 0.005);
+    let each = assert_within(&got, file, "light", 0.02, 0.005);
     assert_named_within(&each, file, &CORNELL_BIG, 0.01);
 }
 
 #[test]
 fn default_cornell_against_path_traced_ground_truth() {
     // Reference: the path tracer, 400 000 points per surface (standard errors
-    // ≈ 0.2 %). Measured: 0.26 % area-weighted, big surfaces within 0.62 %,
-    // worst 3.0 % on short_block_front (see above; the fine classical solve is
+    // ≈ 0.2 %). Measured: 0.31 % area-weighted, big surfaces within 0.68 %,
+    // worst 2.6 % on short_block_front (see above; the fine classical solve is
     // 0.8 % high there itself). Bounds: 1 % on the big surfaces, 0.5 %
     // overall, 3.5 % worst.
     let scene = presets::cornell();
@@ -136,7 +134,8 @@ fn default_office_within_two_percent_of_classical_and_path_traced() {
     // An office with 102 input polygons (desks and chairs on a tiled floor),
     // against Gauss-Seidel on 13 cm elements (31 488, 3 × 3 rays) and the path
     // tracer (10⁶ points per surface); the two references agree to 0.2 %.
-    // Measured: worst 0.25 % (floor) and 0.39 % (chairs) against the path tracer.
+    // Measured: worst 0.43 % (ceiling) and 0.61 % (ceiling) against the path
+    // tracer.
     let scene = presets::office(OfficeParams {
         polygons: 100,
         ..Default::default()
@@ -153,7 +152,7 @@ fn default_office_within_two_percent_of_classical_and_path_traced() {
 #[test]
 fn default_office_of_a_thousand_polygons_against_path_traced() {
     // 994 input polygons, 10⁶ path-traced points per surface. Measured: worst
-    // 0.68 % (chairs), 0.21 % area-weighted; the `bf` oracle at its default ε is
+    // 0.65 % (chairs), 0.20 % area-weighted; the `bf` oracle at its default ε is
     // 6.7 % off on the walls here, which is why `bf-delta` is the default.
     let scene = presets::office(OfficeParams::default());
     let got = default_solve(&scene);

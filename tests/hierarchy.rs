@@ -836,3 +836,56 @@ fn each_element_knows_the_least_and_the_range_of_its_leaves() {
         }
     }
 }
+
+/// When visibility dominates a bf-delta link's error, the shadowed side is
+/// split: the end whose leaves' radiosity varies more relative to its mean,
+/// unless it is already SHADOW_SIDE_AREA_RATIO times smaller; else the larger.
+#[test]
+fn a_visibility_split_goes_to_the_shadowed_side() {
+    use radiosity::hierarchy::{
+        BfDeltaOracle, ClosureGroup, ElementId, Link, Oracle, SHADOW_SIDE_AREA_RATIO, Split,
+        Verdict, relative_spread,
+    };
+    let scene = presets::cornell();
+    let h = Hierarchy::roots_of(&scene);
+    let oracle = BfDeltaOracle::new(scene.emitted_power(), scene.total_area(), 2);
+    // Two white elements of equal area, B = 0.2, linked with half their rays
+    // blocked: the visibility term dominates.
+    let mut r = *h.element(ElementId(0));
+    let mut s = r;
+    for e in [&mut r, &mut s] {
+        e.radiosity = Rgb([0.2; 3]);
+        e.radiosity_spread = Rgb::ZERO;
+    }
+    let link = Link {
+        receiver: ElementId(0),
+        source: ElementId(1),
+        vis: 0.5,
+        ff_estimate: 0.05,
+        f_point: 0.05,
+        f_spread: 0.0,
+        verdict: Verdict::Partial,
+        vis_resampled: true,
+        group: ClosureGroup::Far,
+    };
+    let with = |r_spread: Real, s_spread: Real, s_area: Real| {
+        let (mut r, mut s) = (r, s);
+        r.radiosity_spread = Rgb([r_spread; 3]);
+        s.radiosity_spread = Rgb([s_spread; 3]);
+        s.area = s_area;
+        oracle.split(&link, &r, &s)
+    };
+    let a = r.area;
+    assert_eq!(relative_spread(&r), 0.0);
+    // A penumbra across the receiver: split it, even when it is a little smaller.
+    assert_eq!(with(0.1, 0.0, a), Split::Receiver);
+    assert_eq!(with(0.1, 0.0, 3.0 * a), Split::Receiver);
+    // A source partly hidden (its visible part brighter than the rest).
+    assert_eq!(with(0.0, 0.1, a), Split::Source);
+    // The shadowed side already far smaller, or no sign of a shadow: the larger.
+    assert_eq!(
+        with(0.1, 0.0, 2.0 * SHADOW_SIDE_AREA_RATIO * a),
+        Split::Larger
+    );
+    assert_eq!(with(0.0, 0.0, a), Split::Larger);
+}

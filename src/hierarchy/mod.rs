@@ -44,7 +44,8 @@ mod visibility;
 
 pub use element::{ClosureGroup, Element, ElementId, Hierarchy, Link, Verdict};
 pub use oracle::{
-    BfDeltaOracle, BfOracle, BfVisOracle, FfOracle, Oracle, OracleKind, Split, UnknownOracle,
+    BfDeltaOracle, BfOracle, BfVisOracle, FfOracle, Oracle, OracleKind, SHADOW_SIDE_AREA_RATIO,
+    Split, UnknownOracle, relative_spread,
 };
 
 use crate::form_factor::Cost;

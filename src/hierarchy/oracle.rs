@@ -212,6 +212,35 @@ pub const VERDICT_UNCERTAINTY_RAYS: Real = 2.0;
 /// the scene's mean emitted radiosity Φ/A (see [`BfDeltaOracle::error`]).
 pub const DIM_RECEIVER_FLOOR: Real = 0.25;
 
+/// How much smaller than the other end the shadowed side of a
+/// visibility-dominated `bf-delta` link may already be and still be the one
+/// split. HSA91 splits the larger end; but a shadow across a receiver (a
+/// penumbra on the floor beside a block) is only resolved by splitting the
+/// receiver, however small the light's pieces get, and a source partly
+/// hidden from the receiver only by splitting the source. Chosen among 2, 4
+/// and 8 on the Cornell box over seeds 0–3 (worst surface against the fine
+/// classical solve: 1.6–2.6 %, 1.5–2.1 % and 1.6–2.3 %; 2.1–2.3 % when
+/// always splitting the larger) and checked on two office scenes against the
+/// path tracer (`tests/accuracy.rs`).
+pub const SHADOW_SIDE_AREA_RATIO: Real = 4.0;
+
+/// The largest relative range of the leaves' radiosity below `e` over the
+/// channels, spread/B (0 in a channel where B = 0, and at a leaf): how
+/// strongly its radiosity varies, a shadow across it for one.
+#[inline]
+pub fn relative_spread(e: &Element) -> Real {
+    (0..3)
+        .map(|c| {
+            let b = e.radiosity.0[c];
+            if b > 0.0 {
+                e.radiosity_spread.0[c] / b
+            } else {
+                0.0
+            }
+        })
+        .fold(0.0, Real::max)
+}
+
 /// The `bf-delta` oracle: the power a split would move, per channel c,
 /// A_r·[B_s·V·ΔF_r + F·V·ΔB_s + F·B_s·V_err]_c / Φ_c, against ε scaled down
 /// on receivers dim in that channel.
@@ -296,12 +325,23 @@ impl Oracle for BfDeltaOracle {
     }
 
     /// The receiver when its form factor's variation dominates, the source when
-    /// its radiosity's does, the larger element when visibility does.
-    fn split(&self, link: &Link, _receiver: &Element, source: &Element) -> Split {
+    /// its radiosity's does. When visibility does: the side where the shadow
+    /// lies, the one whose leaves' radiosity varies more relative to its
+    /// mean ([`relative_spread`]), unless it is already
+    /// [`SHADOW_SIDE_AREA_RATIO`] times smaller than the other; else the
+    /// larger element (HSA91).
+    fn split(&self, link: &Link, receiver: &Element, source: &Element) -> Split {
         let (r, s, v) = self.terms(link, source);
         let (r, s, v) = (r.max_channel(), s.max_channel(), v.max_channel());
         if v >= r.max(s) {
-            Split::Larger
+            let (spread_r, spread_s) = (relative_spread(receiver), relative_spread(source));
+            if spread_r > spread_s && receiver.area * SHADOW_SIDE_AREA_RATIO >= source.area {
+                Split::Receiver
+            } else if spread_s > spread_r && source.area * SHADOW_SIDE_AREA_RATIO >= receiver.area {
+                Split::Source
+            } else {
+                Split::Larger
+            }
         } else if r >= s {
             Split::Receiver
         } else {
