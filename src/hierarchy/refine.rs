@@ -72,24 +72,28 @@ fn height_range(e: &Element, other: &Element) -> (Real, Real) {
     (lo, hi)
 }
 
-/// The element-level facing test: some part of each lies in front of the other.
-/// Returns (facing, straddling): straddling when either polygon crosses the other's plane.
+/// How two elements lie against each other's planes.
+#[derive(Clone, Copy, Debug)]
+struct Facing {
+    /// Some part of each lies in front of the other.
+    faces: bool,
+    /// Either polygon crosses the other's plane.
+    straddles: bool,
+    /// The receiver (the first) crosses the source's plane.
+    receiver_crosses: bool,
+}
+
+/// The element-level facing test of receiver `r` and source `s`.
 #[inline]
-fn facing(r: &Element, s: &Element) -> (bool, bool) {
+fn facing(r: &Element, s: &Element) -> Facing {
     let tol_r = PLANE_TOL * r.polygon.max_edge_length().max(s.polygon.max_edge_length());
     let (s_lo, s_hi) = height_range(r, s);
     let (r_lo, r_hi) = height_range(s, r);
-    let facing = s_hi > tol_r && r_hi > tol_r;
-    let straddle = s_lo < -tol_r || r_lo < -tol_r;
-    (facing, straddle)
-}
-
-/// True when the receiver has vertices on both sides of the source's plane.
-#[inline]
-fn receiver_crosses(r: &Element, s: &Element) -> bool {
-    let tol = PLANE_TOL * r.polygon.max_edge_length().max(s.polygon.max_edge_length());
-    let (lo, hi) = height_range(s, r);
-    lo < -tol && hi > tol
+    Facing {
+        faces: s_hi > tol_r && r_hi > tol_r,
+        straddles: s_lo < -tol_r || r_lo < -tol_r,
+        receiver_crosses: r_lo < -tol_r && r_hi > tol_r,
+    }
 }
 
 /// The largest k of the 2k × 2k rays that confirm an input pair fully occluded
@@ -109,8 +113,8 @@ impl LinkKernel<'_> {
     /// the mean of the exact values at its four would-be children's centres.
     #[inline]
     fn unoccluded(&self, r: &Element, s: &Element) -> (Real, Real, Real, bool) {
-        let (face, straddle) = facing(r, s);
-        if !face {
+        let lie = facing(r, s);
+        if !lie.faces {
             return (0.0, 0.0, 0.0, false);
         }
         // Point-to-polygon, exact and clipped at the receiver's horizon.
@@ -126,7 +130,7 @@ impl LinkKernel<'_> {
         let d = s.centroid - r.centroid;
         let r2 = d.length_squared();
         let inv_r = 1.0 / r2.sqrt();
-        let (cos_r, cos_s) = if straddle {
+        let (cos_r, cos_s) = if lie.straddles {
             (1.0, 1.0)
         } else {
             (
@@ -142,7 +146,7 @@ impl LinkKernel<'_> {
         // part sees the source, or average the two parts. Its spread is
         // unknown, as large as the form factor itself, so that the oracle
         // splits the receiver until each part lies on one side.
-        let f_spread = if self.spread && receiver_crosses(r, s) {
+        let f_spread = if self.spread && lie.receiver_crosses {
             f_spread.max(estimate)
         } else {
             f_spread
@@ -291,43 +295,29 @@ impl LinkKernel<'_> {
 pub(crate) fn link_roots(h: &mut Hierarchy, kernel: &LinkKernel, keep_occluded: bool) {
     let n = h.roots;
     let elements = &h.elements;
-    // The visibility of each unordered pair i < j that faces, cast once for
-    // both directions (seeded by the pair), kept where the pair is linked;
-    // each row sorted by j.
-    let visible: Vec<Vec<(u32, (Real, Verdict))>> = (0..n)
-        .into_par_iter()
-        .map(|i| {
-            let mut row = Vec::new();
-            for j in i + 1..n {
-                let (face, straddle) = facing(&elements[i], &elements[j]);
-                if !face {
-                    continue;
-                }
-                let v = root_visibility(elements, kernel, (i, j), straddle, keep_occluded);
-                if v.0 > 0.0 || keep_occluded {
-                    row.push((j as u32, v));
-                }
-            }
-            row
-        })
-        .collect();
-    let lookup = |i: usize, j: usize| {
-        let (lo, hi) = (i.min(j), i.max(j));
-        let row = &visible[lo];
-        row.binary_search_by_key(&(hi as u32), |e| e.0)
-            .ok()
-            .map(|k| row[k].1)
-    };
+    // Each unordered pair i < j that faces is cast once, for both directions
+    // (seeded by the pair). Emitted row by row, receiver i's links arrive
+    // with their sources in ascending order (i ← j for j < i from the earlier
+    // rows, then i ← j for j > i from row i), the order `set_links` keeps.
     let links: Vec<Link> = (0..n)
         .into_par_iter()
         .flat_map_iter(|i| {
-            (0..n).filter(move |&j| j != i).filter_map(move |j| {
-                lookup(i, j).map(|v| {
-                    let (a, b) = (ElementId(i as u32), ElementId(j as u32));
-                    let group = closure_group(&elements[i], &elements[j]);
-                    kernel.link(elements, a, b, Some(v), group)
-                })
-            })
+            let mut row = Vec::new();
+            for j in i + 1..n {
+                let lie = facing(&elements[i], &elements[j]);
+                if !lie.faces {
+                    continue;
+                }
+                let v = root_visibility(elements, kernel, (i, j), lie.straddles, keep_occluded);
+                if v.0 > 0.0 || keep_occluded {
+                    for (a, b) in [(i, j), (j, i)] {
+                        let group = closure_group(&elements[a], &elements[b]);
+                        let (a, b) = (ElementId(a as u32), ElementId(b as u32));
+                        row.push(kernel.link(elements, a, b, Some(v), group));
+                    }
+                }
+            }
+            row
         })
         .collect();
     h.set_links(links);
