@@ -33,6 +33,10 @@ pub struct SurfaceRadiance {
     pub area: Real,
     /// Area-weighted mean outgoing radiance L = B/π, W·sr⁻¹·m⁻².
     pub radiance: Rgb,
+    /// Standard error of `radiance`, per channel, where it is a Monte Carlo
+    /// estimate (path-traced references); absent for deterministic solves.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub stderr: Option<Rgb>,
 }
 
 impl Solution {
@@ -73,6 +77,7 @@ pub fn surface_means(
             } else {
                 Rgb::ZERO
             },
+            stderr: None,
         })
         .collect()
 }
@@ -90,6 +95,7 @@ pub fn reference_surfaces(scene: &Scene, radiance: &[Rgb]) -> Vec<SurfaceRadianc
             name: s.name.clone(),
             area,
             radiance,
+            stderr: None,
         })
         .collect()
 }

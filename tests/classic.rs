@@ -1,5 +1,5 @@
 //! Classical radiosity: closed forms (the furnace), agreement of every
-//! iterative method with the direct solve, energy balance, progressive
+//! iterative method with the direct solve, progressive
 //! refinement, thread-count determinism and refusals of bad input.
 
 use radiosity::classic::{
@@ -271,34 +271,6 @@ fn sor_at_omega_one_is_gauss_seidel_to_the_bit() {
     let s = solve::sor(&system, 1.0, &o).unwrap();
     assert_eq!(g.radiosity, s.radiosity);
     assert_eq!(g.report.stats.iterations, s.report.stats.iterations);
-}
-
-#[test]
-fn energy_balance_holds_at_the_solution() {
-    // Σ A_i B_i = Σ A_i E_i + Σ A_i ρ_i H_i with H = F·B, per channel.
-    let scene = presets::cornell();
-    let system = system_for(&scene, CORNELL_EDGE, 1);
-    let runs = [
-        ("direct", solve::direct(&system, &opts(0.0, 1)).unwrap()),
-        // Residual 1e-13 relative puts the imbalance far below 1e-9.
-        (
-            "gauss-seidel",
-            solve::gauss_seidel(&system, &opts(1e-13, 10_000)).unwrap(),
-        ),
-    ];
-    for (name, run) in &runs {
-        let (out, inp) = system.energy_balance(&run.radiosity);
-        for c in 0..3 {
-            let rel = (out[c] - inp[c]).abs() / out[c].abs();
-            // The bound: 1e-9 relative.
-            assert!(
-                rel < 1e-9,
-                "{name} channel {c}: ΣAB = {} vs ΣAE + ΣAρH = {} ({rel:e})",
-                out[c],
-                inp[c]
-            );
-        }
-    }
 }
 
 #[test]

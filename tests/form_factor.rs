@@ -46,13 +46,8 @@ struct PointCase {
 }
 
 fn catalog() -> Catalog {
-    // `../shared` beside the main checkout; a worktree under `wt/` finds it one up.
-    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    let path = ["../shared", "../../shared"]
-        .iter()
-        .map(|d| root.join(d).join("data/view_factors.json"))
-        .find(|p| p.exists())
-        .unwrap_or_else(|| root.join("../shared/data/view_factors.json"));
+    // The catalogue the experiments read too (`experiments/data`), in the repository.
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("experiments/data/view_factors.json");
     let text = std::fs::read_to_string(&path)
         .unwrap_or_else(|e| panic!("cannot read {}: {e}", path.display()));
     serde_json::from_str(&text).unwrap_or_else(|e| panic!("{}: {e}", path.display()))

@@ -2,6 +2,7 @@
 
 mod accuracy;
 mod classic;
+mod energy;
 mod experiment;
 mod form_factor;
 mod geometry;

@@ -130,14 +130,14 @@ fn path_tracer_matches_the_furnace_within_three_sigma() {
     }
     for s in pt.surface_radiance(&opts) {
         for c in 0..3 {
-            let (l, sigma) = (s.surface.radiance[c], s.std_error[c]);
+            let (l, sigma) = (s.radiance[c], s.stderr.unwrap()[c]);
             assert!(
                 (l - FURNACE_L).abs() < 3.0 * sigma,
                 "{}: {l} vs {FURNACE_L}, σ {sigma}",
-                s.surface.name
+                s.name
             );
         }
-        assert!((s.surface.area - 1.0).abs() < 1e-12);
+        assert!((s.area - 1.0).abs() < 1e-12);
     }
 }
 

@@ -16,16 +16,10 @@ fn data(name: &str) -> PathBuf {
         .join(name)
 }
 
-/// `../shared/data/cornell_box.obj` beside the crate (CI clones the crate with
-/// shared/ as a sibling); from a nested git worktree, the nearest ancestor's.
+/// The published Cornell box as an OBJ + MTL, kept in `tests/data` (a copy
+/// of the project's reference data, so a fresh clone tests on its own).
 fn cornell_obj() -> PathBuf {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    let sibling = root.join("../shared/data/cornell_box.obj");
-    root.ancestors()
-        .skip(1)
-        .map(|a| a.join("shared/data/cornell_box.obj"))
-        .find(|p| p.exists())
-        .unwrap_or(sibling)
+    data("cornell_box.obj")
 }
 
 fn load(path: &Path) -> Result<LoadedScene, SceneError> {
@@ -60,7 +54,7 @@ fn assert_names_line(e: &impl std::fmt::Display, file: &Path, line: usize) {
 // ---------------------------------------------------------------- Cornell box
 
 /// The published Cornell box (Cornell Program of Computer Graphics, in mm) as
-/// `shared/data/cornell_box.obj` gives it: surface, then faces as vertex lists.
+/// `tests/data/cornell_box.obj` gives it: surface, then faces as vertex lists.
 #[rustfmt::skip]
 const PUBLISHED: &[(&str, &[&[[f64; 3]]])] = &[
     ("floor", &[&[[552.8, 0.0, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, 559.2], [549.6, 0.0, 559.2]]]),

@@ -4,7 +4,7 @@ use super::render::CameraArgs;
 use super::scene_args::SceneArgs;
 use anyhow::{Context, bail};
 use clap::Args;
-use radiosity::math::Real;
+use radiosity::math::{Real, Rgb};
 use radiosity::output::{RunRecord, write_atomic};
 use radiosity::render::path_tracer::{PathTracer, PathTracerOptions};
 use radiosity::render::{HdrImage, ToneMap};
@@ -94,11 +94,11 @@ pub fn run(args: &ReferenceArgs) -> anyhow::Result<()> {
         "surface", "radiance (r, g, b)", "std. error"
     );
     for s in &surfaces {
-        let l = s.surface.radiance;
-        let e = s.std_error;
+        let l = s.radiance;
+        let e = s.stderr.unwrap_or(Rgb::ZERO);
         println!(
             "{:<20} {:>9.5} {:>9.5} {:>9.5}   {:>8.5} {:>8.5} {:>8.5}",
-            s.surface.name, l[0], l[1], l[2], e[0], e[1], e[2]
+            s.name, l[0], l[1], l[2], e[0], e[1], e[2]
         );
     }
     if let Some(json) = &args.json {
@@ -118,7 +118,7 @@ pub fn run(args: &ReferenceArgs) -> anyhow::Result<()> {
             method: "path_tracer".to_string(),
             params,
             stats,
-            surfaces: surfaces.into_iter().map(|s| s.surface).collect(),
+            surfaces,
             history: Vec::new(),
         };
         write_atomic(json, &serde_json::to_vec_pretty(&record)?)

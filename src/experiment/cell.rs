@@ -13,7 +13,7 @@ use crate::form_factor::{
 };
 use crate::geometry::Polygon;
 use crate::hierarchy::{self, HierarchyConfig, Iteration, MinArea, OracleKind};
-use crate::math::{Real, Vec3};
+use crate::math::{Real, Rgb, Vec3};
 use crate::render::path_tracer::{PathTracer, PathTracerOptions};
 use crate::scene::Scene;
 use crate::solution::{SurfaceRadiance, max_surface_relative_error, surface_error};
@@ -162,11 +162,11 @@ pub fn compute_reference(
             let est = tracer.surface_radiance(&opts);
             let (mut num, mut den) = (0.0, 0.0);
             for e in &est {
-                num += e.surface.area * e.std_error.norm_squared();
-                den += e.surface.area * e.surface.radiance.norm_squared();
+                num += e.area * e.stderr.unwrap_or(Rgb::ZERO).norm_squared();
+                den += e.area * e.radiance.norm_squared();
             }
             noise = (den > 0.0).then(|| (num / den).sqrt());
-            est.into_iter().map(|e| e.surface).collect()
+            est
         }
         ReferenceSpec::ClosedForm => furnace_closed_form(entry, scene)?,
         ReferenceSpec::Direct {
@@ -232,6 +232,7 @@ fn furnace_closed_form(
             name: s.name.clone(),
             area,
             radiance: l,
+            stderr: None,
         })
         .collect())
 }

@@ -8,4 +8,6 @@ pub mod sampling;
 
 pub use bvh::{Bvh, BvhOptions, BvhStats, Hit, NO_PRIMITIVE, SEGMENT_T_RANGE, Segment};
 pub use polygon::{Aabb, Polygon, point_segment_distance};
-pub use sampling::{PolygonWarp, Rng, WeightedPoint, stratified_points, warp_to_polygon};
+pub use sampling::{
+    PolygonWarp, Rng, WeightedPoint, cosine_direction, stratified_points, warp_to_polygon,
+};

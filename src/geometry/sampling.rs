@@ -2,7 +2,7 @@
 //! versions, and stratified, jittered sample points on polygons.
 
 use super::polygon::Polygon;
-use crate::math::{Real, Vec3};
+use crate::math::{PI, Real, Vec3};
 
 /// PCG-XSH-RR 64/32 (O'Neill 2014), seeded by SplitMix64. Deterministic for a
 /// seed on every platform and thread count; cheap to create one per work item.
@@ -148,6 +148,15 @@ pub fn stratified_points<'a>(
         };
         warp_to_polygon(poly, (i as Real + du) * inv, (j as Real + dv) * inv)
     })
+}
+
+/// A cosine-weighted direction about the unit normal `n` (Malley's method).
+pub fn cosine_direction(n: Vec3, rng: &mut Rng) -> Vec3 {
+    let (u1, u2) = (rng.next_real(), rng.next_real());
+    let r = u1.sqrt();
+    let phi = 2.0 * PI * u2;
+    let (t, b) = n.any_orthonormal_pair();
+    (t * (r * phi.cos()) + b * (r * phi.sin()) + n * (1.0 - u1).max(0.0).sqrt()).normalize()
 }
 
 #[cfg(test)]

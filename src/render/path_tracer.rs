@@ -19,7 +19,7 @@
 
 use super::camera::PinholeCamera;
 use super::image::HdrImage;
-use crate::geometry::{Bvh, NO_PRIMITIVE, Rng, warp_to_polygon};
+use crate::geometry::{Bvh, NO_PRIMITIVE, Rng, cosine_direction, warp_to_polygon};
 use crate::math::{PI, Real, Rgb, Vec3};
 use crate::scene::Scene;
 use crate::solution::SurfaceRadiance;
@@ -64,15 +64,6 @@ pub struct PathTraced {
     pub coverage: Vec<Real>,
     /// Rays cast (camera, continuation and shadow rays).
     pub rays: u64,
-}
-
-/// One surface's estimated mean radiance with its standard error.
-#[derive(Clone, Debug, PartialEq)]
-pub struct SurfaceEstimate {
-    /// The estimate in the JSON `surfaces` schema.
-    pub surface: SurfaceRadiance,
-    /// Standard error of the mean, per channel.
-    pub std_error: Rgb,
 }
 
 /// The scene prepared for path tracing: its BVH and the emitter distribution.
@@ -125,15 +116,6 @@ impl Moments {
         let var = (self.sum2 / n - mean * mean).map(|v| v.max(0.0)) * (n / (n - 1.0));
         (var / n).map(Real::sqrt)
     }
-}
-
-/// A cosine-weighted direction about the unit normal `n` (Malley's method).
-fn cosine_direction(n: Vec3, rng: &mut Rng) -> Vec3 {
-    let (u1, u2) = (rng.next_real(), rng.next_real());
-    let r = u1.sqrt();
-    let phi = 2.0 * PI * u2;
-    let (t, b) = n.any_orthonormal_pair();
-    (t * (r * phi.cos()) + b * (r * phi.sin()) + n * (1.0 - u1).max(0.0).sqrt()).normalize()
 }
 
 impl<'a> PathTracer<'a> {
@@ -344,7 +326,7 @@ impl<'a> PathTracer<'a> {
     /// `opts.surface_samples` points per surface, uniform by area, each valued
     /// Le + one path's reflected radiance (ρ/π × irradiance by next-event
     /// estimation and continuation).
-    pub fn surface_radiance(&self, opts: &PathTracerOptions) -> Vec<SurfaceEstimate> {
+    pub fn surface_radiance(&self, opts: &PathTracerOptions) -> Vec<SurfaceRadiance> {
         let tracer = self;
         let scene = self.scene;
         let m = opts.surface_samples.max(1) as u64;
@@ -384,13 +366,11 @@ impl<'a> PathTracer<'a> {
                 for x in samples {
                     mo.add(x);
                 }
-                SurfaceEstimate {
-                    surface: SurfaceRadiance {
-                        name: scene.surfaces[s].name.clone(),
-                        area: areas[s],
-                        radiance: mo.mean(),
-                    },
-                    std_error: mo.std_error(),
+                SurfaceRadiance {
+                    name: scene.surfaces[s].name.clone(),
+                    area: areas[s],
+                    radiance: mo.mean(),
+                    stderr: Some(mo.std_error()),
                 }
             })
             .collect()

@@ -1,4 +1,4 @@
-//! The published Cornell box geometry, generated from `shared/data/cornell_box.obj`.
+//! The published Cornell box geometry, generated from `tests/data/cornell_box.obj`.
 
 /// (surface name, material name, faces as vertex lists in mm).
 pub(super) type CornellSurface = (&'static str, &'static str, &'static [&'static [[f64; 3]]]);

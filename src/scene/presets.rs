@@ -13,8 +13,8 @@ use crate::math::{Real, Rgb, Vec3};
 use serde::{Deserialize, Serialize};
 
 /// The Cornell box (Cornell Program of Computer Graphics, published geometry in
-/// mm, materials of `shared/data/cornell_box.mtl`): the same scene, surface
-/// names, patch order and camera as `shared/data/cornell_box.obj`.
+/// mm, materials of `tests/data/cornell_box.mtl`): the same scene, surface
+/// names, patch order and camera as `tests/data/cornell_box.obj`.
 pub fn cornell() -> Scene {
     let materials = vec![
         Material::diffuse("white", Rgb::new(0.73, 0.73, 0.73)),

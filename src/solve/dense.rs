@@ -116,19 +116,6 @@ impl DenseSystem {
         if e > 0.0 { norm / e } else { norm }
     }
 
-    /// The energy balance of B: (Σ A_i B_i, Σ A_i E_i + Σ A_i ρ_i H_i) per
-    /// channel with H = F·B. The two agree exactly at the solution.
-    pub fn energy_balance(&self, b: &[Rgb]) -> (Rgb, Rgb) {
-        let h = self.gather_all(b);
-        let mut out = Rgb::ZERO;
-        let mut inp = Rgb::ZERO;
-        for i in 0..self.n {
-            out += b[i] * self.area[i];
-            inp += (self.emission[i] + self.reflectance[i] * h[i]) * self.area[i];
-        }
-        (out, inp)
-    }
-
     /// Scales each row of F to sum to 1 (rows summing to 0 are left alone):
     /// closure, Σ_j F_ij = 1, for closed scenes whose kernel misses a little.
     pub fn normalise_rows(&mut self) {
