@@ -542,3 +542,199 @@ fn cell_ids_are_stable_when_the_grid_grows() {
     let methods: Vec<usize> = cells.iter().map(|c| c.method).collect();
     assert_eq!(methods, [0, 1, 1, 1, 1, 2, 2, 2]);
 }
+
+/// The Cornell box solved directly with `max_edge` (what a `direct` cell with
+/// that `max_edge` computes) and rendered from its camera at 64 × 64, as the
+/// experiment renders a cell's solution.
+fn cornell_direct(
+    max_edge: f64,
+) -> (
+    radiosity::scene::Scene,
+    Vec<radiosity::solution::SurfaceRadiance>,
+    radiosity::render::HdrImage,
+) {
+    use radiosity::classic::{self, ClassicConfig, DenseMethod};
+    use radiosity::mesh::{self, MeshOptions};
+    use radiosity::render::{MeshRenderer, PinholeCamera, RenderOptions};
+    let scene = radiosity::scene::presets::cornell();
+    let config = ClassicConfig {
+        max_edge: Some(max_edge),
+        method: DenseMethod::Direct,
+        ..ClassicConfig::default()
+    };
+    let run = classic::run(&scene, &config).unwrap();
+    let surfaces = run.solution.surface_radiance(&scene);
+    let mesh = mesh::build(&scene, &run.solution, &MeshOptions::default()).unwrap();
+    let camera = PinholeCamera::new(&scene.camera.unwrap(), 64, 64).unwrap();
+    let image = MeshRenderer::new(&mesh)
+        .render(&camera, &RenderOptions::default())
+        .image;
+    (scene, surfaces, image)
+}
+
+/// Writes a stored reference (run record, image, standard-error image) into `dir`.
+fn write_stored(
+    dir: &Path,
+    surfaces: Vec<radiosity::solution::SurfaceRadiance>,
+    image: &radiosity::render::HdrImage,
+) {
+    use radiosity::render::ToneMap;
+    let record = radiosity::output::RunRecord {
+        scene: "cornell".into(),
+        method: "test".into(),
+        params: Default::default(),
+        stats: Default::default(),
+        surfaces,
+        history: Vec::new(),
+    };
+    std::fs::create_dir_all(dir).unwrap();
+    std::fs::write(
+        dir.join("mitsuba.json"),
+        serde_json::to_vec_pretty(&record).unwrap(),
+    )
+    .unwrap();
+    image
+        .save(&dir.join("mitsuba.exr"), &ToneMap::default())
+        .unwrap();
+    let mut stderr = image.clone();
+    for p in &mut stderr.pixels {
+        *p *= 0.01;
+    }
+    stderr
+        .save(&dir.join("mitsuba_stderr.exr"), &ToneMap::default())
+        .unwrap();
+}
+
+#[test]
+fn stored_references_give_surface_and_image_errors() {
+    use radiosity::math::Rgb;
+    let dir = tempfile::tempdir().unwrap();
+    let (scene, surfaces, image) = cornell_direct(150.0);
+    let emitter = |name: &str| {
+        let s = scene.surfaces.iter().position(|s| s.name == name).unwrap();
+        scene
+            .patches
+            .iter()
+            .enumerate()
+            .any(|(i, p)| p.surface as usize == s && scene.material_of(i).is_emitter())
+    };
+    // `exact`: the direct solve itself, but the emitter 100× too bright (left out).
+    let exact: Vec<_> = surfaces
+        .iter()
+        .map(|s| radiosity::solution::SurfaceRadiance {
+            radiance: if emitter(&s.name) {
+                s.radiance * 100.0
+            } else {
+                s.radiance
+            },
+            stderr: Some(Rgb::splat(1e-4)),
+            ..s.clone()
+        })
+        .rev() // matched by name, not by order
+        .collect();
+    write_stored(&dir.path().join("exact/reference"), exact, &image);
+    // `dim`: everything 1/1.1 of the solve, so the solve is 10 % too bright everywhere.
+    let dim: Vec<_> = surfaces
+        .iter()
+        .map(|s| radiosity::solution::SurfaceRadiance {
+            radiance: s.radiance / 1.1,
+            ..s.clone()
+        })
+        .collect();
+    let mut dim_image = image.clone();
+    for p in &mut dim_image.pixels {
+        *p *= 1.0 / 1.1;
+    }
+    write_stored(&dir.path().join("dim/reference"), dim, &dim_image);
+
+    let text = r#"
+[[scene]]
+name = "exact"
+preset = "cornell"
+[[scene]]
+name = "dim"
+preset = "cornell"
+[reference]
+kind = "stored"
+path = "{scene}/reference/mitsuba.json"
+[[method]]
+name = "direct"
+kind = "direct"
+max_edge = 150.0
+[[plot]]
+name = "error_per_scene"
+x = "scene"
+y = "image_error"
+"#;
+    let spec_path = write_spec(dir.path(), "stored.toml", text);
+    let spec = Spec::load(&spec_path, false).unwrap();
+    let out = dir.path().join("out");
+    run_into(&spec, &out, None, None, false);
+    let runs = rows(&out.join("runs.csv"));
+    let num = |r: &std::collections::HashMap<String, String>, k: &str| -> f64 {
+        r[k].parse()
+            .unwrap_or_else(|_| panic!("{k} = {:?} in {r:?}", r[k]))
+    };
+    let (exact, dim) = (&runs[0], &runs[1]);
+    for r in [exact, dim] {
+        assert_eq!(r["status"], "ok", "{r:?}");
+    }
+    // Against itself: every error vanishes (the image to f32 rounding in the EXR).
+    for col in ["error", "worst_surface_error", "big_surface_error"] {
+        assert!(num(exact, col) < 1e-12, "{col} {exact:?}");
+    }
+    assert!(num(exact, "image_error") < 1e-6, "{exact:?}");
+    // 10 % too bright everywhere: each error is 0.1.
+    for col in [
+        "error",
+        "worst_surface_error",
+        "big_surface_error",
+        "image_error",
+    ] {
+        assert!((num(dim, col) - 0.1).abs() < 1e-6, "{col} {dim:?}");
+    }
+    assert!(!dim["worst_surface"].is_empty());
+    assert!(!emitter(&dim["worst_surface"]), "emitters are left out");
+
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let reference = &summary["references"][0];
+    assert!(reference["noise"].as_f64().unwrap() > 0.0, "{reference}");
+    // Standard errors 1 % of each pixel: a 4 × 4 bin mean's is √(Σ σ²) / 16,
+    // 1 % / 4 of the mean on a uniform bin and more on others (Cauchy-Schwarz).
+    let image_noise = reference["image_noise"].as_f64().unwrap();
+    assert!(
+        (0.0025 - 1e-9..0.01).contains(&image_noise),
+        "{image_noise}"
+    );
+    assert!(summary["runs"][1]["image_error"].is_number());
+    assert!(out.join("plots/error_per_scene.svg").is_file());
+
+    // Refused before anything runs: a missing file, and surfaces that do not match.
+    let file = dir.path().join("stored.toml");
+    let missing = text.replace("{scene}/reference", "{scene}/nowhere");
+    let (line, key, msg) = refused(&missing, &file);
+    assert_eq!(
+        (line, key.as_str()),
+        (line_of(&missing, "path = "), "reference.path")
+    );
+    assert!(msg.contains("not found") && msg.contains("exact"), "{msg}");
+    let wrong = text.replace(
+        "preset = \"cornell\"\n[[scene]]",
+        "preset = \"furnace\"\n[[scene]]",
+    );
+    let (_, key, msg) = refused(&wrong, &file);
+    assert_eq!(key, "reference.path");
+    assert!(
+        msg.contains("do not match") && msg.contains("missing from the reference"),
+        "{msg}"
+    );
+    // A scene's own reference file needs kind = "stored".
+    let own = "[[scene]]\nname = \"exact\"\npreset = \"cornell\"\nreference = \"exact/reference/mitsuba.json\"\n[reference]\nkind = \"none\"\n[[method]]\nname = \"m\"\nkind = \"direct\"\n";
+    let (line, key, _) = refused(own, &file);
+    assert_eq!((line, key.as_str()), (4, "scene[0].reference"));
+    // Without a [reference] table, it implies kind = "stored".
+    let implied = own.replace("[reference]\nkind = \"none\"\n", "");
+    let spec = Spec::parse(&implied, &file, false).unwrap();
+    assert!(spec.scenes[0].stored.as_ref().unwrap().image.is_some());
+}

@@ -10,3 +10,4 @@ mod hierarchy;
 mod mesh;
 mod render;
 mod scene;
+mod suite;

@@ -4,7 +4,7 @@
 //! experiment machinery that knows the solvers.
 
 use super::ExperimentError;
-use super::spec::{Cell, MethodKind, ParamValue, ReferenceSpec, SceneEntry, Spec};
+use super::spec::{Cell, MethodKind, ParamValue, ReferenceSpec, SceneEntry, Spec, StoredReference};
 use crate::classic::{self, ClassicConfig, ClassicError, DenseMethod};
 use crate::form_factor::hemicube::NO_SKIP;
 use crate::form_factor::{
@@ -14,12 +14,16 @@ use crate::form_factor::{
 use crate::geometry::Polygon;
 use crate::hierarchy::{self, HierarchyConfig, Iteration, MinArea, OracleKind};
 use crate::math::{Real, Rgb, Vec3};
+use crate::mesh::{self, MeshOptions};
+use crate::render::compare::{self, IMAGE_BIN};
 use crate::render::path_tracer::{PathTracer, PathTracerOptions};
+use crate::render::{HdrImage, MeshRenderer, PinholeCamera, RenderOptions};
 use crate::scene::Scene;
-use crate::solution::{SurfaceRadiance, max_surface_relative_error, surface_error};
+use crate::solution::{Solution, SurfaceRadiance, max_surface_relative_error, surface_error};
 use crate::solve::{IterationRecord, ProgressiveOptions, Seconds, Stats, StopRule};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 /// The closed-form view factors (Howell's catalogue), the form-factor experiments' truth.
@@ -51,6 +55,21 @@ pub struct CellResult {
     pub error: Option<Real>,
     /// Largest relative error of any surface channel (or closed-form case).
     pub max_relative_error: Option<Real>,
+    /// The largest |ΣL − ΣL*| / ΣL* (channels summed) of any non-emitting surface.
+    #[serde(default)]
+    pub worst_surface_error: Option<Real>,
+    /// The surface with that error.
+    #[serde(default)]
+    pub worst_surface: Option<String>,
+    /// The same largest error over the non-emitting surfaces of at least
+    /// [`BIG_SURFACE_FRACTION`] of the scene's area.
+    #[serde(default)]
+    pub big_surface_error: Option<Real>,
+    /// The binned relative RMSE of the method's image against the reference
+    /// image (`render::compare::binned_relative_rmse`, bins near emitter pixels
+    /// left out), where the reference has an image.
+    #[serde(default)]
+    pub image_error: Option<Real>,
     /// Bytes of links (or matrix entries): links × bytes per link.
     pub memory_bytes: u64,
     /// First iteration whose error against the reference was at most the
@@ -86,6 +105,10 @@ impl CellResult {
             final_residual: None,
             error: None,
             max_relative_error: None,
+            worst_surface_error: None,
+            worst_surface: None,
+            big_surface_error: None,
+            image_error: None,
             memory_bytes: 0,
             iterations_to_target: None,
             seconds_to_target: None,
@@ -110,9 +133,163 @@ pub struct Reference {
     pub surfaces: Vec<SurfaceRadiance>,
     /// The reference's own relative error, for Monte Carlo references: the
     /// area-weighted standard error √(Σ A σ²) / √(Σ A ‖L‖²); errors below it
-    /// are noise (absent for deterministic references).
+    /// are noise (absent for deterministic references). Over the non-emitting
+    /// surfaces for stored references, as their errors are.
     #[serde(default)]
     pub noise: Option<Real>,
+    /// The reference image, for stored references that have one.
+    #[serde(default)]
+    pub image: Option<PathBuf>,
+    /// The reference image's own relative error over the bins the image error
+    /// compares (`render::compare::binned_noise`), when its standard-error
+    /// image exists.
+    #[serde(default)]
+    pub image_noise: Option<Real>,
+}
+
+/// A surface counts as big, for `big_surface_error`, from this fraction of the
+/// scene's area (5 %).
+pub const BIG_SURFACE_FRACTION: Real = 0.05;
+
+/// A stored reference image, ready to compare against: the image, the camera
+/// at its size, and the bins the image error leaves out.
+#[derive(Clone, Debug)]
+pub struct ReferenceImage {
+    /// The reference's linear radiance.
+    pub image: HdrImage,
+    /// The scene's camera at the image's size.
+    pub camera: PinholeCamera,
+    /// Per bin of [`IMAGE_BIN`] × [`IMAGE_BIN`] pixels, row-major: whether the
+    /// bin or one of its 8 neighbours holds an emitter pixel.
+    pub excluded: Vec<bool>,
+}
+
+impl ReferenceImage {
+    /// Reads the image at `path` and finds the emitter bins of `scene`'s camera.
+    pub fn load(scene: &Scene, path: &Path) -> Result<ReferenceImage, String> {
+        let image = HdrImage::load(path).map_err(|e| format!("image {}: {e}", path.display()))?;
+        let camera = scene.camera.ok_or_else(|| {
+            format!(
+                "image {}: the scene has no camera to render it from",
+                path.display()
+            )
+        })?;
+        let camera = PinholeCamera::new(&camera, image.width, image.height)
+            .map_err(|e| format!("image {}: {e}", path.display()))?;
+        let emitters = compare::emitter_pixels(scene, &camera);
+        let excluded = compare::bin_mask(&emitters, image.width, image.height, IMAGE_BIN, 1);
+        if excluded.iter().all(|&x| x) {
+            return Err(format!(
+                "image {}: emitters cover every bin: nothing left to compare",
+                path.display()
+            ));
+        }
+        Ok(ReferenceImage {
+            image,
+            camera,
+            excluded,
+        })
+    }
+}
+
+/// The surfaces of a stored run record (`RunRecord` schema; only `surfaces` is read).
+pub fn read_stored_surfaces(path: &Path) -> Result<Vec<SurfaceRadiance>, String> {
+    #[derive(Deserialize)]
+    struct Record {
+        surfaces: Vec<SurfaceRadiance>,
+    }
+    let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    let record: Record = serde_json::from_str(&text)
+        .map_err(|e| format!("{}: not a run record with surfaces[]: {e}", path.display()))?;
+    Ok(record.surfaces)
+}
+
+/// `stored` in the scene's surface order, matched by name, with the scene's
+/// areas; an error names the surfaces missing on either side and areas that
+/// disagree by more than 0.1 %.
+pub fn match_surfaces(
+    scene: &Scene,
+    stored: &[SurfaceRadiance],
+    path: &Path,
+) -> Result<Vec<SurfaceRadiance>, String> {
+    let names: Vec<&str> = scene.surfaces.iter().map(|s| s.name.as_str()).collect();
+    let missing: Vec<&str> = names
+        .iter()
+        .copied()
+        .filter(|n| !stored.iter().any(|s| s.name == *n))
+        .collect();
+    let extra: Vec<&str> = stored
+        .iter()
+        .map(|s| s.name.as_str())
+        .filter(|n| !names.contains(n))
+        .collect();
+    if !missing.is_empty() || !extra.is_empty() {
+        return Err(format!(
+            "{}: surfaces do not match the scene's by name: missing from the reference: [{}]; \
+             not in the scene: [{}]",
+            path.display(),
+            missing.join(", "),
+            extra.join(", ")
+        ));
+    }
+    let mut out = Vec::with_capacity(names.len());
+    for (name, area) in names.iter().zip(scene.surface_areas()) {
+        let s = stored
+            .iter()
+            .find(|s| s.name == *name)
+            .expect("matched above");
+        if (s.area - area).abs() > 1e-3 * area.max(Real::MIN_POSITIVE) {
+            return Err(format!(
+                "{}: surface `{name}` has area {} in the reference but {area} in the scene",
+                path.display(),
+                s.area
+            ));
+        }
+        if !s.radiance.is_finite() {
+            return Err(format!(
+                "{}: surface `{name}` has a non-finite radiance",
+                path.display()
+            ));
+        }
+        out.push(SurfaceRadiance { area, ..s.clone() });
+    }
+    Ok(out)
+}
+
+/// Checks a scene's stored reference before anything runs: the scene loads, the
+/// record's surfaces match the scene's, and the image (if any) loads and fits
+/// the scene's camera. The message starts with `image` for image problems.
+pub fn check_stored(entry: &SceneEntry, stored: &StoredReference) -> Result<(), String> {
+    let (scene, _) = load_scene(entry).map_err(|e| e.to_string())?;
+    let surfaces = read_stored_surfaces(&stored.record)?;
+    match_surfaces(&scene, &surfaces, &stored.record)?;
+    if let Some(path) = &stored.image {
+        ReferenceImage::load(&scene, path)?;
+    }
+    Ok(())
+}
+
+/// Which of the scene's surfaces emit (any of their patches' materials).
+pub fn emitting_surfaces(scene: &Scene) -> Vec<bool> {
+    let mut emits = vec![false; scene.surfaces.len()];
+    for (i, p) in scene.patches.iter().enumerate() {
+        if scene.material_of(i).is_emitter() {
+            emits[p.surface as usize] = true;
+        }
+    }
+    emits
+}
+
+/// The area-weighted relative standard error √(Σ A σ²) / √(Σ A ‖L‖²) of a
+/// Monte Carlo reference (`None` without standard errors).
+fn reference_noise<'a>(surfaces: impl Iterator<Item = &'a SurfaceRadiance>) -> Option<Real> {
+    let (mut num, mut den, mut any) = (0.0, 0.0, false);
+    for e in surfaces {
+        any |= e.stderr.is_some();
+        num += e.area * e.stderr.unwrap_or(Rgb::ZERO).norm_squared();
+        den += e.area * e.radiance.norm_squared();
+    }
+    (any && den > 0.0).then(|| (num / den).sqrt())
 }
 
 /// What a cell runs on besides its parameters.
@@ -123,6 +300,8 @@ pub struct CellInput<'a> {
     pub scene: Option<&'a Scene>,
     /// The scene's reference, when the spec asks for one.
     pub reference: Option<&'a Reference>,
+    /// The scene's reference image, for stored references that have one.
+    pub image: Option<&'a ReferenceImage>,
 }
 
 /// Builds (or reads) and validates the scene of `entry`; warnings are returned, not printed.
@@ -149,7 +328,11 @@ pub fn compute_reference(
         label: format!("reference for {}", entry.name),
         message: e.to_string(),
     };
-    let mut noise = None;
+    let fail_text = |message: String| ExperimentError::Cell {
+        label: format!("reference for {}", entry.name),
+        message,
+    };
+    let (mut noise, mut image, mut image_noise) = (None, None, None);
     let surfaces = match &spec.reference {
         ReferenceSpec::None => return Ok(None),
         ReferenceSpec::PathTracer { spp, seed } => {
@@ -160,13 +343,22 @@ pub fn compute_reference(
                 ..PathTracerOptions::default()
             };
             let est = tracer.surface_radiance(&opts);
-            let (mut num, mut den) = (0.0, 0.0);
-            for e in &est {
-                num += e.area * e.stderr.unwrap_or(Rgb::ZERO).norm_squared();
-                den += e.area * e.radiance.norm_squared();
-            }
-            noise = (den > 0.0).then(|| (num / den).sqrt());
+            noise = reference_noise(est.iter());
             est
+        }
+        ReferenceSpec::Stored { .. } => {
+            let stored = entry
+                .stored
+                .as_ref()
+                .ok_or_else(|| fail_text("no stored files".into()))?;
+            let surfaces = read_stored_surfaces(&stored.record)
+                .and_then(|s| match_surfaces(scene, &s, &stored.record))
+                .map_err(fail_text)?;
+            let emits = emitting_surfaces(scene);
+            noise = reference_noise(surfaces.iter().zip(&emits).filter(|p| !p.1).map(|p| p.0));
+            image = stored.image.clone();
+            image_noise = stored_image_noise(scene, stored).map_err(fail_text)?;
+            surfaces
         }
         ReferenceSpec::ClosedForm => furnace_closed_form(entry, scene)?,
         ReferenceSpec::Direct {
@@ -208,7 +400,27 @@ pub fn compute_reference(
         seconds: start.elapsed().as_secs_f64(),
         surfaces,
         noise,
+        image,
+        image_noise,
     }))
+}
+
+/// The stored image's noise over the bins the image error compares, when its
+/// standard-error image exists.
+fn stored_image_noise(scene: &Scene, stored: &StoredReference) -> Result<Option<Real>, String> {
+    let (Some(path), Some(stderr_path)) = (&stored.image, &stored.image_stderr) else {
+        return Ok(None);
+    };
+    let reference = ReferenceImage::load(scene, path)?;
+    let stderr =
+        HdrImage::load(stderr_path).map_err(|e| format!("image {}: {e}", stderr_path.display()))?;
+    Ok(compare::binned_noise(
+        &reference.image,
+        &stderr,
+        IMAGE_BIN,
+        Some(&reference.excluded),
+    )
+    .ok())
 }
 
 /// The furnace's exact answer L = Le / (1 − ρ) on every surface.
@@ -242,29 +454,29 @@ pub fn run_cell(cell: &Cell, input: &CellInput) -> Result<CellResult, Experiment
     let spec = input.spec;
     let method = &spec.methods[cell.method];
     let mut result = CellResult::empty(spec, cell);
-    match method.kind {
-        MethodKind::FormFactor => run_form_factor(cell, &mut result)?,
+    let solution = match method.kind {
+        MethodKind::FormFactor => {
+            run_form_factor(cell, &mut result)?;
+            None
+        }
         MethodKind::Jacobi
         | MethodKind::GaussSeidel
         | MethodKind::Sor
         | MethodKind::Direct
-        | MethodKind::Progressive => run_classic(cell, method.kind, input, &mut result)?,
-        MethodKind::Hierarchical => run_hierarchical(cell, input, &mut result)?,
+        | MethodKind::Progressive => Some(run_classic(cell, method.kind, input, &mut result)?),
+        MethodKind::Hierarchical => Some(run_hierarchical(cell, input, &mut result)?),
+    };
+    if let (Some(reference), Some(scene)) = (input.reference, input.scene) {
+        if !result.surfaces.is_empty() {
+            let stored = matches!(spec.reference, ReferenceSpec::Stored { .. });
+            score_surfaces(&mut result, scene, reference, stored);
+        }
     }
-    if let (Some(reference), false) = (input.reference, result.surfaces.is_empty()) {
-        result.error = Some(surface_error(&result.surfaces, &reference.surfaces));
-        // Floor: 1e-3 of the brightest reference surface, so black surfaces do not divide by 0.
-        let floor = 1e-3
-            * reference
-                .surfaces
-                .iter()
-                .map(|s| s.radiance.max_channel())
-                .fold(0.0, Real::max);
-        result.max_relative_error = Some(max_surface_relative_error(
-            &result.surfaces,
-            &reference.surfaces,
-            floor.max(Real::MIN_POSITIVE),
-        ));
+    if let (Some(image), Some(scene), Some(solution)) = (input.image, input.scene, &solution) {
+        match image_error(scene, solution, image) {
+            Ok(e) => result.image_error = Some(e),
+            Err(e) => result.warnings.push(format!("no image error: {e}")),
+        }
     }
     if let Some(hit) = result
         .history
@@ -278,6 +490,85 @@ pub fn run_cell(cell: &Cell, input: &CellInput) -> Result<CellResult, Experiment
         result.memory_bytes = result.stats.links * result.stats.link_bytes;
     }
     Ok(result)
+}
+
+/// Fills the per-surface error columns of `result` against `reference`.
+/// Against a stored reference, `error` and `max_relative_error` leave out the
+/// emitters (whose radiance, mostly Le, would hide the rest); the worst-surface
+/// columns always do.
+fn score_surfaces(result: &mut CellResult, scene: &Scene, reference: &Reference, stored: bool) {
+    let emits = emitting_surfaces(scene);
+    let kept = |keep_emitters: bool| -> (Vec<SurfaceRadiance>, Vec<SurfaceRadiance>) {
+        result
+            .surfaces
+            .iter()
+            .zip(&reference.surfaces)
+            .zip(&emits)
+            .filter(|(_, e)| keep_emitters || !**e)
+            .map(|((a, b), _)| (a.clone(), b.clone()))
+            .unzip()
+    };
+    let (est, refs) = kept(!stored);
+    result.error = Some(surface_error(&est, &refs));
+    // Floor: 1e-3 of the brightest reference surface, so black surfaces do not divide by 0.
+    let floor = 1e-3
+        * refs
+            .iter()
+            .map(|s| s.radiance.max_channel())
+            .fold(0.0, Real::max);
+    result.max_relative_error = Some(max_surface_relative_error(
+        &est,
+        &refs,
+        floor.max(Real::MIN_POSITIVE),
+    ));
+    let (est, refs) = kept(false);
+    let total_area: Real = scene.surface_areas().iter().sum();
+    if let Some((name, e)) = worst_surface(&est, &refs, 0.0) {
+        result.worst_surface = Some(name);
+        result.worst_surface_error = Some(e);
+    }
+    result.big_surface_error =
+        worst_surface(&est, &refs, BIG_SURFACE_FRACTION * total_area).map(|w| w.1);
+}
+
+/// The surface of area at least `min_area` with the largest |ΣL − ΣL*| / ΣL*
+/// (channels summed), and that error; surfaces with ΣL* = 0 do not count.
+fn worst_surface(
+    estimate: &[SurfaceRadiance],
+    reference: &[SurfaceRadiance],
+    min_area: Real,
+) -> Option<(String, Real)> {
+    estimate
+        .iter()
+        .zip(reference)
+        .filter(|(_, r)| r.area >= min_area && r.radiance.sum() > 0.0)
+        .map(|(e, r)| {
+            let rel = (e.radiance.sum() - r.radiance.sum()).abs() / r.radiance.sum();
+            (r.name.clone(), rel)
+        })
+        .fold(None, |best: Option<(String, Real)>, (n, e)| match best {
+            Some(b) if b.1 >= e => Some(b),
+            _ => Some((n, e)),
+        })
+}
+
+/// The binned relative RMSE of `solution`'s image (the conforming mesh with
+/// smooth radiance, rendered as `radiosity solve --image` does) against the
+/// reference image, the bins near emitter pixels left out.
+fn image_error(
+    scene: &Scene,
+    solution: &Solution,
+    reference: &ReferenceImage,
+) -> Result<Real, String> {
+    let mesh = mesh::build(scene, solution, &MeshOptions::default()).map_err(|e| e.to_string())?;
+    let rendering = MeshRenderer::new(&mesh).render(&reference.camera, &RenderOptions::default());
+    compare::binned_relative_rmse(
+        &rendering.image,
+        &reference.image,
+        IMAGE_BIN,
+        Some(&reference.excluded),
+    )
+    .map_err(|e| e.to_string())
 }
 
 fn real_param(cell: &Cell, name: &str) -> Option<Real> {
@@ -299,7 +590,7 @@ fn run_hierarchical(
     cell: &Cell,
     input: &CellInput,
     result: &mut CellResult,
-) -> Result<(), ExperimentError> {
+) -> Result<Solution, ExperimentError> {
     let scene = input.scene.ok_or_else(|| ExperimentError::Cell {
         label: cell.id.clone(),
         message: "hierarchical radiosity needs a scene".into(),
@@ -357,7 +648,7 @@ fn run_hierarchical(
             result.stats.iterations, config.stop.tolerance
         ));
     }
-    Ok(())
+    Ok(run.solution)
 }
 
 fn run_classic(
@@ -365,7 +656,7 @@ fn run_classic(
     kind: MethodKind,
     input: &CellInput,
     result: &mut CellResult,
-) -> Result<(), ExperimentError> {
+) -> Result<Solution, ExperimentError> {
     let scene = input.scene.ok_or_else(|| ExperimentError::Cell {
         label: cell.id.clone(),
         message: "a classical method needs a scene".into(),
@@ -418,7 +709,7 @@ fn run_classic(
         let n = result.stats.elements;
         result.memory_bytes = n * n * classic::matrix::ENTRY_BYTES as u64;
     }
-    Ok(())
+    Ok(run.solution)
 }
 
 /// One closed-form case: a point or a polygon to a polygon, and its exact F.

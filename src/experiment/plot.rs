@@ -37,6 +37,11 @@ pub struct Chart {
     pub series: Vec<Series>,
     /// Image size in pixels (default: 800 × 560).
     pub size: (u32, u32),
+    /// Draw the points only, without lines (default: false).
+    pub points_only: bool,
+    /// Names of the integer x positions 0, 1, 2 … (default: none, a numeric
+    /// axis); given, the x axis is labelled with them, turned upright.
+    pub x_categories: Vec<String>,
 }
 
 impl Chart {
@@ -50,6 +55,8 @@ impl Chart {
             log_y,
             series: Vec::new(),
             size: (800, 560),
+            points_only: false,
+            x_categories: Vec::new(),
         }
     }
 
@@ -190,6 +197,15 @@ fn legend_corner(
     best.1
 }
 
+/// The category at integer position `v` (empty between categories).
+fn category_tick(categories: &[String], v: f64) -> String {
+    let i = v.round();
+    if (v - i).abs() > 1e-6 || i < 0.0 {
+        return String::new();
+    }
+    categories.get(i as usize).cloned().unwrap_or_default()
+}
+
 /// A log-axis tick label: only at 1, 2 and 5 × 10ᵏ, so labels never crowd
 /// the top of a decade.
 fn tick_log(v: f64) -> String {
@@ -223,34 +239,72 @@ where
 {
     let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
     let (log_x, log_y) = (chart.log_x, chart.log_y);
+    let categories = &chart.x_categories;
     root.fill(&WHITE).map_err(e)?;
+    let longest = categories
+        .iter()
+        .map(|c| c.chars().count())
+        .max()
+        .unwrap_or(0);
     let mut ctx = ChartBuilder::on(root)
         .caption(&chart.title, ("sans-serif", 24))
         .margin(14)
-        .x_label_area_size(52)
+        .x_label_area_size(if categories.is_empty() {
+            52
+        } else {
+            40 + 8 * longest as u32
+        })
         .y_label_area_size(78)
         .build_cartesian_2d(x, y)
         .map_err(e)?;
-    ctx.configure_mesh()
-        .x_labels(10)
-        .y_labels(10)
-        .x_label_formatter(&|v| if log_x { tick_log(*v) } else { tick(*v) })
-        .y_label_formatter(&|v| if log_y { tick_log(*v) } else { tick(*v) })
-        .x_desc(&chart.x_label)
-        .y_desc(&chart.y_label)
-        .label_style(("sans-serif", 15))
-        .axis_desc_style(("sans-serif", 17))
-        .light_line_style(RGBColor(235, 235, 235))
-        .draw()
-        .map_err(e)?;
+    let x_tick = |v: &f64| {
+        if !categories.is_empty() {
+            category_tick(categories, *v)
+        } else if log_x {
+            tick_log(*v)
+        } else {
+            tick(*v)
+        }
+    };
+    let y_tick = |v: &f64| if log_y { tick_log(*v) } else { tick(*v) };
+    let mut mesh = ctx.configure_mesh();
+    mesh.x_labels(if categories.is_empty() {
+        10
+    } else {
+        categories.len()
+    })
+    .y_labels(10)
+    .x_label_formatter(&x_tick)
+    .y_label_formatter(&y_tick)
+    .x_desc(&chart.x_label)
+    .y_desc(&chart.y_label)
+    .label_style(("sans-serif", 15))
+    .axis_desc_style(("sans-serif", 17))
+    .light_line_style(RGBColor(235, 235, 235));
+    if !categories.is_empty() {
+        mesh.x_label_style(
+            ("sans-serif", 13)
+                .into_font()
+                .transform(FontTransform::Rotate90),
+        );
+    }
+    mesh.draw().map_err(e)?;
     for (i, (label, pts)) in data.iter().enumerate() {
         let color = PALETTE[i % PALETTE.len()];
+        let legend = move |(x, y): (i32, i32)| {
+            PathElement::new(vec![(x, y), (x + 22, y)], color.stroke_width(3))
+        };
+        if chart.points_only {
+            ctx.draw_series(pts.iter().map(|&p| Circle::new(p, 4, color.filled())))
+                .map_err(e)?
+                .label(label)
+                .legend(legend);
+            continue;
+        }
         ctx.draw_series(LineSeries::new(pts.iter().copied(), color.stroke_width(2)))
             .map_err(e)?
             .label(label)
-            .legend(move |(x, y)| {
-                PathElement::new(vec![(x, y), (x + 22, y)], color.stroke_width(3))
-            });
+            .legend(legend);
         // Mark the points of short series, where a line alone hides them.
         if pts.len() <= 40 {
             ctx.draw_series(pts.iter().map(|&p| Circle::new(p, 3, color.filled())))
@@ -272,10 +326,14 @@ where
 
 fn draw<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, chart: &Chart) -> Result<(), String> {
     let data = chart.clean();
-    let (x0, x1) = axis_range(
-        data.iter().flat_map(|s| s.1.iter().map(|p| p.0)),
-        chart.log_x,
-    );
+    let (x0, x1) = if chart.x_categories.is_empty() {
+        axis_range(
+            data.iter().flat_map(|s| s.1.iter().map(|p| p.0)),
+            chart.log_x,
+        )
+    } else {
+        (-0.5, chart.x_categories.len() as f64 - 0.5)
+    };
     let (y0, y1) = axis_range(
         data.iter().flat_map(|s| s.1.iter().map(|p| p.1)),
         chart.log_y,
@@ -399,6 +457,10 @@ pub fn column_label(column: &str) -> String {
         "residual" => "relative residual ‖E + ρFB − B‖ / ‖E‖".into(),
         "error" => "relative L2 error vs reference".into(),
         "max_relative_error" => "largest relative error".into(),
+        "worst_surface_error" => "worst surface's relative error".into(),
+        "big_surface_error" => "worst big (≥ 5 % of area) surface's relative error".into(),
+        "image_error" => "image relative RMSE (4 × 4 bins, emitters left out)".into(),
+        "scene" => "scene".into(),
         "unshot" => "unshot power fraction".into(),
         "elements" => "elements".into(),
         "leaves" => "leaf elements".into(),

@@ -10,7 +10,7 @@
 //! `plots/<name>.{svg,png}`.
 
 use super::ExperimentError;
-use super::cell::{self, CellInput, CellResult, Reference};
+use super::cell::{self, CellInput, CellResult, Reference, ReferenceImage};
 use super::spec::{Cell, Spec};
 use super::table;
 use crate::output::write_atomic;
@@ -220,6 +220,7 @@ pub fn run(
 
     let mut scenes: Vec<Option<(Scene, Vec<String>)>> = vec![None; spec.scenes.len()];
     let mut references: Vec<Option<Option<Reference>>> = vec![None; spec.scenes.len()];
+    let mut images: Vec<Option<ReferenceImage>> = vec![None; spec.scenes.len()];
     let mut ran = 0;
     let mut outcome_warnings = Vec::new();
     for (c, slot) in cells.iter().zip(results.iter_mut()) {
@@ -247,6 +248,7 @@ pub fn run(
             }
             if let (Some((scene, _)), None) = (&scenes[s], &references[s]) {
                 references[s] = Some(reference_for(spec, s, scene, out, on_event)?);
+                images[s] = reference_image(spec, s, scene)?;
             }
         }
         let label = table::cell_label(spec, &CellResult::empty(spec, c));
@@ -257,6 +259,7 @@ pub fn run(
             reference: c
                 .scene
                 .and_then(|s| references[s].as_ref().and_then(|r| r.as_ref())),
+            image: c.scene.and_then(|s| images[s].as_ref()),
         };
         let result = match load_failure {
             Some(f) => Err(f),
@@ -321,7 +324,9 @@ fn reference_for(
 ) -> Result<Option<Reference>, ExperimentError> {
     let entry = &spec.scenes[s];
     let path = reference_path(out, &entry.name);
-    if let Ok(r) = read_json::<Reference>(&path) {
+    // A stored reference is read afresh each time: its files may have been remade.
+    let stored = entry.stored.is_some();
+    if let (Ok(r), false) = (read_json::<Reference>(&path), stored) {
         if r.spec == spec.reference && r.surfaces.len() == scene.surfaces.len() {
             return Ok(Some(r));
         }
@@ -332,6 +337,25 @@ fn reference_for(
         write_json(&path, r)?;
     }
     Ok(r)
+}
+
+/// The stored reference image of scene `s`, with its emitter bins (`None`
+/// when the scene's reference has no image).
+fn reference_image(
+    spec: &Spec,
+    s: usize,
+    scene: &Scene,
+) -> Result<Option<ReferenceImage>, ExperimentError> {
+    let entry = &spec.scenes[s];
+    let Some(path) = entry.stored.as_ref().and_then(|st| st.image.as_ref()) else {
+        return Ok(None);
+    };
+    ReferenceImage::load(scene, path)
+        .map(Some)
+        .map_err(|message| ExperimentError::Cell {
+            label: format!("reference for {}", entry.name),
+            message,
+        })
 }
 
 fn read_references(spec: &Spec, dir: &Path) -> Result<Vec<Reference>, ExperimentError> {

@@ -73,6 +73,22 @@ pub struct SceneEntry {
     /// The preset with its parameters, or the OBJ file (resolved against the
     /// spec file's folder).
     pub spec: SceneSpec,
+    /// The scene's stored reference files, with `reference.kind = "stored"`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub stored: Option<StoredReference>,
+}
+
+/// A scene's reference computed elsewhere (Mitsuba 3): files beside the scene,
+/// resolved against the spec's folder and checked when the spec is read.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct StoredReference {
+    /// The run record (`RunRecord` schema) whose `surfaces[]` give each
+    /// surface's mean radiance and, optionally, its standard error.
+    pub record: PathBuf,
+    /// The image of the scene's camera, linear radiance (`None`: no image error).
+    pub image: Option<PathBuf>,
+    /// Its per-pixel standard error, when that file exists (the image's noise).
+    pub image_stderr: Option<PathBuf>,
 }
 
 /// What errors are measured against, computed once per scene.
@@ -108,6 +124,15 @@ pub enum ReferenceSpec {
     },
     /// The scene's closed form (the furnace: L = Le / (1 − ρ) everywhere).
     ClosedForm,
+    /// Files computed elsewhere (Mitsuba 3), one set per scene: see
+    /// [`SceneEntry::stored`]. Errors against it leave out the emitters.
+    Stored {
+        /// The run record's path, `{scene}` standing for the scene's name
+        /// (`None`: every scene names its own with `reference = "…"`).
+        path: Option<String>,
+        /// The image's path pattern (default: the record's path with `.exr`).
+        image: Option<String>,
+    },
 }
 
 /// The method kinds a spec may name.
@@ -515,6 +540,10 @@ pub struct PlotSpec {
     pub log_x: bool,
     /// Logarithmic y axis (default: false).
     pub log_y: bool,
+    /// Points only, no lines joining them (default: true when `x = "scene"`,
+    /// which puts one category per scene on the x axis; false otherwise).
+    #[serde(default)]
+    pub points: bool,
     /// x axis label (default: the column's name with its unit).
     pub x_label: Option<String>,
     /// y axis label (default: the column's name with its unit).
@@ -534,6 +563,9 @@ pub const RUN_COLUMNS: &[&str] = &[
     "final_residual",
     "error",
     "max_relative_error",
+    "worst_surface_error",
+    "big_surface_error",
+    "image_error",
     "iterations_to_target",
     "seconds_to_target",
     "seconds_setup",
@@ -673,7 +705,7 @@ impl Spec {
         let mut key = String::new();
         match scene {
             Some(s) => {
-                key.push_str(&format!("scene={:?};", self.scenes[s]));
+                key.push_str(&format!("scene={};", scene_key(&self.scenes[s])));
                 key.push_str(&format!("reference={:?};", self.reference));
             }
             None => key.push_str("scene=closed_forms;"),
@@ -684,6 +716,20 @@ impl Spec {
         }
         format!("{:016x}", fnv1a(key.as_bytes()))
     }
+}
+
+/// The scene's part of a cell id: the `Debug` form `SceneEntry` had before it
+/// held stored references (so ids of older specs are unchanged), then the
+/// stored reference's files, if any.
+fn scene_key(entry: &SceneEntry) -> String {
+    let mut key = format!(
+        "SceneEntry {{ name: {:?}, spec: {:?} }}",
+        entry.name, entry.spec
+    );
+    if let Some(stored) = &entry.stored {
+        key.push_str(&format!(" stored={stored:?}"));
+    }
+    key
 }
 
 /// 64-bit FNV-1a: a stable hash (unlike `std`'s, fixed across releases).
@@ -806,9 +852,12 @@ fn apply_quick(src: &Src, root: &mut Node, quick: Node) -> Result<(), Experiment
         return Err(src.err(&quick.span, "quick", "must be a table of overrides"));
     };
     for (key, kspan, value) in entries {
+        // `quick.method.NAME` / `quick.scene.NAME` merge into one entry; a
+        // whole array (`[[quick.scene]]`) replaces the list, like any value.
+        let is_array = matches!(value.value, Value::Array(_));
         let array_key = match key.as_str() {
-            "method" => Some("method"),
-            "scene" => Some("scene"),
+            "method" if !is_array => Some("method"),
+            "scene" if !is_array => Some("scene"),
             _ => None,
         };
         match array_key {
@@ -1089,7 +1138,7 @@ fn read_spec(src: &Src, root: Node, quick: bool) -> Result<Spec, ExperimentError
         Some(i) => Some(i.fields()?.rest()),
         None => None,
     };
-    let scenes = match top.take("scene") {
+    let mut scenes = match top.take("scene") {
         Some(i) => i
             .array()?
             .into_iter()
@@ -1098,14 +1147,28 @@ fn read_spec(src: &Src, root: Node, quick: bool) -> Result<Spec, ExperimentError
         None => Vec::new(),
     };
     for (i, s) in scenes.iter().enumerate() {
-        if scenes[..i].iter().any(|o| o.0.name == s.0.name) {
-            return Err(src.err(&s.1, &format!("scene[{i}].name"), "duplicate scene name"));
+        if scenes[..i].iter().any(|o| o.entry.name == s.entry.name) {
+            return Err(src.err(&s.span, &format!("scene[{i}].name"), "duplicate scene name"));
         }
     }
-    let reference = match top.take("reference") {
+    let (reference_spec, reference_span, patterns) = match top.take("reference") {
         Some(i) => read_reference(i)?,
-        None => (ReferenceSpec::None, 0..0),
+        // Scenes that name their own reference files imply kind = "stored".
+        None if scenes.iter().any(|s| s.reference.is_some()) => (
+            ReferenceSpec::Stored {
+                path: None,
+                image: None,
+            },
+            0..0,
+            Some(StoredPatterns {
+                path: None,
+                image: None,
+            }),
+        ),
+        None => (ReferenceSpec::None, 0..0, None),
     };
+    resolve_stored(src, &mut scenes, patterns.as_ref())?;
+    let reference = (reference_spec, reference_span);
     let method_item = top.required("method")?;
     let method_items = method_item.array()?;
     if method_items.is_empty() {
@@ -1151,9 +1214,10 @@ fn read_spec(src: &Src, root: Node, quick: bool) -> Result<Spec, ExperimentError
         ));
     }
     if let (ReferenceSpec::ClosedForm, span) = &reference {
-        if let Some((s, _)) = scenes
+        if let Some(s) = scenes
             .iter()
-            .find(|(s, _)| !matches!(s.spec, SceneSpec::Furnace(_)))
+            .map(|s| &s.entry)
+            .find(|s| !matches!(s.spec, SceneSpec::Furnace(_)))
         {
             return Err(src.err(
                 span,
@@ -1200,18 +1264,51 @@ fn read_spec(src: &Src, root: Node, quick: bool) -> Result<Spec, ExperimentError
         source: src.path.to_path_buf(),
         quick,
         error_target,
-        scenes: scenes.into_iter().map(|s| s.0).collect(),
+        scenes: scenes.into_iter().map(|s| s.entry).collect(),
         reference: reference.0,
         methods,
         plots,
     })
 }
 
-fn read_scene(src: &Src, item: Item) -> Result<(SceneEntry, Range<usize>), ExperimentError> {
+/// A path as written in the spec, with where it was written.
+struct PathText {
+    text: String,
+    key: String,
+    span: Range<usize>,
+}
+
+impl PathText {
+    fn read(item: Item) -> Result<PathText, ExperimentError> {
+        Ok(PathText {
+            text: item.string()?,
+            key: item.key.clone(),
+            span: item.node.span.clone(),
+        })
+    }
+
+    fn err(&self, src: &Src, message: &str) -> ExperimentError {
+        src.err(&self.span, &self.key, message)
+    }
+}
+
+/// A scene as read, before its stored reference is resolved.
+struct SceneRead {
+    entry: SceneEntry,
+    span: Range<usize>,
+    /// `reference = "…"`: the scene's own stored run record.
+    reference: Option<PathText>,
+    /// `reference_image = "…"`: the scene's own reference image.
+    reference_image: Option<PathText>,
+}
+
+fn read_scene(src: &Src, item: Item) -> Result<SceneRead, ExperimentError> {
     let mut f = item.fields()?;
     let name_item = f.required("name")?;
     let name = name_item.string()?;
     let span = name_item.node.span.clone();
+    let reference = f.take("reference").map(PathText::read).transpose()?;
+    let reference_image = f.take("reference_image").map(PathText::read).transpose()?;
     let preset = f.take("preset");
     let obj = f.take("obj");
     let params = f.take("params");
@@ -1299,11 +1396,121 @@ fn read_scene(src: &Src, item: Item) -> Result<(SceneEntry, Range<usize>), Exper
             ));
         }
     };
-    f.finish(&["name", "preset", "obj", "params"])?;
-    Ok((SceneEntry { name, spec }, span))
+    f.finish(&[
+        "name",
+        "preset",
+        "obj",
+        "params",
+        "reference",
+        "reference_image",
+    ])?;
+    Ok(SceneRead {
+        entry: SceneEntry {
+            name,
+            spec,
+            stored: None,
+        },
+        span,
+        reference,
+        reference_image,
+    })
 }
 
-fn read_reference(item: Item) -> Result<(ReferenceSpec, Range<usize>), ExperimentError> {
+/// `path` resolved against the spec's folder, with `{scene}` replaced by `scene`.
+fn resolve(src: &Src, path: &str, scene: &str) -> PathBuf {
+    let rel = PathBuf::from(path.replace("{scene}", scene));
+    if rel.is_absolute() {
+        rel
+    } else {
+        src.path.parent().unwrap_or(Path::new("")).join(rel)
+    }
+}
+
+/// The path patterns of `[reference] kind = "stored"`.
+struct StoredPatterns {
+    path: Option<PathText>,
+    image: Option<PathText>,
+}
+
+/// Resolves and checks the stored reference of every scene: the run record
+/// exists, parses and names the scene's surfaces; the image, when given or
+/// found beside the record, loads and fits the scene's camera.
+fn resolve_stored(
+    src: &Src,
+    scenes: &mut [SceneRead],
+    patterns: Option<&StoredPatterns>,
+) -> Result<(), ExperimentError> {
+    for (i, s) in scenes.iter_mut().enumerate() {
+        let Some(patterns) = patterns else {
+            if let Some(p) = s.reference.as_ref().or(s.reference_image.as_ref()) {
+                return Err(p.err(
+                    src,
+                    "a scene's reference file needs [reference] kind = \"stored\"",
+                ));
+            }
+            continue;
+        };
+        let name = s.entry.name.clone();
+        let Some(record_text) = s.reference.as_ref().or(patterns.path.as_ref()) else {
+            return Err(src.err(
+                &s.span,
+                &format!("scene[{i}].reference"),
+                "reference.kind = \"stored\" has no path: give this scene reference = \"…\" \
+                 or [reference] path = \"…/{scene}/…\"",
+            ));
+        };
+        let record = resolve(src, &record_text.text, &name);
+        if !record.is_file() {
+            return Err(record_text.err(
+                src,
+                &format!(
+                    "reference file {} not found for scene `{name}` (paths are relative to the \
+                     spec's folder; Mitsuba references come from experiments/scenes/mitsuba_reference.py)",
+                    record.display()
+                ),
+            ));
+        }
+        let image_text = s.reference_image.as_ref().or(patterns.image.as_ref());
+        let image = match image_text {
+            Some(t) => {
+                let p = resolve(src, &t.text, &name);
+                if !p.is_file() {
+                    return Err(t.err(
+                        src,
+                        &format!(
+                            "reference image {} not found for scene `{name}`",
+                            p.display()
+                        ),
+                    ));
+                }
+                Some(p)
+            }
+            None => Some(record.with_extension("exr")).filter(|p| p.is_file()),
+        };
+        let image_stderr = image.as_ref().and_then(|p| {
+            let stem = p.file_stem()?.to_string_lossy().into_owned();
+            Some(p.with_file_name(format!("{stem}_stderr.exr"))).filter(|q| q.is_file())
+        });
+        let stored = StoredReference {
+            record,
+            image,
+            image_stderr,
+        };
+        if let Err(message) = super::cell::check_stored(&s.entry, &stored) {
+            let at = match (&stored.image, image_text) {
+                (Some(_), Some(t)) if message.starts_with("image") => t,
+                _ => record_text,
+            };
+            return Err(at.err(src, &format!("scene `{name}`: {message}")));
+        }
+        s.entry.stored = Some(stored);
+    }
+    Ok(())
+}
+
+type ReferenceRead = (ReferenceSpec, Range<usize>, Option<StoredPatterns>);
+
+fn read_reference(item: Item) -> Result<ReferenceRead, ExperimentError> {
     let mut f = item.fields()?;
     let kind_item = f.required("kind")?;
     let kind = kind_item.string()?;
@@ -1361,6 +1568,18 @@ fn read_reference(item: Item) -> Result<(ReferenceSpec, Range<usize>), Experimen
             )
         }
         "closed_form" => (ReferenceSpec::ClosedForm, &["kind"]),
+        "stored" => {
+            let patterns = StoredPatterns {
+                path: f.take("path").map(PathText::read).transpose()?,
+                image: f.take("image").map(PathText::read).transpose()?,
+            };
+            f.finish(&["kind", "path", "image"])?;
+            let spec = ReferenceSpec::Stored {
+                path: patterns.path.as_ref().map(|p| p.text.clone()),
+                image: patterns.image.as_ref().map(|p| p.text.clone()),
+            };
+            return Ok((spec, span, Some(patterns)));
+        }
         _ => {
             return Err(kind_item.err(&format!(
                 "unknown reference kind `{kind}`; expected one of: {}",
@@ -1369,11 +1588,18 @@ fn read_reference(item: Item) -> Result<(ReferenceSpec, Range<usize>), Experimen
         }
     };
     f.finish(allowed)?;
-    Ok((spec, span))
+    Ok((spec, span, None))
 }
 
 /// The reference kinds available in this build.
-pub const REFERENCE_KINDS: &[&str] = &["none", "direct", "classic", "path_tracer", "closed_form"];
+pub const REFERENCE_KINDS: &[&str] = &[
+    "none",
+    "direct",
+    "classic",
+    "path_tracer",
+    "closed_form",
+    "stored",
+];
 
 fn read_param(item: &Item, def: &ParamDef) -> Result<ParamValue, ExperimentError> {
     match def.ty {
@@ -1678,7 +1904,12 @@ fn read_plot(item: Item, methods: &[MethodSpec]) -> Result<PlotSpec, ExperimentE
         }
         Ok(c)
     };
-    let x = column(f.required("x")?)?;
+    let x_item = f.required("x")?;
+    let x = match x_item.string()?.as_str() {
+        // One category per scene, in spec order.
+        "scene" if table == PlotTable::Runs => "scene".to_string(),
+        _ => column(x_item)?,
+    };
     let y = column(f.required("y")?)?;
     let series = match f.take("series") {
         Some(i) => {
@@ -1721,11 +1952,16 @@ fn read_plot(item: Item, methods: &[MethodSpec]) -> Result<PlotSpec, ExperimentE
         .map(|i| i.bool())
         .transpose()?
         .unwrap_or(false);
+    let points = f
+        .take("points")
+        .map(|i| i.bool())
+        .transpose()?
+        .unwrap_or(x == "scene");
     let x_label = f.take("x_label").map(|i| i.string()).transpose()?;
     let y_label = f.take("y_label").map(|i| i.string()).transpose()?;
     f.finish(&[
-        "name", "title", "table", "x", "y", "series", "methods", "log_x", "log_y", "x_label",
-        "y_label",
+        "name", "title", "table", "x", "y", "series", "methods", "log_x", "log_y", "points",
+        "x_label", "y_label",
     ])?;
     Ok(PlotSpec {
         name,
@@ -1737,6 +1973,7 @@ fn read_plot(item: Item, methods: &[MethodSpec]) -> Result<PlotSpec, ExperimentE
         methods: plot_methods,
         log_x,
         log_y,
+        points,
         x_label,
         y_label,
     })

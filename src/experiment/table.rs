@@ -56,6 +56,9 @@ pub fn run_value(r: &CellResult, column: &str) -> Option<Real> {
         "final_residual" => return r.final_residual,
         "error" => return r.error,
         "max_relative_error" => return r.max_relative_error,
+        "worst_surface_error" => return r.worst_surface_error,
+        "big_surface_error" => return r.big_surface_error,
+        "image_error" => return r.image_error,
         "iterations_to_target" => return r.iterations_to_target.map(|i| i as Real),
         "seconds_to_target" => return r.seconds_to_target,
         "seconds_setup" => s.seconds.setup,
@@ -90,6 +93,10 @@ pub fn runs_csv(spec: &Spec, results: &[CellResult]) -> Result<Vec<u8>, Experime
             "final_residual",
             "error",
             "max_relative_error",
+            "worst_surface_error",
+            "worst_surface",
+            "big_surface_error",
+            "image_error",
             "iterations_to_target",
             "seconds_to_target",
             "seconds_setup",
@@ -133,6 +140,10 @@ pub fn runs_csv(spec: &Spec, results: &[CellResult]) -> Result<Vec<u8>, Experime
             num(r.final_residual),
             num(r.error),
             num(r.max_relative_error),
+            num(r.worst_surface_error),
+            r.worst_surface.clone().unwrap_or_default(),
+            num(r.big_surface_error),
+            num(r.image_error),
             r.iterations_to_target
                 .map_or(String::new(), |i| i.to_string()),
             num(r.seconds_to_target),
@@ -217,6 +228,7 @@ pub fn chart_for(spec: &Spec, p: &PlotSpec, results: &[CellResult]) -> Chart {
         p.log_x,
         p.log_y,
     );
+    chart.points_only = p.points;
     let wanted = |r: &&CellResult| {
         r.failure.is_none() && (p.methods.is_empty() || p.methods.contains(&r.method))
     };
@@ -233,7 +245,15 @@ pub fn chart_for(spec: &Spec, p: &PlotSpec, results: &[CellResult]) -> Chart {
                             .map_or("-".to_string(), |v| v.canonical())
                     ),
                 };
-                let (Some(x), Some(y)) = (run_value(r, &p.x), run_value(r, &p.y)) else {
+                let x = match p.x.as_str() {
+                    "scene" => spec
+                        .scenes
+                        .iter()
+                        .position(|s| s.name == r.scene)
+                        .map(|i| i as Real),
+                    column => run_value(r, column),
+                };
+                let (Some(x), Some(y)) = (x, run_value(r, &p.y)) else {
                     continue;
                 };
                 match chart.series.iter_mut().find(|s| s.label == key) {
@@ -246,6 +266,10 @@ pub fn chart_for(spec: &Spec, p: &PlotSpec, results: &[CellResult]) -> Chart {
             }
             for s in &mut chart.series {
                 s.points.sort_by(|a, b| a.0.total_cmp(&b.0));
+            }
+            if p.x == "scene" {
+                chart.x_categories = spec.scenes.iter().map(|s| s.name.clone()).collect();
+                spread_series(&mut chart.series);
             }
         }
         PlotTable::History => {
@@ -281,6 +305,22 @@ pub fn chart_for(spec: &Spec, p: &PlotSpec, results: &[CellResult]) -> Chart {
         }
     }
     chart
+}
+
+/// Shifts the series of a categorical chart apart within each category (by up
+/// to ±0.3), so that methods at one scene sit side by side like bars.
+fn spread_series(series: &mut [Series]) {
+    let n = series.len() as Real;
+    for (k, s) in series.iter_mut().enumerate() {
+        let offset = if n > 1.0 {
+            0.6 * (k as Real / (n - 1.0) - 0.5)
+        } else {
+            0.0
+        };
+        for p in &mut s.points {
+            p.0 += offset;
+        }
+    }
 }
 
 /// Writes `runs.csv`, `history.csv`, `summary.json` and the charts under `dir`;
@@ -344,6 +384,11 @@ fn run_brief(spec: &Spec, r: &CellResult) -> Value {
         "seconds_total": r.stats.seconds.total,
         "final_residual": opt(r.final_residual),
         "error": opt(r.error),
+        "max_relative_error": opt(r.max_relative_error),
+        "worst_surface_error": opt(r.worst_surface_error),
+        "worst_surface": r.worst_surface,
+        "big_surface_error": opt(r.big_surface_error),
+        "image_error": opt(r.image_error),
         "seconds_to_target": opt(r.seconds_to_target),
     })
 }
@@ -419,6 +464,7 @@ pub fn summary_json(
         "cells": { "grid": spec.cells().len(), "done": results.len(), "missing": missing },
         "references": references.iter().map(|r| json!({
             "scene": r.scene, "spec": r.spec, "seconds": r.seconds, "noise": opt(r.noise),
+            "image": r.image, "image_noise": opt(r.image_noise),
             "surfaces": r.surfaces,
         })).collect::<Vec<_>>(),
         "methods": methods,

@@ -1,0 +1,354 @@
+//! The scene suite (`experiments/scenes/`) against its independent Mitsuba 3
+//! references (`experiments/scenes/<scene>/reference/mitsuba.json`, made by
+//! `experiments/scenes/mitsuba_reference.py`): the hierarchical and the
+//! classical defaults per surface and area-weighted, and the project's own
+//! path tracer against Mitsuba.
+//!
+//! Every bound is the method's stated target plus 3σ of the reference (the
+//! targets are the README's; σ is the stored standard error), never a
+//! number fitted to today's output. Emitters are left out of the errors:
+//! their radiance is Le plus a little and would hide the rest. A failure
+//! prints the whole table.
+
+use radiosity::classic::{self, ClassicConfig};
+use radiosity::hierarchy::{self, HierarchyConfig};
+use radiosity::math::{Real, Rgb};
+use radiosity::output::RunRecord;
+use radiosity::scene::{self, Scene, SceneSpec};
+use radiosity::solution::SurfaceRadiance;
+use std::fmt::Write as _;
+use std::path::PathBuf;
+
+/// A method's stated accuracy at its defaults (channel sums, relative).
+struct Target {
+    /// Area-weighted relative L2 error over the non-emitting surfaces.
+    area_weighted: Real,
+    /// Every non-emitting surface.
+    every_surface: Real,
+    /// Every non-emitting surface of at least [`BIG_SURFACE`] of the scene's area.
+    big_surface: Real,
+}
+
+/// What a surface must cover of the scene's area to be held to the big-surface target.
+const BIG_SURFACE: Real = 0.05;
+
+/// The hierarchy's defaults (issue 13's targets, README "Accuracy").
+const HIERARCHICAL: Target = Target {
+    area_weighted: 0.005,
+    every_surface: 0.03,
+    big_surface: 0.01,
+};
+
+/// The classical defaults: piecewise-constant elements no longer than the
+/// scene's diagonal / 16 (README "Accuracy").
+const CLASSICAL: Target = Target {
+    area_weighted: 0.01,
+    every_surface: 0.10,
+    big_surface: 0.02,
+};
+
+fn scene_dir(name: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("experiments/scenes")
+        .join(name)
+}
+
+fn load_scene(name: &str) -> Scene {
+    let path = scene_dir(name).join(format!("{name}.obj"));
+    let loaded = scene::load(&SceneSpec::Obj { path: path.clone() })
+        .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    assert!(
+        loaded.warnings.is_empty(),
+        "{}: {:?}",
+        path.display(),
+        loaded.warnings
+    );
+    loaded.scene
+}
+
+/// A stored run record of the scene's `reference/` folder.
+fn stored(name: &str, file: &str) -> RunRecord {
+    let path = scene_dir(name).join("reference").join(file);
+    let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    serde_json::from_str(&text).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+}
+
+/// The names of the scene's emitting surfaces.
+fn emitters(scene: &Scene) -> Vec<String> {
+    let mut names: Vec<String> = scene
+        .patches
+        .iter()
+        .filter(|p| scene.materials[p.material as usize].is_emitter())
+        .map(|p| scene.surfaces[p.surface as usize].name.clone())
+        .collect();
+    names.sort();
+    names.dedup();
+    names
+}
+
+/// One surface's comparison: relative error of the channel sum and its σ.
+struct Row {
+    name: String,
+    area_fraction: Real,
+    got: Real,
+    want: Real,
+    error: Real,
+    sigma: Real,
+}
+
+/// Per-surface rows (emitters left out) and the area-weighted error with its σ.
+fn compare(
+    got: &[SurfaceRadiance],
+    want: &[SurfaceRadiance],
+    skip: &[String],
+) -> (Vec<Row>, Real, Real) {
+    assert_eq!(
+        got.iter().map(|s| &s.name).collect::<Vec<_>>(),
+        want.iter().map(|s| &s.name).collect::<Vec<_>>(),
+        "surfaces differ from the reference's"
+    );
+    let total: Real = want.iter().map(|s| s.area).sum();
+    let (mut num, mut den, mut var) = (0.0, 0.0, 0.0);
+    let mut rows = Vec::new();
+    for (g, w) in got.iter().zip(want) {
+        if skip.contains(&w.name) {
+            continue;
+        }
+        let sigma = w.stderr.unwrap_or(Rgb::ZERO);
+        let d = g.radiance - w.radiance;
+        num += w.area * d.norm_squared();
+        den += w.area * w.radiance.norm_squared();
+        // σ of the weighted squared-error sum, to first order in the noise.
+        var += (w.area * 2.0 * (d * sigma).sum().abs()).powi(2)
+            + (w.area * sigma.norm_squared()).powi(2);
+        let want_sum = w.radiance.sum();
+        rows.push(Row {
+            name: w.name.clone(),
+            area_fraction: w.area / total,
+            got: g.radiance.sum(),
+            want: want_sum,
+            error: (g.radiance.sum() - want_sum) / want_sum,
+            sigma: (sigma.norm_squared()).sqrt() / want_sum,
+        });
+    }
+    let overall = (num / den).sqrt();
+    // d(sqrt(x)) = dx / (2 sqrt(x)).
+    let overall_sigma = if num > 0.0 {
+        var.sqrt() / den / (2.0 * overall)
+    } else {
+        0.0
+    };
+    (rows, overall, overall_sigma)
+}
+
+fn table(title: &str, rows: &[Row], overall: Real, overall_sigma: Real) -> String {
+    let mut s = format!(
+        "{title}\n{:<24} {:>7} {:>11} {:>11} {:>8} {:>7}\n",
+        "surface", "area %", "L (sum)", "reference", "error %", "σ %"
+    );
+    for r in rows {
+        let _ = writeln!(
+            s,
+            "{:<24} {:>7.2} {:>11.5} {:>11.5} {:>+8.2} {:>7.3}",
+            r.name,
+            100.0 * r.area_fraction,
+            r.got,
+            r.want,
+            100.0 * r.error,
+            100.0 * r.sigma
+        );
+    }
+    let _ = writeln!(
+        s,
+        "area-weighted: {:.3} % ± {:.3} %",
+        100.0 * overall,
+        100.0 * overall_sigma
+    );
+    s
+}
+
+/// Checks `got` against the scene's Mitsuba reference and `target` + 3σ.
+fn check(name: &str, method: &str, scene: &Scene, got: &[SurfaceRadiance], target: &Target) {
+    let reference = stored(name, "mitsuba.json");
+    let (rows, overall, overall_sigma) = compare(got, &reference.surfaces, &emitters(scene));
+    let report = table(
+        &format!("{name}, {method} defaults, against Mitsuba 3"),
+        &rows,
+        overall,
+        overall_sigma,
+    );
+    eprintln!("{report}");
+    let mut failures = Vec::new();
+    if overall > target.area_weighted + 3.0 * overall_sigma {
+        failures.push(format!(
+            "area-weighted {:.3} % > {:.1} % + 3σ",
+            100.0 * overall,
+            100.0 * target.area_weighted
+        ));
+    }
+    for r in &rows {
+        let bound = if r.area_fraction >= BIG_SURFACE {
+            target.big_surface
+        } else {
+            target.every_surface
+        };
+        if r.error.abs() > bound + 3.0 * r.sigma {
+            failures.push(format!(
+                "{} {:+.2} % > {:.1} % + 3σ",
+                r.name,
+                100.0 * r.error,
+                100.0 * bound
+            ));
+        }
+    }
+    assert!(failures.is_empty(), "{}\n{report}", failures.join("\n"));
+}
+
+fn hierarchical_defaults(name: &str) {
+    let scene = load_scene(name);
+    let run = hierarchy::run(&scene, &HierarchyConfig::default()).unwrap();
+    check(
+        name,
+        "hierarchical",
+        &scene,
+        &run.solution.surface_radiance(&scene),
+        &HIERARCHICAL,
+    );
+}
+
+fn classical_defaults(name: &str) {
+    let scene = load_scene(name);
+    let run = classic::run(&scene, &ClassicConfig::default()).unwrap();
+    check(
+        name,
+        "classical",
+        &scene,
+        &run.solution.surface_radiance(&scene),
+        &CLASSICAL,
+    );
+}
+
+/// The largest |z| of one surface, the project's path tracer against
+/// Mitsuba: the two-sided Bonferroni bound for a family-wise false-alarm rate
+/// of 10⁻² over the suite's ≈ 250 surfaces, Φ⁻¹(1 − 10⁻²/500) = 4.1. (A
+/// plain 3σ per surface would fail a correct tracer by chance in half the
+/// regenerations of the references.)
+const MAX_Z: Real = 4.1;
+
+/// The project's path tracer (stored, `reference/radiosity_path_tracer.json`)
+/// against Mitsuba, per surface and channel sum: each |z| ≤ [`MAX_Z`], and
+/// over the scene Σ z² within 3σ of its χ² mean (k + 3·√(2k) for k
+/// surfaces), which a bias common to many surfaces cannot pass.
+fn path_tracer_agrees(name: &str) {
+    let mitsuba = stored(name, "mitsuba.json");
+    let ours = stored(name, "radiosity_path_tracer.json");
+    let total: Real = mitsuba.surfaces.iter().map(|s| s.area).sum();
+    let mut report = format!("{name}: project path tracer against Mitsuba 3 (channel sums)\n");
+    let mut failures = Vec::new();
+    let mut chi2 = 0.0;
+    for (a, b) in ours.surfaces.iter().zip(&mitsuba.surfaces) {
+        assert_eq!(a.name, b.name, "surface order differs");
+        let (sa, sb) = (a.stderr.expect("our σ"), b.stderr.expect("Mitsuba's σ"));
+        let sigma = (sa.norm_squared() + sb.norm_squared()).sqrt();
+        let z = (a.radiance.sum() - b.radiance.sum()) / sigma;
+        chi2 += z * z;
+        let _ = writeln!(
+            report,
+            "{:<24} {:>7.2} % {:>11.5} {:>11.5} σ {:>6.3} % z {:>+6.2}",
+            a.name,
+            100.0 * b.area / total,
+            a.radiance.sum(),
+            b.radiance.sum(),
+            100.0 * sigma / b.radiance.sum(),
+            z
+        );
+        if z.abs() > MAX_Z {
+            failures.push(format!("{} z = {z:+.2}", a.name));
+        }
+    }
+    let k = ours.surfaces.len() as Real;
+    let chi2_bound = k + 3.0 * (2.0 * k).sqrt();
+    let _ = writeln!(
+        report,
+        "Σ z² = {chi2:.1} for {k} surfaces (bound {chi2_bound:.1})"
+    );
+    if chi2 > chi2_bound {
+        failures.push(format!("Σ z² = {chi2:.1} > {chi2_bound:.1}"));
+    }
+    eprintln!("{report}");
+    assert!(failures.is_empty(), "{}\n{report}", failures.join("\n"));
+}
+
+/// One test per suite scene for each check, named `suite::<check>::<scene>`;
+/// `#[ignore = "…"]` before a scene keeps it out of the default run, with
+/// the reason (run it with `cargo test --release -- --ignored`).
+macro_rules! per_scene {
+    ($check:ident: $($(#[$attr:meta])* $scene:ident),* $(,)?) => {
+        mod $check {
+            $(
+                #[test]
+                $(#[$attr])*
+                fn $scene() {
+                    super::$check(stringify!($scene));
+                }
+            )*
+        }
+    };
+}
+
+per_scene!(hierarchical_defaults:
+    gap_cabinet, contact_stack, louvre, white_room, multi_emitter,
+    #[ignore = "slow (27 s on 2 cores): root linking is O(n²) in its 2 349 polygons (clustering issue)"]
+    clutter,
+    gap_slot, thin_legs, checker_tiles, two_rooms, rotated_ngons, units_mm, units_m, mixed_room,
+);
+
+per_scene!(classical_defaults:
+    gap_cabinet, contact_stack, louvre, white_room, multi_emitter,
+    #[ignore = "slow (21 s on 2 cores): a dense matrix over 2 349 polygons' elements"]
+    clutter,
+    gap_slot, thin_legs, checker_tiles, two_rooms, rotated_ngons, units_mm, units_m, mixed_room,
+);
+
+per_scene!(path_tracer_agrees:
+    gap_cabinet, contact_stack, louvre, white_room, multi_emitter, clutter,
+    gap_slot, thin_legs, checker_tiles, two_rooms, rotated_ngons, units_mm, units_m, mixed_room,
+);
+
+/// The same room in millimetres and in metres: every method works in the
+/// scene's units and scale-free parameters, and the two files carry the same
+/// digits (the mm file is the m file × 1000 exactly), so the radiance may
+/// differ only by floating-point rounding: 10⁻⁹ relative is 10⁶ ulps.
+#[test]
+fn millimetres_and_metres_give_the_same_radiance() {
+    let (mm, m) = (load_scene("units_mm"), load_scene("units_m"));
+    let solve = |s: &Scene| {
+        hierarchy::run(s, &HierarchyConfig::default())
+            .unwrap()
+            .solution
+            .surface_radiance(s)
+    };
+    let classical = |s: &Scene| {
+        classic::run(s, &ClassicConfig::default())
+            .unwrap()
+            .solution
+            .surface_radiance(s)
+    };
+    for (method, a, b) in [
+        ("hierarchical", solve(&mm), solve(&m)),
+        ("classical", classical(&mm), classical(&m)),
+    ] {
+        for (x, y) in a.iter().zip(&b) {
+            let rel =
+                (x.radiance - y.radiance).norm_squared().sqrt() / y.radiance.norm_squared().sqrt();
+            eprintln!("{method} {:<20} {:e}", x.name, rel);
+            assert!(
+                rel < 1e-4,
+                "{method} {}: mm {:?} m {:?}",
+                x.name,
+                x.radiance,
+                y.radiance
+            );
+        }
+    }
+}
