@@ -281,6 +281,21 @@ impl ClassicConfig {
     }
 }
 
+/// Progressive refinement's default shot cap, per element: enough for every
+/// element to shoot many times.
+pub const PROGRESSIVE_SHOTS_PER_ELEMENT: usize = 50;
+
+/// Progressive refinement's default shot cap on `scene` with elements no
+/// longer than `max_edge`: [`PROGRESSIVE_SHOTS_PER_ELEMENT`] per element, at
+/// least 1000 (an absurd mesh is counted only up to
+/// [`MAX_PROGRESSIVE_ELEMENTS`]; the run refuses it).
+pub fn default_progressive_shots(scene: &Scene, max_edge: Real) -> usize {
+    elements::count(scene, max_edge, MAX_PROGRESSIVE_ELEMENTS)
+        .unwrap_or(0)
+        .saturating_mul(PROGRESSIVE_SHOTS_PER_ELEMENT)
+        .max(1000)
+}
+
 /// The most elements progressive refinement accepts (2·10⁷, a few GB of
 /// elements, radiosities and one column; it stores no matrix).
 pub const MAX_PROGRESSIVE_ELEMENTS: usize = 20_000_000;

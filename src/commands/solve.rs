@@ -80,9 +80,6 @@ pub struct Outcome {
     pub warnings: Vec<String>,
 }
 
-/// Progressive refinement's default shot cap, per element.
-const PROGRESSIVE_SHOTS_PER_ELEMENT: usize = 50;
-
 /// The classical method's configuration from the command line.
 pub fn classic_config(args: &SolveArgs) -> anyhow::Result<ClassicConfig> {
     let method = DenseMethod::from_name(&args.method, args.omega)?;
@@ -145,15 +142,9 @@ fn solve_classic(scene: &Scene, args: &SolveArgs) -> anyhow::Result<Outcome> {
     }
     let is_progressive = matches!(config.method, DenseMethod::Progressive(_));
     if is_progressive && args.max_iterations.is_none() {
-        // Shots, not sweeps: enough for every element to shoot many times.
-        // (An absurd mesh is counted only up to the limit; the run refuses it.)
-        let n = classic::elements::count(
-            scene,
-            config.resolved_max_edge(scene),
-            classic::MAX_PROGRESSIVE_ELEMENTS,
-        )
-        .unwrap_or(0);
-        config.stop.max_iterations = n.saturating_mul(PROGRESSIVE_SHOTS_PER_ELEMENT).max(1000);
+        // Shots, not sweeps: the library's per-element default.
+        config.stop.max_iterations =
+            classic::default_progressive_shots(scene, config.resolved_max_edge(scene));
     }
     let run = classic::run(scene, &config)?;
     let mut params = config.params_json();

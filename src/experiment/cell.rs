@@ -674,7 +674,7 @@ fn run_classic(
         }),
         _ => DenseMethod::GaussSeidel,
     };
-    let config = ClassicConfig {
+    let mut config = ClassicConfig {
         max_edge: real_param(cell, "max_edge"),
         method,
         stop: stop_rule(cell),
@@ -687,6 +687,11 @@ fn run_classic(
             .map(|r| r.surfaces.iter().map(|s| s.radiance).collect()),
         ..d
     };
+    if kind == MethodKind::Progressive && real_param(cell, "max_iterations").is_none() {
+        // Shots, not sweeps: the same per-element default as `radiosity solve`.
+        config.stop.max_iterations =
+            classic::default_progressive_shots(scene, config.resolved_max_edge(scene));
+    }
     let run = classic::run(scene, &config).map_err(|e| ExperimentError::Cell {
         label: cell.id.clone(),
         message: e.to_string(),
