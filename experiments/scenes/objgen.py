@@ -24,7 +24,11 @@ failure raises ``SceneError``: a generator never writes a broken file.
 Helpers: ``aa_rect`` / ``aa_tiling`` (axis-aligned rectangles, subdivided into
 tiles with holes that other surfaces fill), ``box`` (axis-aligned box faces,
 some omitted), ``ybox`` (a box rotated about the y axis), ``oriented_box`` (any
-orthonormal frame), ``prism`` (a regular n-gon prism), ``triangulate_quads``.
+orthonormal frame), ``prism`` (a regular n-gon prism), ``triangulate_quads``,
+``table_faces``, ``leaning_slab``. Rooms: ``room`` (the six inward faces, with holes),
+``closed_room`` (a room with emitters or other surfaces flush in its holes, declared
+as the scene's watertight shell), ``floor_tiles`` / ``checkerboard`` (tiled floors).
+``generate`` is every generate.py's main: build, write beside the script, summarise.
 """
 
 import math
@@ -327,6 +331,9 @@ def prism(cx, cz, r, n, y0, y1, phase_deg=0.0, omit=("bottom",)):
 # the scene
 # ----------------------------------------------------------------------------------------
 
+EMITTER_KD = (0.78, 0.78, 0.78)   # the usual reflectance of an emitter's surface
+
+
 class Scene:
     def __init__(self, name, failure, half, units="metres", unit=1.0, notes=(), digits=6):
         """`unit`: the length of one metre in scene units (1000 for millimetres); the
@@ -354,6 +361,15 @@ class Scene:
         self.materials[name] = (tuple(kd), tuple(ke), comment)
         return name
 
+    def diffuse(self, **kds):
+        """Defines several non-emitting materials at once, name=Kd, in the order given."""
+        for name, kd in kds.items():
+            self.material(name, kd)
+
+    def emitter(self, name, ke, kd=EMITTER_KD, comment=None):
+        """Defines an emitting material: radiance `ke`, reflectance `kd`."""
+        return self.material(name, kd, ke, comment)
+
     def add(self, surface, material, polys):
         """Adds polygons (a polygon, or a list of polygons) to a surface."""
         if polys and isinstance(polys[0][0], (int, float)):
@@ -377,6 +393,22 @@ class Scene:
             polys = p if k == "sides" else [p]
             self.add(name, material, polys)
 
+    def add_parts(self, prefix, material, faces, *own, rest="edges"):
+        """Adds the faces named in `own` each as its own surface `prefix_face`, in that
+        order, then all the other faces together as the surface `prefix_rest`."""
+        faces = dict(faces)
+        for k in own:
+            self.add("%s_%s" % (prefix, k), material, faces.pop(k))
+        self.add("%s_%s" % (prefix, rest), material, list(faces.values()))
+
+    def add_table(self, prefix, material, leg_material, table):
+        """Adds a table (from table_faces) as the surfaces prefix_top, prefix_bottom,
+        prefix_edges and prefix_legs (the legs of `leg_material`)."""
+        self.add(prefix + "_top", material, table["top"])
+        self.add(prefix + "_bottom", material, table["bottom"])
+        self.add(prefix + "_edges", material, table["edges"])
+        self.add(prefix + "_legs", leg_material, table["legs"])
+
     def set_camera(self, eye, look_at, up=(0.0, 1.0, 0.0), fov=55.0):
         self.camera = (tuple(eye), tuple(look_at), tuple(up), float(fov))
 
@@ -384,6 +416,12 @@ class Scene:
         """Declares that the named surfaces together close a room (watertight,
         wound inwards), of the given volume if known."""
         self.shells.append((label, list(surfaces), volume))
+
+    def room_shell(self, W, H, D, surfaces):
+        """Declares the W x H x D room closed by `surfaces` (the shell "room", of volume
+        W H D) and its floor area W D, against which the emitters' sizes are checked."""
+        self.shell("room", surfaces, W * H * D)
+        self.floor_area = W * D
 
     # -- counting --
 
@@ -713,40 +751,107 @@ def _clip(subject, clip):
     return out
 
 
-def room(scene, W, H, D, mats, ceiling_holes=(), wall_holes=None, names=None, floor_tiles=None,
-         ceiling_tiles=None, x0=0.0, z0=0.0, custom=None, unmerged=()):
-    """The six inward faces of the room [x0, x0+W] x [0, H] x [z0, z0+D]: floor, ceiling,
-    left (x = x0), right, back (z = z0), front. `mats` maps each of these to a material
-    (or 'walls'). `ceiling_holes` / `wall_holes[wall]`: rectangles (range dicts) left
-    for other surfaces; returns {face: [hole polygons]}. Surfaces are named by `names`
-    (default: floor, ceiling, left_wall, right_wall, back_wall, front_wall). `custom` maps
-    a face to its own list of polygons, which replace the plain rectangle (e.g. triangles).
-    Faces in `unmerged` keep every grid cell around their holes as its own rectangle."""
-    names = names or {}
-    wall_holes = wall_holes or {}
+# ----------------------------------------------------------------------------------------
+# rooms, and a generate.py's main
+# ----------------------------------------------------------------------------------------
+
+ROOM_FACES = ("floor", "ceiling", "left", "right", "back", "front")
+WALLS = ("left", "right", "back", "front")
+ROOM_NAMES = {"floor": "floor", "ceiling": "ceiling", "left": "left_wall", "right": "right_wall",
+              "back": "back_wall", "front": "front_wall"}
+ROOM_MATERIALS = {"floor": "floor", "ceiling": "ceiling", "walls": "wall"}
+
+
+def room_names(prefix):
+    """The surface names of a room's faces, each prefixed (room1_floor, room1_left_wall...)."""
+    return {face: prefix + name for face, name in ROOM_NAMES.items()}
+
+
+def room_face(W, H, D, face, x0=0.0, z0=0.0):
+    """(axis, value, sign, ranges) of one inward face of the room `room` builds."""
     x1, z1 = x0 + W, z0 + D
-    spec = {
-        "floor": ("y", 0.0, +1, {"z": (z0, z1), "x": (x0, x1)}, floor_tiles),
-        "ceiling": ("y", H, -1, {"z": (z0, z1), "x": (x0, x1)}, ceiling_tiles),
-        "left": ("x", x0, +1, {"y": (0.0, H), "z": (z0, z1)}, None),
-        "right": ("x", x1, -1, {"y": (0.0, H), "z": (z0, z1)}, None),
-        "back": ("z", z0, +1, {"x": (x0, x1), "y": (0.0, H)}, None),
-        "front": ("z", z1, -1, {"x": (x0, x1), "y": (0.0, H)}, None),
-    }
-    default_names = {"floor": "floor", "ceiling": "ceiling", "left": "left_wall", "right": "right_wall",
-                     "back": "back_wall", "front": "front_wall"}
+    return {
+        "floor": ("y", 0.0, +1, {"z": (z0, z1), "x": (x0, x1)}),
+        "ceiling": ("y", H, -1, {"z": (z0, z1), "x": (x0, x1)}),
+        "left": ("x", x0, +1, {"y": (0.0, H), "z": (z0, z1)}),
+        "right": ("x", x1, -1, {"y": (0.0, H), "z": (z0, z1)}),
+        "back": ("z", z0, +1, {"x": (x0, x1), "y": (0.0, H)}),
+        "front": ("z", z1, -1, {"x": (x0, x1), "y": (0.0, H)}),
+    }[face]
+
+
+def room(scene, W, H, D, mats=ROOM_MATERIALS, holes=None, names=None, x0=0.0, z0=0.0, custom=None,
+         unmerged=(), faces=ROOM_FACES):
+    """The inward faces of the room [x0, x0+W] x [0, H] x [z0, z0+D]: floor, ceiling,
+    left (x = x0), right, back (z = z0), front; only those in `faces`. `mats` maps each
+    of these to a material (or 'walls'). `holes[face]`: rectangles (range dicts) left
+    for other surfaces; returns {face: [hole polygons]}. Surfaces are named by `names`
+    (default ROOM_NAMES: floor, ceiling, left_wall, right_wall, back_wall, front_wall).
+    `custom` maps a face to its own list of polygons, which replace the plain rectangle
+    (e.g. triangles). Faces in `unmerged` keep every grid cell around their holes as its
+    own rectangle."""
+    names = names or {}
+    holes = holes or {}
     holes_out = {}
-    for face, (axis, value, sign, ranges, tiles) in spec.items():
-        holes = ceiling_holes if face == "ceiling" else wall_holes.get(face, ())
-        rest, hp = aa_tiling(axis, value, sign, ranges, holes=holes, tiles=tiles, merge=face not in unmerged)
+    for face in faces:
+        axis, value, sign, ranges = room_face(W, H, D, face, x0, z0)
+        rest, hp = aa_tiling(axis, value, sign, ranges, holes=holes.get(face, ()), merge=face not in unmerged)
         if custom and face in custom:
             rest = custom[face]
         holes_out[face] = hp
-        mat = mats.get(face, mats.get("walls"))
-        name = names.get(face, default_names[face])
         if rest:
-            scene.add(name, mat, rest)
+            scene.add(names.get(face, ROOM_NAMES[face]), mats.get(face, mats.get("walls")), rest)
     return holes_out
+
+
+def inset(face, surface="light", material="light", **ranges):
+    """A surface flush in a hole of one face of a closed_room: `ranges` the hole's
+    rectangle (e.g. x=(1.7, 2.3), z=(1.2, 1.8) in the ceiling); by default the emitter
+    surface "light" of material "light"."""
+    return (face, ranges, surface, material)
+
+
+def closed_room(scene, W, H, D, insets=(), extra=(), **room_args):
+    """A closed room: `room` (its further arguments `room_args`), then the surfaces
+    `insets` (from `inset`) in its holes, in the order given. Declares the shell of all
+    the surfaces this added plus the surfaces `extra` (e.g. a floor made elsewhere) as
+    the room, of volume W H D and floor area W D."""
+    before = set(s[0] for s in scene.surfaces)
+    holes = {}
+    for face, ranges, _, _ in insets:
+        holes.setdefault(face, []).append(ranges)
+    hole_polys = room(scene, W, H, D, holes=holes, **room_args)
+    unfilled = {face: iter(polys) for face, polys in hole_polys.items()}
+    for face, _, surface, material in insets:
+        scene.add(surface, material, next(unfilled[face]))
+    added = [s[0] for s in scene.surfaces if s[0] not in before]
+    scene.room_shell(W, H, D, added + list(extra))
+
+
+def floor_tiles(W, D, nx, nz, y=0.0, sign=+1):
+    """The nx x nz grid of equal tiles of the horizontal rectangle [0, W] x [0, D] at
+    height y (normal sign * e_y), row by row along z: yields (i, j, polygon), i along x,
+    j along z."""
+    for j in range(nz):
+        for i in range(nx):
+            rect = {"x": (W * i / nx, W * (i + 1) / nx), "z": (D * j / nz, D * (j + 1) / nz)}
+            yield i, j, aa_rect("y", y, sign, rect)
+
+
+def checkerboard(scene, W, D, nx, nz, light, dark):
+    """A floor of nx x nz tiles, tile (i, j) of the surface and material `light`
+    (a (surface, material) pair) where i + j is even and of `dark` where it is odd."""
+    for i, j, tile in floor_tiles(W, D, nx, nz):
+        surface, material = light if (i + j) % 2 == 0 else dark
+        scene.add(surface, material, tile)
+
+
+def generate(build, script):
+    """A generate.py's main: builds the scene (`build()`), writes it beside `script`
+    (the generate.py's __file__) and prints its summary line."""
+    s = build()
+    s.write(os.path.dirname(os.path.abspath(script)))
+    print(s.summary())
 
 
 def leaning_slab(x0, x1, length, thick, angle_deg, z_wall=0.0):
@@ -790,16 +895,3 @@ def table_faces(x0, x1, z0, z1, top_y, thick, leg, inset):
         for lz in (r(z0 + inset), r(z1 - inset - leg)):
             out["legs"] += list(box(lx, r(lx + leg), 0.0, y0, lz, r(lz + leg), omit=("bottom", "top")).values())
     return out
-
-
-def room_face(W, H, D, face, x0=0.0, z0=0.0):
-    """(axis, value, sign, ranges) of one inward face of the room `room` builds."""
-    x1, z1 = x0 + W, z0 + D
-    return {
-        "floor": ("y", 0.0, +1, {"z": (z0, z1), "x": (x0, x1)}),
-        "ceiling": ("y", H, -1, {"z": (z0, z1), "x": (x0, x1)}),
-        "left": ("x", x0, +1, {"y": (0.0, H), "z": (z0, z1)}),
-        "right": ("x", x1, -1, {"y": (0.0, H), "z": (z0, z1)}),
-        "back": ("z", z0, +1, {"x": (x0, x1), "y": (0.0, H)}),
-        "front": ("z", z1, -1, {"x": (x0, x1), "y": (0.0, H)}),
-    }[face]

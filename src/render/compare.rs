@@ -164,6 +164,14 @@ pub fn bin_mask(pixels: &[bool], width: u32, height: u32, bin: u32, dilate: u32)
     dilate_mask(&hit, columns, rows, dilate)
 }
 
+/// `Ok` when `a` and `b` have the same size, else the size error.
+fn same_size(a: &HdrImage, b: &HdrImage) -> Result<(), CompareError> {
+    if a.width != b.width || a.height != b.height {
+        return Err(CompareError::Size(a.width, a.height, b.width, b.height));
+    }
+    Ok(())
+}
+
 /// The relative RMSE of `estimate` against `reference` over `bin` × `bin` bin
 /// means: √(Σ_bins ‖a − b‖² / Σ_bins ‖b‖²), a and b the RGB means of a bin,
 /// over the bins `exclude` (one flag per bin, row-major; `None`: none) leaves
@@ -175,14 +183,7 @@ pub fn binned_relative_rmse(
     bin: u32,
     exclude: Option<&[bool]>,
 ) -> Result<Real, CompareError> {
-    if estimate.width != reference.width || estimate.height != reference.height {
-        return Err(CompareError::Size(
-            estimate.width,
-            estimate.height,
-            reference.width,
-            reference.height,
-        ));
-    }
+    same_size(estimate, reference)?;
     let (a, b) = (bin_means(estimate, bin), bin_means(reference, bin));
     let (mut num, mut den, mut kept) = (0.0, 0.0, 0usize);
     for (i, (p, q)) in a.values.iter().zip(&b.values).enumerate() {
@@ -213,14 +214,7 @@ pub fn binned_noise(
     bin: u32,
     exclude: Option<&[bool]>,
 ) -> Result<Real, CompareError> {
-    if stderr.width != reference.width || stderr.height != reference.height {
-        return Err(CompareError::Size(
-            stderr.width,
-            stderr.height,
-            reference.width,
-            reference.height,
-        ));
-    }
+    same_size(stderr, reference)?;
     let mut variance = stderr.clone();
     for p in &mut variance.pixels {
         *p = p.map(|s| s * s);
@@ -265,14 +259,7 @@ pub fn compare_images(
     reference: &HdrImage,
     opts: &CompareOptions,
 ) -> Result<ImageMetrics, CompareError> {
-    if estimate.width != reference.width || estimate.height != reference.height {
-        return Err(CompareError::Size(
-            estimate.width,
-            estimate.height,
-            reference.width,
-            reference.height,
-        ));
-    }
+    same_size(estimate, reference)?;
     let mask = match opts.mask_above {
         Some(t) => bright_mask(estimate, reference, t, opts.mask_dilate),
         None => vec![false; estimate.pixels.len()],

@@ -16,12 +16,10 @@ import os
 import random
 import sys
 
-HERE = os.path.dirname(os.path.abspath(__file__))
 sys.dont_write_bytecode = True  # keep the scenes folder free of __pycache__
-sys.path.insert(0, os.path.dirname(HERE))
+sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 import objgen as og  # noqa: E402
 
-NAME = "clutter"
 SEED = 20240611
 
 
@@ -93,40 +91,25 @@ def table(s, rng, x0, z0):
 def build():
     W, H, D = 6.0, 3.0, 5.0
     rng = random.Random(SEED)
-    s = og.Scene(NAME, "clutter: bookcases full of books and tables covered with small boxes, a few thousand "
+    s = og.Scene("clutter", "clutter: bookcases full of books and tables covered with small boxes, a few thousand "
                  "polygons in a handful of surfaces.", "tuning",
                  notes=["Room 6 x 3 x 5 m; bookcases x 0.5-2.5 and 3.5-5.5 against the back wall z = 0; tables at "
                         "x 0.8-2.4 and 3.4-5.0, z 2.6-3.4; lights x 1.6-2.4 and 3.6-4.4, z 2.1-2.9. "
                         "Placement: random.Random(%d)." % SEED])
-    s.material("wall", (0.70, 0.68, 0.64))
-    s.material("floor", (0.42, 0.36, 0.30))
-    s.material("ceiling", (0.80, 0.80, 0.80))
-    s.material("shelf", (0.60, 0.46, 0.32))
+    s.diffuse(wall=(0.70, 0.68, 0.64), floor=(0.42, 0.36, 0.30), ceiling=(0.80, 0.80, 0.80),
+              shelf=(0.60, 0.46, 0.32))
     s.material("book_top", (0.72, 0.68, 0.58), comment="paper edges")
-    s.material("book_spine", (0.45, 0.20, 0.18))
-    s.material("book_side", (0.50, 0.30, 0.22))
-    s.material("table", (0.55, 0.42, 0.30))
-    s.material("leg", (0.25, 0.25, 0.25))
-    s.material("box_top", (0.70, 0.70, 0.62))
-    s.material("box_side", (0.30, 0.45, 0.60))
-    s.material("light", (0.78, 0.78, 0.78), (12.0, 11.5, 10.5))
-    lights = [{"x": (1.6, 2.4), "z": (2.1, 2.9)}, {"x": (3.6, 4.4), "z": (2.1, 2.9)}]
-    holes = og.room(s, W, H, D, {"floor": "floor", "ceiling": "ceiling", "walls": "wall"}, ceiling_holes=lights)
-    s.add("light", "light", holes["ceiling"])
+    s.diffuse(book_spine=(0.45, 0.20, 0.18), book_side=(0.50, 0.30, 0.22), table=(0.55, 0.42, 0.30),
+              leg=(0.25, 0.25, 0.25), box_top=(0.70, 0.70, 0.62), box_side=(0.30, 0.45, 0.60))
+    s.emitter("light", (12.0, 11.5, 10.5))
+    og.closed_room(s, W, H, D, insets=[og.inset("ceiling", x=(1.6, 2.4), z=(2.1, 2.9)),
+                                       og.inset("ceiling", x=(3.6, 4.4), z=(2.1, 2.9))])
     books = bookcase(s, rng, 0.5) + bookcase(s, rng, 3.5)
     boxes = table(s, rng, 0.8, 2.6) + table(s, rng, 3.4, 2.6)
     s.notes.append("%d books, %d boxes." % (books, boxes))
-    s.shell("room", ["floor", "ceiling", "left_wall", "right_wall", "back_wall", "front_wall", "light"], W * H * D)
-    s.floor_area = W * D
     s.set_camera((3.0, 2.2, 4.85), (3.0, 0.85, 1.3), fov=72)
     return s
 
 
-def main():
-    s = build()
-    s.write(HERE)
-    print(s.summary())
-
-
 if __name__ == "__main__":
-    main()
+    og.generate(build, __file__)

@@ -18,30 +18,21 @@ concave corner whose radiance falls to zero at the contact line.
 import os
 import sys
 
-HERE = os.path.dirname(os.path.abspath(__file__))
 sys.dont_write_bytecode = True  # keep the scenes folder free of __pycache__
-sys.path.insert(0, os.path.dirname(HERE))
+sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 import objgen as og  # noqa: E402
-
-NAME = "contact_stack"
 
 
 def build():
     W, H, D = 4.0, 2.7, 3.5
-    s = og.Scene(NAME, "contact: boxes resting on the floor, stacked off-centre, flush against walls and "
+    s = og.Scene("contact_stack", "contact: boxes resting on the floor, stacked off-centre, flush against walls and "
                  "touching side by side (faces lying on another polygon omitted).", "tuning",
                  notes=["Room 4 x 2.7 x 3.5 m (back wall z = 0); one 0.6 x 0.6 m ceiling light."])
-    s.material("wall", (0.72, 0.72, 0.70))
-    s.material("floor", (0.50, 0.47, 0.42))
-    s.material("ceiling", (0.80, 0.80, 0.80))
-    s.material("box_white", (0.75, 0.75, 0.72))
-    s.material("box_red", (0.70, 0.20, 0.15))
-    s.material("box_blue", (0.15, 0.25, 0.65))
-    s.material("box_green", (0.20, 0.55, 0.25))
-    s.material("light", (0.78, 0.78, 0.78), (15.0, 14.0, 12.0))
-    holes = og.room(s, W, H, D, {"floor": "floor", "ceiling": "ceiling", "walls": "wall"},
-                    ceiling_holes=[{"x": (1.7, 2.3), "z": (1.2, 1.8)}])
-    s.add("light", "light", holes["ceiling"])
+    s.diffuse(wall=(0.72, 0.72, 0.70), floor=(0.50, 0.47, 0.42), ceiling=(0.80, 0.80, 0.80),
+              box_white=(0.75, 0.75, 0.72), box_red=(0.70, 0.20, 0.15), box_blue=(0.15, 0.25, 0.65),
+              box_green=(0.20, 0.55, 0.25))
+    s.emitter("light", (15.0, 14.0, 12.0))
+    og.closed_room(s, W, H, D, insets=[og.inset("ceiling", x=(1.7, 2.3), z=(1.2, 1.8))])
 
     # a box on the floor and a smaller one stacked on it, off-centre (fully supported)
     s.add_faces("base", "box_white", og.box(0.9, 1.9, 0.0, 0.6, 1.4, 2.2, omit=("bottom",)))
@@ -56,18 +47,9 @@ def build():
     # tall_box_right: only the part above the low box (y 0.35-0.6) is free
     s.add("tall_box_right", "box_white", og.aa_rect("x", 3.1, +1, {"y": (0.35, 0.6), "z": (1.2, 1.7)}))
     s.add_faces("low_box", "box_red", og.box(3.1, 3.55, 0.0, 0.35, 1.2, 1.7, omit=("bottom", "left")))
-
-    s.shell("room", ["floor", "ceiling", "left_wall", "right_wall", "back_wall", "front_wall", "light"], W * H * D)
-    s.floor_area = W * D
     s.set_camera((2.0, 2.0, 3.4), (2.2, 0.3, 1.1), fov=62)
     return s
 
 
-def main():
-    s = build()
-    s.write(HERE)
-    print(s.summary())
-
-
 if __name__ == "__main__":
-    main()
+    og.generate(build, __file__)

@@ -13,12 +13,10 @@ per-surface errors see it.
 import os
 import sys
 
-HERE = os.path.dirname(os.path.abspath(__file__))
 sys.dont_write_bytecode = True  # keep the scenes folder free of __pycache__
-sys.path.insert(0, os.path.dirname(HERE))
+sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 import objgen as og  # noqa: E402
 
-NAME = "louvre"
 N_SLATS = 9
 PITCH = 0.09
 THICK = 0.02
@@ -29,15 +27,12 @@ Y0 = 1.2
 def build():
     W, H, D = 3.6, 2.7, 3.2
     cx, cz = 1.8, 1.6
-    s = og.Scene(NAME, "thin occluders: a louvre of nine 2 cm slats at 9 cm pitch below a narrow ceiling "
+    s = og.Scene("louvre", "thin occluders: a louvre of nine 2 cm slats at 9 cm pitch below a narrow ceiling "
                  "emitter casts a striped penumbra on the floor.", "tuning",
                  notes=["Room 3.6 x 2.7 x 3.2 m; slats x 1.0-2.6, y 1.2-1.3, centred on z = 1.6; "
                         "light x 1.05-2.55, z 1.56-1.64 in the ceiling."])
-    s.material("wall", (0.50, 0.50, 0.48))
-    s.material("floor", (0.60, 0.58, 0.55))
-    s.material("ceiling", (0.60, 0.60, 0.60))
-    s.material("slat", (0.55, 0.55, 0.58))
-    s.material("light", (0.78, 0.78, 0.78), (50.0, 48.0, 44.0))
+    s.diffuse(wall=(0.50, 0.50, 0.48), floor=(0.60, 0.58, 0.55), ceiling=(0.60, 0.60, 0.60), slat=(0.55, 0.55, 0.58))
+    s.emitter("light", (50.0, 48.0, 44.0))
     fx, fz = (0.8, 2.8), (0.8, 2.4)
     lx, lz = (1.05, 2.55), (1.56, 1.64)
     # the floor: a hole for floor_under_louvre
@@ -47,13 +42,7 @@ def build():
     ceil_rest, ceil_hole = og.aa_tiling("y", H, -1, {"z": (0.0, D), "x": (0.0, W)}, holes=[{"x": lx, "z": lz}])
     s.add("ceiling", "ceiling", ceil_rest)
     s.add("light", "light", ceil_hole)
-    for face, axis, value, sign, ranges in [
-        ("left_wall", "x", 0.0, +1, {"y": (0.0, H), "z": (0.0, D)}),
-        ("right_wall", "x", W, -1, {"y": (0.0, H), "z": (0.0, D)}),
-        ("back_wall", "z", 0.0, +1, {"x": (0.0, W), "y": (0.0, H)}),
-        ("front_wall", "z", D, -1, {"x": (0.0, W), "y": (0.0, H)}),
-    ]:
-        s.add(face, "wall", og.aa_rect(axis, value, sign, ranges))
+    og.closed_room(s, W, H, D, faces=og.WALLS, extra=("floor", "floor_under_louvre", "ceiling", "light"))
 
     group = {"top": "slat_tops", "bottom": "slat_bottoms", "back": "slat_sides_back",
              "front": "slat_sides_front", "left": "slat_ends", "right": "slat_ends"}
@@ -61,19 +50,9 @@ def build():
         zc = cz + (i - (N_SLATS - 1) / 2.0) * PITCH
         z0, z1 = round(zc - THICK / 2, 6), round(zc + THICK / 2, 6)
         s.add_faces("", "slat", og.box(1.0, 2.6, Y0, Y0 + SLAT_H, z0, z1), group=group)
-
-    s.shell("room", ["floor", "floor_under_louvre", "ceiling", "light", "left_wall", "right_wall",
-                     "back_wall", "front_wall"], W * H * D)
-    s.floor_area = W * D
     s.set_camera((1.8, 2.0, 3.1), (1.8, 0.0, 1.4), fov=60)
     return s
 
 
-def main():
-    s = build()
-    s.write(HERE)
-    print(s.summary())
-
-
 if __name__ == "__main__":
-    main()
+    og.generate(build, __file__)

@@ -17,76 +17,40 @@ A closed room 5 x 2.7 x 4 m (back wall z = 0, left wall x = 0), 117 polygons:
 import os
 import sys
 
-HERE = os.path.dirname(os.path.abspath(__file__))
 sys.dont_write_bytecode = True  # keep the scenes folder free of __pycache__
-sys.path.insert(0, os.path.dirname(HERE))
+sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 import objgen as og  # noqa: E402
-
-NAME = "mixed_room"
 
 
 def build():
     W, H, D = 5.0, 2.7, 4.0
     NX, NZ = 8, 5
-    s = og.Scene(NAME, "the held-out mix: a cabinet in narrow gaps, a two-reflectance tiled floor, a rotated box, "
-                 "a table and stool on thin legs, a leaning slab, two emitters of different colour.", "validation",
+    s = og.Scene("mixed_room", "the held-out mix: a cabinet in narrow gaps, a two-reflectance tiled floor, "
+                 "a rotated box, a table and stool on thin legs, a leaning slab, two emitters of different colour.",
+                 "validation",
                  notes=["Room 5 x 2.7 x 4 m; cabinet x 4.3-4.9, z 0.05-0.55; floor tiles 0.625 x 0.8 m, tile (i, j) "
                         "light when i + j is even; light_ceiling x 2.2-2.9, z 1.6-2.2; light_wall (x = 0) "
                         "y 1.1-1.6, z 0.9-1.6."])
-    s.material("wall", (0.70, 0.70, 0.68))
-    s.material("ceiling", (0.80, 0.80, 0.80))
-    s.material("tile_dark", (0.15, 0.14, 0.13))
-    s.material("tile_light", (0.70, 0.70, 0.66))
-    s.material("cabinet", (0.62, 0.48, 0.34))
-    s.material("box", (0.30, 0.45, 0.60))
-    s.material("wood", (0.60, 0.45, 0.30))
-    s.material("metal", (0.35, 0.35, 0.38))
-    s.material("slab", (0.55, 0.55, 0.60))
-    s.material("light_warm", (0.78, 0.78, 0.78), (14.0, 11.0, 7.0))
-    s.material("light_cool", (0.78, 0.78, 0.78), (6.0, 9.0, 16.0))
-    # the floor: NX x NZ tiles of two reflectances (room() is given them as `custom`)
-    tiles = {"floor_light": [], "floor_dark": []}
-    for j in range(NZ):
-        for i in range(NX):
-            rect = {"x": (W * i / NX, W * (i + 1) / NX), "z": (D * j / NZ, D * (j + 1) / NZ)}
-            tiles["floor_light" if (i + j) % 2 == 0 else "floor_dark"].append(og.aa_rect("y", 0.0, +1, rect))
-    s.add("floor_light", "tile_light", tiles["floor_light"])
-    s.add("floor_dark", "tile_dark", tiles["floor_dark"])
-    holes = og.room(s, W, H, D, {"floor": "tile_light", "ceiling": "ceiling", "walls": "wall"},
-                    ceiling_holes=[{"x": (2.2, 2.9), "z": (1.6, 2.2)}],
-                    wall_holes={"left": [{"y": (1.1, 1.6), "z": (0.9, 1.6)}]},
-                    custom={"floor": []}, unmerged=("ceiling",))
-    s.add("light_ceiling", "light_warm", holes["ceiling"])
-    s.add("light_wall", "light_cool", holes["left"])
+    s.diffuse(wall=(0.70, 0.70, 0.68), ceiling=(0.80, 0.80, 0.80), tile_dark=(0.15, 0.14, 0.13),
+              tile_light=(0.70, 0.70, 0.66), cabinet=(0.62, 0.48, 0.34), box=(0.30, 0.45, 0.60),
+              wood=(0.60, 0.45, 0.30), metal=(0.35, 0.35, 0.38), slab=(0.55, 0.55, 0.60))
+    s.emitter("light_warm", (14.0, 11.0, 7.0))
+    s.emitter("light_cool", (6.0, 9.0, 16.0))
+    # the floor: NX x NZ tiles of two reflectances, in place of the room's floor
+    og.checkerboard(s, W, D, NX, NZ, ("floor_light", "tile_light"), ("floor_dark", "tile_dark"))
+    og.closed_room(s, W, H, D, faces=("ceiling",) + og.WALLS, unmerged=("ceiling",),
+                   extra=("floor_light", "floor_dark"),
+                   insets=[og.inset("ceiling", "light_ceiling", "light_warm", x=(2.2, 2.9), z=(1.6, 2.2)),
+                           og.inset("left", "light_wall", "light_cool", y=(1.1, 1.6), z=(0.9, 1.6))])
 
     s.add_faces("cabinet", "cabinet", og.box(4.3, 4.9, 0.0, 2.0, 0.05, 0.55, omit=("bottom",)))
     s.add_faces("rot_box", "box", og.ybox(3.3, 1.5, 0.7, 0.5, 0.0, 0.6, 30.0))
-    for prefix, mat, leg_mat, args in [
-        ("table", "wood", "wood", (1.4, 2.6, 1.9, 2.6, 0.75, 0.03, 0.04, 0.05)),
-        ("stool", "wood", "metal", (3.6, 3.95, 2.3, 2.65, 0.45, 0.03, 0.03, 0.02)),
-    ]:
-        f = og.table_faces(*args)
-        s.add(prefix + "_top", mat, f["top"])
-        s.add(prefix + "_bottom", mat, f["bottom"])
-        s.add(prefix + "_edges", mat, f["edges"])
-        s.add(prefix + "_legs", leg_mat, f["legs"])
-    slab = og.leaning_slab(0.6, 1.2, 1.2, 0.03, 60.0)
-    s.add("slab_upper", "slab", slab.pop("upper"))
-    s.add("slab_under", "slab", slab.pop("under"))
-    s.add("slab_edges", "slab", list(slab.values()))
-
-    s.shell("room", ["floor_light", "floor_dark", "ceiling", "left_wall", "right_wall", "back_wall", "front_wall",
-                     "light_ceiling", "light_wall"], W * H * D)
-    s.floor_area = W * D
+    s.add_table("table", "wood", "wood", og.table_faces(1.4, 2.6, 1.9, 2.6, 0.75, 0.03, 0.04, 0.05))
+    s.add_table("stool", "wood", "metal", og.table_faces(3.6, 3.95, 2.3, 2.65, 0.45, 0.03, 0.03, 0.02))
+    s.add_parts("slab", "slab", og.leaning_slab(0.6, 1.2, 1.2, 0.03, 60.0), "upper", "under")
     s.set_camera((1.6, 2.0, 3.95), (2.4, 0.7, 1.0), fov=76)
     return s
 
 
-def main():
-    s = build()
-    s.write(HERE)
-    print(s.summary())
-
-
 if __name__ == "__main__":
-    main()
+    og.generate(build, __file__)

@@ -18,34 +18,26 @@ import math
 import os
 import sys
 
-HERE = os.path.dirname(os.path.abspath(__file__))
 sys.dont_write_bytecode = True  # keep the scenes folder free of __pycache__
-sys.path.insert(0, os.path.dirname(HERE))
+sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 import objgen as og  # noqa: E402
 
-NAME = "multi_emitter"
 TILT = 30.0
 
 
 def build():
     W, H, D = 5.0, 2.8, 4.0
-    s = og.Scene(NAME, "three emitters differing in colour, size and orientation (ceiling, wall, tilted 30 deg).",
-                 "tuning",
+    s = og.Scene("multi_emitter", "three emitters differing in colour, size and orientation "
+                 "(ceiling, wall, tilted 30 deg).", "tuning",
                  notes=["Room 5 x 2.8 x 4 m; light_ceiling x 1.4-2.6, z 1.4-2.2; light_wall on the back wall "
                         "x 0.6-1.1, y 1.0-1.45; light_tilted centred at (3.9, 1.9, 1.8), normal (-0.5, -0.866, 0)."])
-    s.material("wall", (0.65, 0.65, 0.65))
-    s.material("floor", (0.45, 0.45, 0.45))
-    s.material("ceiling", (0.75, 0.75, 0.75))
-    s.material("box", (0.70, 0.70, 0.70))
+    s.diffuse(wall=(0.65, 0.65, 0.65), floor=(0.45, 0.45, 0.45), ceiling=(0.75, 0.75, 0.75), box=(0.70, 0.70, 0.70))
     s.material("panel", (0.40, 0.40, 0.40), comment="the tilted panel's back, edges and rod")
-    s.material("light_warm", (0.78, 0.78, 0.78), (9.0, 7.0, 4.5))
-    s.material("light_blue", (0.78, 0.78, 0.78), (4.0, 8.0, 20.0))
-    s.material("light_green", (0.78, 0.78, 0.78), (6.0, 14.0, 7.0))
-    holes = og.room(s, W, H, D, {"floor": "floor", "ceiling": "ceiling", "walls": "wall"},
-                    ceiling_holes=[{"x": (1.4, 2.6), "z": (1.4, 2.2)}],
-                    wall_holes={"back": [{"x": (0.6, 1.1), "y": (1.0, 1.45)}]})
-    s.add("light_ceiling", "light_warm", holes["ceiling"])
-    s.add("light_wall", "light_blue", holes["back"])
+    s.emitter("light_warm", (9.0, 7.0, 4.5))
+    s.emitter("light_blue", (4.0, 8.0, 20.0))
+    s.emitter("light_green", (6.0, 14.0, 7.0))
+    og.closed_room(s, W, H, D, insets=[og.inset("ceiling", "light_ceiling", "light_warm", x=(1.4, 2.6), z=(1.4, 2.2)),
+                                       og.inset("back", "light_wall", "light_blue", x=(0.6, 1.1), y=(1.0, 1.45))])
 
     # the tilted panel: a thin oriented box whose -v face emits
     t = math.radians(TILT)
@@ -78,19 +70,9 @@ def build():
 
     s.add_faces("box_low", "box", og.box(1.0, 1.8, 0.0, 0.5, 2.0, 2.6, omit=("bottom",)))
     s.add_faces("box_tall", "box", og.box(2.8, 3.3, 0.0, 1.2, 0.8, 1.3, omit=("bottom",)))
-
-    s.shell("room", ["floor", "ceiling", "left_wall", "right_wall", "back_wall", "front_wall",
-                     "light_ceiling", "light_wall"], W * H * D)
-    s.floor_area = W * D
     s.set_camera((1.9, 1.5, 3.9), (2.9, 1.1, 0.6), fov=72)
     return s
 
 
-def main():
-    s = build()
-    s.write(HERE)
-    print(s.summary())
-
-
 if __name__ == "__main__":
-    main()
+    og.generate(build, __file__)

@@ -13,60 +13,35 @@ A closed room 5 x 2.8 x 4 m under a 0.7 x 0.7 m ceiling emitter, holding:
 import os
 import sys
 
-HERE = os.path.dirname(os.path.abspath(__file__))
 sys.dont_write_bytecode = True  # keep the scenes folder free of __pycache__
-sys.path.insert(0, os.path.dirname(HERE))
+sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 import objgen as og  # noqa: E402
-
-NAME = "rotated_ngons"
 
 
 def build():
     W, H, D = 5.0, 2.8, 4.0
-    s = og.Scene(NAME, "rotated, non-axis-aligned geometry and non-quad polygons: boxes rotated 25 and 35 deg, "
-                 "hexagonal and octagonal prisms, a slab leaning at 60 deg, a wall of triangles.", "validation",
+    s = og.Scene("rotated_ngons", "rotated, non-axis-aligned geometry and non-quad polygons: boxes rotated 25 "
+                 "and 35 deg, hexagonal and octagonal prisms, a slab leaning at 60 deg, a wall of triangles.",
+                 "validation",
                  notes=["Room 5 x 2.8 x 4 m; light x 2.15-2.85, z 1.65-2.35."])
-    s.material("wall", (0.68, 0.68, 0.66))
-    s.material("floor", (0.50, 0.47, 0.42))
-    s.material("ceiling", (0.80, 0.80, 0.80))
+    s.diffuse(wall=(0.68, 0.68, 0.66), floor=(0.50, 0.47, 0.42), ceiling=(0.80, 0.80, 0.80))
     s.material("tri_wall", (0.60, 0.66, 0.72), comment="the triangulated right wall, bluish")
-    s.material("box_a", (0.70, 0.35, 0.25))
-    s.material("box_b", (0.30, 0.55, 0.35))
-    s.material("prism", (0.70, 0.70, 0.55))
-    s.material("slab", (0.55, 0.55, 0.60))
-    s.material("light", (0.78, 0.78, 0.78), (14.0, 13.5, 12.5))
+    s.diffuse(box_a=(0.70, 0.35, 0.25), box_b=(0.30, 0.55, 0.35), prism=(0.70, 0.70, 0.55), slab=(0.55, 0.55, 0.60))
+    s.emitter("light", (14.0, 13.5, 12.5))
     # the right wall: a 5 x 3 grid of rectangles, each split into two triangles
     axis, value, sign, ranges = og.room_face(W, H, D, "right")
     cells, _ = og.aa_tiling(axis, value, sign, ranges, tiles={"y": 3, "z": 5}, merge=False)
-    holes = og.room(s, W, H, D, {"floor": "floor", "ceiling": "ceiling", "walls": "wall", "right": "tri_wall"},
-                    ceiling_holes=[{"x": (2.15, 2.85), "z": (1.65, 2.35)}],
-                    custom={"right": og.triangulate_quads(cells)})
-    s.add("light", "light", holes["ceiling"])
+    og.closed_room(s, W, H, D, insets=[og.inset("ceiling", x=(2.15, 2.85), z=(1.65, 2.35))],
+                   mats=dict(og.ROOM_MATERIALS, right="tri_wall"), custom={"right": og.triangulate_quads(cells)})
 
     s.add_faces("rot25", "box_a", og.ybox(1.1, 1.7, 0.8, 0.6, 0.0, 0.5, 25.0))
     s.add_faces("rot35", "box_b", og.ybox(3.9, 1.1, 0.5, 0.5, 0.0, 1.1, 35.0))
-    hexp = og.prism(2.5, 2.2, 0.35, 6, 0.0, 0.55, phase_deg=0.0)
-    s.add("hex_top", "prism", hexp["top"])
-    s.add("hex_sides", "prism", hexp["sides"])
-    octp = og.prism(3.6, 2.4, 0.22, 8, 0.0, 1.3, phase_deg=10.0)
-    s.add("oct_top", "prism", octp["top"])
-    s.add("oct_sides", "prism", octp["sides"])
-    slab = og.leaning_slab(1.0, 1.6, 1.2, 0.03, 60.0)
-    s.add("slab_upper", "slab", slab.pop("upper"))
-    s.add("slab_under", "slab", slab.pop("under"))
-    s.add("slab_edges", "slab", list(slab.values()))
-
-    s.shell("room", ["floor", "ceiling", "left_wall", "right_wall", "back_wall", "front_wall", "light"], W * H * D)
-    s.floor_area = W * D
+    s.add_faces("hex", "prism", og.prism(2.5, 2.2, 0.35, 6, 0.0, 0.55, phase_deg=0.0))
+    s.add_faces("oct", "prism", og.prism(3.6, 2.4, 0.22, 8, 0.0, 1.3, phase_deg=10.0))
+    s.add_parts("slab", "slab", og.leaning_slab(1.0, 1.6, 1.2, 0.03, 60.0), "upper", "under")
     s.set_camera((1.4, 1.9, 3.85), (2.9, 0.6, 1.1), fov=72)
     return s
 
 
-def main():
-    s = build()
-    s.write(HERE)
-    print(s.summary())
-
-
 if __name__ == "__main__":
-    main()
+    og.generate(build, __file__)

@@ -14,35 +14,25 @@ and came through the doorway.
 import os
 import sys
 
-HERE = os.path.dirname(os.path.abspath(__file__))
 sys.dont_write_bytecode = True  # keep the scenes folder free of __pycache__
-sys.path.insert(0, os.path.dirname(HERE))
+sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 import objgen as og  # noqa: E402
-
-NAME = "two_rooms"
 
 
 def build():
     W, H, D, T = 4.0, 2.7, 3.5, 0.15
     door = {"y": (0.0, 2.1), "z": (2.2, 3.1)}
     lamp = {"y": (1.2, 1.8), "z": (0.6, 1.4)}
-    s = og.Scene(NAME, "a room lit only indirectly: two rooms joined by a doorway, the emitter in the first "
+    s = og.Scene("two_rooms", "a room lit only indirectly: two rooms joined by a doorway, the emitter in the first "
                  "facing away from the second.", "validation",
                  notes=["Room 1 x 0-4, room 2 x 4.15-8.15 (y 0-2.7, z 0-3.5); doorway z 2.2-3.1, height 2.1; "
                         "light on room 1's side of the dividing wall (x = 4.0) at y 1.2-1.8, z 0.6-1.4, facing -x."])
-    s.material("wall", (0.70, 0.70, 0.68))
-    s.material("floor", (0.50, 0.47, 0.42))
-    s.material("ceiling", (0.80, 0.80, 0.80))
-    s.material("box", (0.70, 0.55, 0.40))
-    s.material("light", (0.78, 0.78, 0.78), (30.0, 28.5, 25.5))
-    r1 = {k: "room1_" + k for k in ("floor", "ceiling")}
-    r1.update({k: "room1_%s_wall" % k for k in ("left", "right", "back", "front")})
-    r2 = {k: "room2_" + k for k in ("floor", "ceiling")}
-    r2.update({k: "room2_%s_wall" % k for k in ("left", "right", "back", "front")})
-    mats = {"floor": "floor", "ceiling": "ceiling", "walls": "wall"}
-    h1 = og.room(s, W, H, D, mats, wall_holes={"right": [door, lamp]}, names=r1)
+    s.diffuse(wall=(0.70, 0.70, 0.68), floor=(0.50, 0.47, 0.42), ceiling=(0.80, 0.80, 0.80), box=(0.70, 0.55, 0.40))
+    s.emitter("light", (30.0, 28.5, 25.5))
+    r1, r2 = og.room_names("room1_"), og.room_names("room2_")
+    h1 = og.room(s, W, H, D, holes={"right": [door, lamp]}, names=r1)
     s.add("light", "light", h1["right"][1])          # h1["right"][0] is the doorway: left open
-    og.room(s, W, H, D, mats, wall_holes={"left": [door]}, names=r2, x0=W + T)
+    og.room(s, W, H, D, holes={"left": [door]}, names=r2, x0=W + T)
     xr = (W, W + T)
     s.add("door_threshold", "floor", og.aa_rect("y", 0.0, +1, {"z": door["z"], "x": xr}))
     s.add("door_lintel", "wall", og.aa_rect("y", door["y"][1], -1, {"z": door["z"], "x": xr}))
@@ -58,11 +48,5 @@ def build():
     return s
 
 
-def main():
-    s = build()
-    s.write(HERE)
-    print(s.summary())
-
-
 if __name__ == "__main__":
-    main()
+    og.generate(build, __file__)

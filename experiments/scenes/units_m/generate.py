@@ -1,24 +1,12 @@
 #!/usr/bin/env python3
-"""units_m (validation): units. The small room of units_twin.py in metres.
-
-Its twin units_mm is the same scene with every coordinate x 1000; the
-same Kd and Ke. A solver whose tolerances, minimum areas or ray offsets are absolute
-lengths gives different radiances for the two.
-"""
+"""units_m (validation): units. The small room of units_twin.py, in metres; its twin
+units_mm has every coordinate x 1000 (units_twin.py says why the pair)."""
 import os
 import sys
 
-HERE = os.path.dirname(os.path.abspath(__file__))
 sys.dont_write_bytecode = True  # keep the scenes folder free of __pycache__
-sys.path.insert(0, os.path.dirname(HERE))
+sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 import units_twin  # noqa: E402
 
-
-def main():
-    s = units_twin.build("m")
-    s.write(HERE)
-    print(s.summary())
-
-
 if __name__ == "__main__":
-    main()
+    units_twin.main("m", __file__)

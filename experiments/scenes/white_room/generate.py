@@ -10,42 +10,28 @@ truncating the iteration, or errors in the form factors, accumulate.
 import os
 import sys
 
-HERE = os.path.dirname(os.path.abspath(__file__))
 sys.dont_write_bytecode = True  # keep the scenes folder free of __pycache__
-sys.path.insert(0, os.path.dirname(HERE))
+sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 import objgen as og  # noqa: E402
-
-NAME = "white_room"
 
 
 def build():
     W, H, D = 4.0, 2.7, 3.5
-    s = og.Scene(NAME, "interreflection dominates: reflectances 0.7-0.85, a small emitter, one box.", "tuning",
+    s = og.Scene("white_room", "interreflection dominates: reflectances 0.7-0.85, a small emitter, one box.", "tuning",
                  notes=["Room 4 x 2.7 x 3.5 m; light 0.4 x 0.4 m at x 2.4-2.8, z 1.2-1.6; box 0.8 x 0.7 x 0.6 m."])
-    s.material("floor", (0.76, 0.73, 0.68))
-    s.material("ceiling", (0.85, 0.85, 0.84))
+    s.diffuse(floor=(0.76, 0.73, 0.68), ceiling=(0.85, 0.85, 0.84))
     s.material("wall_left", (0.78, 0.82, 0.80), comment="a faint green")
     s.material("wall_right", (0.82, 0.78, 0.80), comment="a faint pink")
     s.material("wall_back", (0.82, 0.81, 0.76), comment="a faint yellow")
     s.material("wall_front", (0.76, 0.79, 0.83), comment="a faint blue")
-    s.material("box", (0.80, 0.80, 0.80))
-    s.material("light", (0.80, 0.80, 0.80), (20.0, 19.0, 17.0))
-    holes = og.room(s, W, H, D, {"floor": "floor", "ceiling": "ceiling", "left": "wall_left",
-                                 "right": "wall_right", "back": "wall_back", "front": "wall_front"},
-                    ceiling_holes=[{"x": (2.4, 2.8), "z": (1.2, 1.6)}])
-    s.add("light", "light", holes["ceiling"])
+    s.diffuse(box=(0.80, 0.80, 0.80))
+    s.emitter("light", (20.0, 19.0, 17.0), kd=(0.80, 0.80, 0.80))
+    mats = dict({wall: "wall_" + wall for wall in og.WALLS}, floor="floor", ceiling="ceiling")
+    og.closed_room(s, W, H, D, insets=[og.inset("ceiling", x=(2.4, 2.8), z=(1.2, 1.6))], mats=mats)
     s.add_faces("box", "box", og.box(1.0, 1.8, 0.0, 0.7, 1.0, 1.6, omit=("bottom",)))
-    s.shell("room", ["floor", "ceiling", "left_wall", "right_wall", "back_wall", "front_wall", "light"], W * H * D)
-    s.floor_area = W * D
     s.set_camera((3.3, 1.7, 3.35), (1.5, 0.7, 0.8), fov=60)
     return s
 
 
-def main():
-    s = build()
-    s.write(HERE)
-    print(s.summary())
-
-
 if __name__ == "__main__":
-    main()
+    og.generate(build, __file__)
