@@ -382,7 +382,7 @@ per_scene!(hierarchical_defaults:
     #[ignore = "fails: slat_ends −12 % (thin occluders)"]
     louvre,
     white_room, multi_emitter,
-    #[ignore = "slow (27 s on 2 cores): root linking is O(n²) in its 2 349 polygons (clustering issue)"]
+    #[ignore = "slow (27 s on 2 cores, root linking is O(n²) in its 2 349 polygons) and fails: shelf_boards −14 %, ceiling −5.8 %, books_backs +74 % (books 5 mm apart)"]
     clutter,
     #[ignore = "fails: slab_back +259 %, block_back +24 % (light in narrow gaps), area-weighted 1.6 %"]
     gap_slot,
@@ -402,7 +402,7 @@ per_scene!(classical_defaults:
     #[ignore = "fails: stack_right −13 %, stack_back −12 %, area-weighted 1.5 %"]
     contact_stack,
     louvre, white_room, multi_emitter,
-    #[ignore = "slow (21 s on 2 cores): a dense matrix over 2 349 polygons' elements"]
+    #[ignore = "slow (21 s on 2 cores) and fails: shelf_boards −12 %, ceiling −4.3 %, books_backs +37 % (books 5 mm apart)"]
     clutter,
     #[ignore = "fails: slab_back +356 %, slab_left −24 % (elements of diagonal/16 span the 2 cm gap), area-weighted 1.9 %"]
     gap_slot,
