@@ -1,6 +1,7 @@
 //! Hierarchical radiosity: closed forms (furnace), agreement with a dense direct
 //! solve of the same system, linear growth of links, invariants after every
-//! refinement pass, energy balance, the link budget and thread-count determinism.
+//! refinement pass, the closed furnace's power balance, the link budget and
+//! thread-count determinism.
 
 use radiosity::form_factor::analytic;
 use radiosity::hierarchy::{
