@@ -418,7 +418,7 @@ per_scene!(classical_defaults:
 
 per_scene!(path_tracer_agrees:
     gap_cabinet, contact_stack, louvre, white_room, multi_emitter, clutter,
-    #[ignore = "fails: ours +1.4 % on slab_back (z 5.2), +0.5 % on block_back (z 4.0) against both Mitsuba estimators; both tracers give the furnace's L = 2 there"]
+    #[ignore = "Mitsuba is biased here: its ray-spawn offset, (1 + max|p|)·1500·2⁻²⁴ ≈ 0.3 mm, narrows the 2 cm gap, so its slab_back is 1.4 % low (z 5.2) and block_back 0.3 % (moving the scene 10 m along x lowers Mitsuba's slab_back by a further 4.6 %; ours does not move, and an independent tracer agrees with ours)"]
     gap_slot,
     thin_legs, checker_tiles, two_rooms, rotated_ngons, units_mm, units_m, mixed_room,
 );
