@@ -326,7 +326,7 @@ pub fn run(args: &FormfactorArgs) -> anyhow::Result<()> {
         bail!("--order and --hemicube-points must be at least 1");
     }
     let kernels = kernels(args)?;
-    let scene = args.scene.load()?;
+    let scene = args.scene.load_geometry()?;
     let setup = Setup::new(&scene);
     let json = if let Some(name) = &args.row {
         let from = setup.surface(name)?;

@@ -3,7 +3,7 @@
 
 use anyhow::{Context, bail};
 use clap::Args;
-use radiosity::scene::{self, Scene, SceneSpec, presets};
+use radiosity::scene::{self, Scene, SceneSpec, SceneWarning, SceneWarningKind, presets};
 
 /// Which scene to work on: a preset with its parameters, or an OBJ file.
 #[derive(Debug, Clone, Args)]
@@ -81,13 +81,25 @@ impl SceneArgs {
     /// Loads and validates the scene, printing each warning to stderr as
     /// `warning: …`.
     pub fn load(&self) -> anyhow::Result<Scene> {
+        self.load_keeping(|_| true)
+    }
+
+    /// [`SceneArgs::load`] for commands that only read the geometry (form
+    /// factors): a scene without emitters is no concern of theirs, so that
+    /// warning is not printed.
+    pub fn load_geometry(&self) -> anyhow::Result<Scene> {
+        self.load_keeping(|w| !matches!(w.kind, SceneWarningKind::NoEmitter))
+    }
+
+    /// Loads the scene and prints the warnings that `keep` accepts.
+    fn load_keeping(&self, keep: impl Fn(&SceneWarning) -> bool) -> anyhow::Result<Scene> {
         let spec = self.spec()?;
         let loaded = match &spec {
             // The error names the file already.
             SceneSpec::Obj { .. } => scene::load(&spec)?,
             _ => scene::load(&spec).with_context(|| format!("cannot build the {spec} preset"))?,
         };
-        for w in &loaded.warnings {
+        for w in loaded.warnings.iter().filter(|w| keep(w)) {
             eprintln!("warning: {w}");
         }
         Ok(loaded.scene)
