@@ -350,6 +350,11 @@ fn invalid_options_are_typed_errors() {
             visibility_samples: 0,
             ..Default::default()
         },
+        // Link offsets are u32: a larger budget would wrap, not refuse.
+        HierarchyConfig {
+            max_links: u64::from(u32::MAX) + 1,
+            ..Default::default()
+        },
     ] {
         assert!(matches!(
             hierarchy::run(&scene, &config),

@@ -219,6 +219,13 @@ impl HierarchyConfig {
                 "use k between 1 and 16 (k × k rays per link)",
             );
         }
+        if self.max_links > u64::from(u32::MAX) {
+            return bad(
+                "max_links",
+                self.max_links.to_string(),
+                "give at most 4 294 967 295: links are indexed by u32 offsets",
+            );
+        }
         if self.stop.tolerance.is_nan() || self.stop.tolerance < 0.0 {
             return bad(
                 "tolerance",
