@@ -7,17 +7,16 @@
 //! thread count: a tolerance here fails only when the method changes.
 
 use radiosity::hierarchy::{self, HierarchyConfig};
-use radiosity::output::RunRecord;
 use radiosity::scene::Scene;
 use radiosity::scene::presets::{self, OfficeParams};
 use radiosity::solution::{SurfaceRadiance, max_surface_relative_error, surface_error};
 
 /// The per-surface radiance of a stored run record in `tests/data`.
 fn reference(file: &str) -> Vec<SurfaceRadiance> {
-    let path = format!("{}/tests/data/{file}", env!("CARGO_MANIFEST_DIR"));
-    let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{path}: {e}"));
-    let record: RunRecord = serde_json::from_str(&text).unwrap_or_else(|e| panic!("{path}: {e}"));
-    record.surfaces
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/data")
+        .join(file);
+    crate::suite::read_record(&path).surfaces
 }
 
 /// The default solve's per-surface radiance.

@@ -17,7 +17,7 @@ use radiosity::output::RunRecord;
 use radiosity::scene::{self, Scene, SceneSpec};
 use radiosity::solution::SurfaceRadiance;
 use std::fmt::Write as _;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 /// A method's stated accuracy at its defaults (channel sums, relative).
 struct Target {
@@ -66,24 +66,15 @@ fn load_scene(name: &str) -> Scene {
     loaded.scene
 }
 
-/// A stored run record of the scene's `reference/` folder.
-fn stored(name: &str, file: &str) -> RunRecord {
-    let path = scene_dir(name).join("reference").join(file);
-    let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+/// A run record (`radiosity … --json` schema) read from `path`.
+pub(crate) fn read_record(path: &Path) -> RunRecord {
+    let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
     serde_json::from_str(&text).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
 }
 
-/// The names of the scene's emitting surfaces.
-fn emitters(scene: &Scene) -> Vec<String> {
-    let mut names: Vec<String> = scene
-        .patches
-        .iter()
-        .filter(|p| scene.materials[p.material as usize].is_emitter())
-        .map(|p| scene.surfaces[p.surface as usize].name.clone())
-        .collect();
-    names.sort();
-    names.dedup();
-    names
+/// A stored run record of the scene's `reference/` folder.
+fn stored(name: &str, file: &str) -> RunRecord {
+    read_record(&scene_dir(name).join("reference").join(file))
 }
 
 /// One surface's comparison: relative error of the channel sum and its σ.
@@ -96,11 +87,12 @@ struct Row {
     sigma: Real,
 }
 
-/// Per-surface rows (emitters left out) and the area-weighted error with its σ.
+/// Per-surface rows (the surfaces that `emits` marks left out) and the
+/// area-weighted error with its σ.
 fn compare(
     got: &[SurfaceRadiance],
     want: &[SurfaceRadiance],
-    skip: &[String],
+    emits: &[bool],
 ) -> (Vec<Row>, Real, Real) {
     assert_eq!(
         got.iter().map(|s| &s.name).collect::<Vec<_>>(),
@@ -110,10 +102,7 @@ fn compare(
     let total: Real = want.iter().map(|s| s.area).sum();
     let (mut num, mut den, mut var) = (0.0, 0.0, 0.0);
     let mut rows = Vec::new();
-    for (g, w) in got.iter().zip(want) {
-        if skip.contains(&w.name) {
-            continue;
-        }
+    for ((g, w), _) in got.iter().zip(want).zip(emits).filter(|(_, e)| !**e) {
         let sigma = w.stderr.unwrap_or(Rgb::ZERO);
         let d = g.radiance - w.radiance;
         num += w.area * d.norm_squared();
@@ -195,7 +184,8 @@ fn check_against(
     got: &[SurfaceRadiance],
     target: &Target,
 ) {
-    let (rows, overall, overall_sigma) = compare(got, &reference.surfaces, &emitters(scene));
+    let (rows, overall, overall_sigma) =
+        compare(got, &reference.surfaces, &scene.emitting_surfaces());
     let report = table(
         &format!("{name}, {method} defaults, against Mitsuba 3"),
         &rows,
@@ -256,9 +246,7 @@ fn classical_defaults(name: &str) {
 /// The Cornell box's Mitsuba 3 reference (`tests/data/cornell_mitsuba.json`,
 /// made by `mitsuba_reference.py` on `tests/data/cornell_box.obj`).
 fn cornell_mitsuba() -> RunRecord {
-    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data/cornell_mitsuba.json");
-    let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-    serde_json::from_str(&text).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+    read_record(&PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data/cornell_mitsuba.json"))
 }
 
 #[test]

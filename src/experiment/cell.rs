@@ -269,17 +269,6 @@ pub fn check_stored(entry: &SceneEntry, stored: &StoredReference) -> Result<(), 
     Ok(())
 }
 
-/// Which of the scene's surfaces emit (any of their patches' materials).
-pub fn emitting_surfaces(scene: &Scene) -> Vec<bool> {
-    let mut emits = vec![false; scene.surfaces.len()];
-    for (i, p) in scene.patches.iter().enumerate() {
-        if scene.material_of(i).is_emitter() {
-            emits[p.surface as usize] = true;
-        }
-    }
-    emits
-}
-
 /// The area-weighted relative standard error √(Σ A σ²) / √(Σ A ‖L‖²) of a
 /// Monte Carlo reference (`None` without standard errors).
 fn reference_noise<'a>(surfaces: impl Iterator<Item = &'a SurfaceRadiance>) -> Option<Real> {
@@ -317,11 +306,13 @@ pub fn load_scene(entry: &SceneEntry) -> Result<(Scene, Vec<String>), Experiment
 }
 
 /// Computes the reference of `scene` as `spec.reference` asks (`None` for
-/// `kind = "none"`).
+/// `kind = "none"`). `image` is the stored reference image, already loaded
+/// (see [`ReferenceImage::load`]), for its noise.
 pub fn compute_reference(
     spec: &Spec,
     entry: &SceneEntry,
     scene: &Scene,
+    image: Option<&ReferenceImage>,
 ) -> Result<Option<Reference>, ExperimentError> {
     let start = Instant::now();
     let fail = |e: ClassicError| ExperimentError::Cell {
@@ -332,7 +323,7 @@ pub fn compute_reference(
         label: format!("reference for {}", entry.name),
         message,
     };
-    let (mut noise, mut image, mut image_noise) = (None, None, None);
+    let (mut noise, mut image_path, mut image_noise) = (None, None, None);
     let surfaces = match &spec.reference {
         ReferenceSpec::None => return Ok(None),
         ReferenceSpec::PathTracer { spp, seed } => {
@@ -354,10 +345,12 @@ pub fn compute_reference(
             let surfaces = read_stored_surfaces(&stored.record)
                 .and_then(|s| match_surfaces(scene, &s, &stored.record))
                 .map_err(fail_text)?;
-            let emits = emitting_surfaces(scene);
+            let emits = scene.emitting_surfaces();
             noise = reference_noise(surfaces.iter().zip(&emits).filter(|p| !p.1).map(|p| p.0));
-            image = stored.image.clone();
-            image_noise = stored_image_noise(scene, stored).map_err(fail_text)?;
+            image_path = stored.image.clone();
+            if let (Some(reference), Some(stderr)) = (image, &stored.image_stderr) {
+                image_noise = stored_image_noise(reference, stderr).map_err(fail_text)?;
+            }
             surfaces
         }
         ReferenceSpec::ClosedForm => furnace_closed_form(entry, scene)?,
@@ -400,18 +393,17 @@ pub fn compute_reference(
         seconds: start.elapsed().as_secs_f64(),
         surfaces,
         noise,
-        image,
+        image: image_path,
         image_noise,
     }))
 }
 
-/// The stored image's noise over the bins the image error compares, when its
-/// standard-error image exists.
-fn stored_image_noise(scene: &Scene, stored: &StoredReference) -> Result<Option<Real>, String> {
-    let (Some(path), Some(stderr_path)) = (&stored.image, &stored.image_stderr) else {
-        return Ok(None);
-    };
-    let reference = ReferenceImage::load(scene, path)?;
+/// The reference image's noise over the bins the image error compares, from
+/// its standard-error image at `stderr_path`.
+fn stored_image_noise(
+    reference: &ReferenceImage,
+    stderr_path: &Path,
+) -> Result<Option<Real>, String> {
     let stderr =
         HdrImage::load(stderr_path).map_err(|e| format!("image {}: {e}", stderr_path.display()))?;
     Ok(compare::binned_noise(
@@ -497,7 +489,7 @@ pub fn run_cell(cell: &Cell, input: &CellInput) -> Result<CellResult, Experiment
 /// emitters (whose radiance, mostly Le, would hide the rest); the worst-surface
 /// columns always do.
 fn score_surfaces(result: &mut CellResult, scene: &Scene, reference: &Reference, stored: bool) {
-    let emits = emitting_surfaces(scene);
+    let emits = scene.emitting_surfaces();
     let kept = |keep_emitters: bool| -> (Vec<SurfaceRadiance>, Vec<SurfaceRadiance>) {
         result
             .surfaces

@@ -247,8 +247,15 @@ pub fn run(
                 }
             }
             if let (Some((scene, _)), None) = (&scenes[s], &references[s]) {
-                references[s] = Some(reference_for(spec, s, scene, out, on_event)?);
                 images[s] = reference_image(spec, s, scene)?;
+                references[s] = Some(reference_for(
+                    spec,
+                    s,
+                    scene,
+                    images[s].as_ref(),
+                    out,
+                    on_event,
+                )?);
             }
         }
         let label = table::cell_label(spec, &CellResult::empty(spec, c));
@@ -319,6 +326,7 @@ fn reference_for(
     spec: &Spec,
     s: usize,
     scene: &Scene,
+    image: Option<&ReferenceImage>,
     out: &Path,
     on_event: &mut dyn FnMut(Event),
 ) -> Result<Option<Reference>, ExperimentError> {
@@ -332,7 +340,7 @@ fn reference_for(
         }
     }
     on_event(Event::Reference { scene: &entry.name });
-    let r = cell::compute_reference(spec, entry, scene)?;
+    let r = cell::compute_reference(spec, entry, scene, image)?;
     if let Some(r) = &r {
         write_json(&path, r)?;
     }

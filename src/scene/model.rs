@@ -129,6 +129,18 @@ impl Scene {
         areas
     }
 
+    /// Whether each surface emits (any of its patches' materials does),
+    /// indexed like [`Scene::surfaces`].
+    pub fn emitting_surfaces(&self) -> Vec<bool> {
+        let mut emits = vec![false; self.surfaces.len()];
+        for (i, p) in self.patches.iter().enumerate() {
+            if self.material_of(i).is_emitter() {
+                emits[p.surface as usize] = true;
+            }
+        }
+        emits
+    }
+
     /// Total emitted power Σ π·Le·A per channel, in W (for lengths in metres;
     /// scene units² otherwise).
     pub fn emitted_power(&self) -> Rgb {
