@@ -596,7 +596,7 @@ fn kept_links_get_rays_of_their_own_and_lazy_oracles_cast_only_kept_links() {
     assert!(cover >= 4 * run.hierarchy.leaf_count() as u64);
     assert_eq!(
         run.report.stats.rays,
-        initial_rays(&config) + 4 * cast + cover
+        initial_rays(&config) + 4 * cast + cover + run.hierarchy.leaf_rays()
     );
 }
 
@@ -875,4 +875,89 @@ fn a_visibility_split_goes_to_the_shadowed_side() {
         Split::Larger
     );
     assert_eq!(with(0.0, 0.0, a), Split::Larger);
+}
+
+/// The default solve of the Cornell box, whose blocks put shadow boundaries
+/// across coarse receivers.
+fn cornell_default() -> hierarchy::HierarchyRun {
+    hierarchy::run(&presets::cornell(), &HierarchyConfig::default()).unwrap()
+}
+
+#[test]
+fn leaf_links_tile_the_leaves_below_each_handed_down_link() {
+    let run = cornell_default();
+    let h = &run.hierarchy;
+    let links = h.links();
+    assert_eq!(run.report.stats.leaf_links, h.leaf_links().count() as u64);
+    assert!(
+        run.report.stats.leaf_links > 0,
+        "the box hands no link down"
+    );
+    // Per handed-down link: the leaves that gather it.
+    let mut gathered: Vec<Vec<u32>> = vec![Vec::new(); links.len()];
+    for (leaf, link, vis) in h.leaf_links() {
+        assert!(h.element(leaf).is_leaf());
+        assert!((0.0..=1.0).contains(&vis), "V̂ {vis}");
+        assert!(
+            h.handed_down(link as usize),
+            "link {link} is gathered twice"
+        );
+        gathered[link as usize].push(leaf.0);
+    }
+    for (i, l) in links.iter().enumerate() {
+        if !h.handed_down(i) {
+            assert!(gathered[i].is_empty());
+            continue;
+        }
+        assert!(
+            !h.element(l.receiver).is_leaf(),
+            "link {i} handed down from a leaf"
+        );
+        // Exactly the leaves below the receiver, each once.
+        let mut below = Vec::new();
+        let mut stack = vec![l.receiver];
+        while let Some(e) = stack.pop() {
+            match h.children(e) {
+                Some(c) => stack.extend(c),
+                None => below.push(e.0),
+            }
+        }
+        below.sort_unstable();
+        let mut got = gathered[i].clone();
+        got.sort_unstable();
+        assert_eq!(got, below, "link {i}");
+    }
+}
+
+#[test]
+fn leaf_visibility_is_unbiased_against_the_links_own() {
+    // For a handed-down link, the area mean of its leaves' V̂ and the link's
+    // own V both estimate the receiver's mean visibility to the source
+    // without bias (no ray that gives a value also decides anything), so
+    // their difference averages to zero over the links, to the sampling
+    // error: |mean| ≤ 4 standard errors.
+    let run = cornell_default();
+    let h = &run.hierarchy;
+    let links = h.links();
+    let mut area_vis = vec![(0.0, 0.0); links.len()];
+    for (leaf, link, vis) in h.leaf_links() {
+        let a = h.element(leaf).area;
+        area_vis[link as usize].0 += a * vis as Real;
+        area_vis[link as usize].1 += a;
+    }
+    let d: Vec<Real> = links
+        .iter()
+        .zip(&area_vis)
+        .filter(|(_, (_, a))| *a > 0.0)
+        .map(|(l, (av, a))| av / a - l.vis as Real)
+        .collect();
+    let n = d.len() as Real;
+    assert!(n > 100.0, "{n} handed-down links");
+    let mean = d.iter().sum::<Real>() / n;
+    let var = d.iter().map(|x| (x - mean).powi(2)).sum::<Real>() / (n - 1.0);
+    let se = (var / n).sqrt();
+    assert!(
+        mean.abs() <= 4.0 * se,
+        "mean V̂ − V = {mean:.4} over {n} links, standard error {se:.4}"
+    );
 }

@@ -363,24 +363,20 @@ macro_rules! per_scene {
 // what fails (issue 13, "defaults that hold everywhere", is open for them);
 // `cargo test --release -- --ignored suite::` runs them and prints the tables.
 per_scene!(hierarchical_defaults:
-    #[ignore = "fails: cabinet_back +74 %, cabinet_left +32 % (light in narrow gaps), area-weighted 0.92 %"]
+    #[ignore = "fails: cabinet_back +17 %, cabinet_left +15 % (light in narrow gaps)"]
     gap_cabinet,
-    #[ignore = "fails: area-weighted 0.67 % (> 0.5 %)"]
+    #[ignore = "fails: area-weighted 0.61 % (> 0.5 %)"]
     contact_stack,
-    #[ignore = "fails: slat_ends −12 % (thin occluders)"]
-    louvre,
-    white_room, multi_emitter,
-    #[ignore = "slow (27 s on 2 cores, root linking is O(n²) in its 2 349 polygons) and fails: shelf_boards −14 %, ceiling −5.8 %, books_backs +74 % (books 5 mm apart)"]
+    louvre, white_room, multi_emitter,
+    #[ignore = "slow (over 60 s on 2 cores, root linking is O(n²) in its 2 349 polygons) and fails: ceiling −5.0 %, back_wall −5.2 %, area-weighted 4.1 % (books 5 mm apart)"]
     clutter,
-    #[ignore = "fails: slab_back +259 %, block_back +24 % (light in narrow gaps), area-weighted 1.6 %"]
+    #[ignore = "fails: slab_back +62 %, block_back +8.4 % (light in narrow gaps), slab_left −4.6 %, area-weighted 0.83 %"]
     gap_slot,
-    #[ignore = "fails: stool_bottom −3.3 % (> 3 %)"]
-    thin_legs,
-    checker_tiles, two_rooms,
-    #[ignore = "fails: slab_under +18 %, slab_edges −5.5 %, area-weighted 0.58 %"]
+    thin_legs, checker_tiles, two_rooms,
+    #[ignore = "fails: slab_under +7.3 %, slab_edges −3.8 %"]
     rotated_ngons,
     units_mm, units_m,
-    #[ignore = "fails: cabinet_back +69 %, cabinet_right +27 % (narrow gaps), slab_under +13 %, area-weighted 0.92 %"]
+    #[ignore = "fails: cabinet_back +26 %, cabinet_right +15 % (narrow gaps), slab_under +4.7 %"]
     mixed_room,
 );
 

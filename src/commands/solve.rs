@@ -240,8 +240,13 @@ fn print_table(
     }
     let st = &outcome.report.stats;
     let last = outcome.report.history.last();
+    let leaf_links = if st.leaf_links > 0 {
+        format!(" · leaf links {}", st.leaf_links)
+    } else {
+        String::new()
+    };
     println!(
-        "elements {} · links {} ({} B each) · form factors {} · rays {}",
+        "elements {} · links {} ({} B each){leaf_links} · form factors {} · rays {}",
         st.elements, st.links, st.link_bytes, st.form_factor_evals, st.rays
     );
     let measure = match last {

@@ -3,6 +3,7 @@
 //! addressed by [`ElementId`], the four children of a node consecutive; links
 //! in one flat vector grouped by receiver (compressed rows).
 
+use super::leaf_visibility::LeafLinks;
 use crate::geometry::Polygon;
 use crate::math::{Real, Rgb, Vec3};
 use crate::scene::Scene;
@@ -221,8 +222,14 @@ pub struct Hierarchy {
     pub(crate) initial_group: Vec<ClosureGroup>,
     /// Rays cast by the leaves' covered tests (part of the run's rays).
     pub(crate) cover_rays: u64,
+    /// Rays cast for the leaf links (part of the run's rays).
+    pub(crate) leaf_rays: u64,
     /// On a uniform mesh, each leaf's index in the classical element order.
     pub(crate) classic_index: Option<Vec<u32>>,
+    /// The interior elements' uncertain links, gathered at their leaves with
+    /// each leaf's own visibility (`leaf_visibility`); inactive until a
+    /// solve casts them.
+    pub(crate) leaf_links: LeafLinks,
 }
 
 impl Hierarchy {
@@ -264,7 +271,9 @@ impl Hierarchy {
             initial_start: vec![0; n + 1],
             initial_group: Vec::new(),
             cover_rays: 0,
+            leaf_rays: 0,
             classic_index: None,
+            leaf_links: LeafLinks::default(),
         }
     }
 
@@ -317,6 +326,29 @@ impl Hierarchy {
     /// of the run's `rays`.
     pub fn cover_rays(&self) -> u64 {
         self.cover_rays
+    }
+
+    /// The rays cast for the leaf links (`leaf_visibility`), part of the
+    /// run's `rays`.
+    pub fn leaf_rays(&self) -> u64 {
+        self.leaf_rays
+    }
+
+    /// The leaf links: (leaf, link index, the leaf's own visibility V̂),
+    /// grouped by leaf. Empty until a solve casts them.
+    pub fn leaf_links(&self) -> impl Iterator<Item = (ElementId, u32, f32)> + '_ {
+        (0..self.elements.len()).flat_map(move |e| {
+            self.leaf_links
+                .of(e)
+                .iter()
+                .map(move |l| (ElementId(e as u32), l.link, l.vis))
+        })
+    }
+
+    /// True when the leaves below link `i`'s receiver gather it instead of
+    /// the receiver (`leaf_visibility`).
+    pub fn handed_down(&self, i: usize) -> bool {
+        self.leaf_links.handed_down.get(i).copied().unwrap_or(false)
     }
 
     /// The number of leaves.

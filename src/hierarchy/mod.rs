@@ -37,6 +37,7 @@
 //! ```
 
 mod element;
+mod leaf_visibility;
 mod oracle;
 mod refine;
 mod solve;
@@ -44,8 +45,8 @@ mod visibility;
 
 pub use element::{ClosureGroup, Element, ElementId, Hierarchy, Link, Verdict};
 pub use oracle::{
-    BfDeltaOracle, BfOracle, BfVisOracle, FfOracle, Oracle, OracleKind, SHADOW_SIDE_AREA_RATIO,
-    Split, UnknownOracle, relative_spread,
+    BfDeltaOracle, BfOracle, BfVisOracle, FfOracle, Oracle, OracleKind, PATCH_EPS_RATIO,
+    SHADOW_SIDE_AREA_RATIO, Split, UnknownOracle, relative_spread,
 };
 
 use crate::form_factor::Cost;
@@ -57,6 +58,7 @@ use crate::solve::{Seconds, SolveReport, Stats, StopRule};
 use refine::{Criterion, LinkKernel};
 use serde_json::{Map, Value, json};
 use solve::SolveState;
+use std::sync::Mutex;
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::Instant;
 
@@ -315,6 +317,8 @@ pub struct Stages {
     min_area: Real,
     evals: AtomicU64,
     rays: AtomicU64,
+    /// The leaf links' casts of earlier rounds.
+    casts: Mutex<leaf_visibility::CastCache>,
 }
 
 impl Stages {
@@ -335,6 +339,7 @@ impl Stages {
             min_area: config.min_area.resolve(scene),
             evals: AtomicU64::new(0),
             rays: AtomicU64::new(0),
+            casts: Mutex::new(Default::default()),
         })
     }
 
@@ -393,6 +398,9 @@ impl Stages {
             },
         };
         let kernel = self.kernel(h);
+        // Splits change the leaves and their ancestors' links: the leaf links
+        // are cast again before the next solve.
+        h.leaf_links = Default::default();
         refine::refine(
             h,
             &kernel,
@@ -410,6 +418,10 @@ impl Stages {
     fn update_leaf_terms(&self, h: &mut Hierarchy) {
         let kernel = self.kernel(h);
         refine::update_leaf_terms(h, &kernel, self.uniform());
+        if std::env::var("NOGAIN").is_err() {
+            let mut cache = self.casts.lock().unwrap_or_else(|e| e.into_inner());
+            h.leaf_links = leaf_visibility::leaf_links(h, &kernel, &mut cache, self.uniform());
+        }
     }
 
     /// Kernel evaluations and rays so far.
@@ -559,6 +571,7 @@ fn solve_hierarchy(
         leaves: h.leaf_count() as u64,
         links: h.links.len() as u64,
         link_bytes: Hierarchy::link_bytes() as u64,
+        leaf_links: h.leaf_links.links.len() as u64,
         form_factor_evals: stages.cost().form_factor_evals,
         rays: stages.cost().rays,
         iterations: iterations as u64,

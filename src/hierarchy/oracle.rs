@@ -117,8 +117,9 @@ impl FromStr for OracleKind {
 /// A refinement criterion: the link is split while `error` exceeds ε.
 pub trait Oracle: Sync + Send {
     /// The link's error estimate, given its receiver and source elements (whose
-    /// `radiosity` is the current solution).
-    fn error(&self, link: &Link, receiver: &Element, source: &Element) -> Real;
+    /// `radiosity` is the current solution) and the root of the receiver's
+    /// patch (its radiosity the patch's mean).
+    fn error(&self, link: &Link, receiver: &Element, source: &Element, patch: &Element) -> Real;
 
     /// Which element a link whose error exceeds ε should split; by default the
     /// larger (HSA91).
@@ -145,7 +146,7 @@ pub struct FfOracle;
 
 impl Oracle for FfOracle {
     #[inline]
-    fn error(&self, link: &Link, receiver: &Element, source: &Element) -> Real {
+    fn error(&self, link: &Link, receiver: &Element, source: &Element, _: &Element) -> Real {
         link.ff_estimate as Real * (receiver.area / source.area).max(1.0)
     }
 }
@@ -159,7 +160,7 @@ pub struct BfOracle {
 
 impl Oracle for BfOracle {
     #[inline]
-    fn error(&self, link: &Link, receiver: &Element, source: &Element) -> Real {
+    fn error(&self, link: &Link, receiver: &Element, source: &Element, _: &Element) -> Real {
         source.radiosity.max_channel() * link.ff_estimate as Real * receiver.area * self.inv_power
     }
 }
@@ -176,7 +177,7 @@ pub struct BfVisOracle {
 
 impl Oracle for BfVisOracle {
     #[inline]
-    fn error(&self, link: &Link, receiver: &Element, source: &Element) -> Real {
+    fn error(&self, link: &Link, receiver: &Element, source: &Element, _: &Element) -> Real {
         let v = link.vis as Real;
         // A partially visible link may be anything; an all-or-nothing verdict of
         // n = k² rays is uncertain by about 1/n.
@@ -207,6 +208,18 @@ pub const PARTIAL_VISIBILITY_WEIGHT: Real = 8.0;
 /// n = k² rays that might have met an occluder, in units of 1/n: about two
 /// rays' worth.
 pub const VERDICT_UNCERTAINTY_RAYS: Real = 2.0;
+
+/// How much larger than ε `bf-delta` lets a link's error be relative to
+/// the reflected power of the receiver's own patch: at the default ε
+/// (8·10⁻⁵) a link may move 10⁻³ of that. The power-relative error alone
+/// leaves a small or dim patch coarse however wrong it is, since all it
+/// reflects is a sliver of the scene's power (louvre's slat ends −12 %, a
+/// cabinet's face in a 5 cm gap); the suite's targets are per surface.
+/// Chosen on the suite's tuning half among ε_patch = 10⁻², 3·10⁻³ and
+/// 10⁻³ (worst surfaces of gap_cabinet, contact_stack, louvre, white_room
+/// and multi_emitter: 31, 2.3, 1.0, 1.0, 0.8 %; 28, 1.7, 0.7, 1.0, 0.8 %;
+/// 17, 1.6, 0.6, 1.1, 0.7 %, for 1.0×, 1.1× and 1.4× the links).
+pub const PATCH_EPS_RATIO: Real = 12.5;
 
 /// The smallest factor by which `bf-delta` scales ε on receivers dimmer than
 /// the scene's mean emitted radiosity Φ/A (see [`BfDeltaOracle::error`]).
@@ -243,7 +256,8 @@ pub fn relative_spread(e: &Element) -> Real {
 
 /// The `bf-delta` oracle: the power a split would move, per channel c,
 /// A_r·[B_s·V·ΔF_r + F·V·ΔB_s + F·B_s·V_err]_c / Φ_c, against ε scaled down
-/// on receivers dim in that channel.
+/// on receivers dim in that channel, and relative to the reflected power of
+/// the receiver's own patch against [`PATCH_EPS_RATIO`]·ε.
 #[derive(Clone, Copy, Debug)]
 pub struct BfDeltaOracle {
     /// 1 / the scene's emitted power per channel (0 for a dark channel).
@@ -279,36 +293,44 @@ impl BfDeltaOracle {
         }
     }
 
-    /// Per channel, relative to that channel's emitted power: (receiver term
-    /// B_s·V·ΔF_r, source term F·V·ΔB_s, visibility term F·B_s·V_err).
+    /// Per channel, in W·m⁻² (irradiance the split would move at the
+    /// receiver): (receiver term B_s·V·ΔF_r, source term F·V·ΔB_s,
+    /// visibility term F·B_s·V_err).
     #[inline]
     fn terms(&self, link: &Link, source: &Element) -> (Rgb, Rgb, Rgb) {
         let v = link.vis as Real;
         let f = link.ff_estimate as Real;
-        let b = source.radiosity * self.inv_power;
+        let b = source.radiosity;
         (
             b * (v * link.f_spread as Real),
-            source.radiosity_spread * self.inv_power * (f * v),
+            source.radiosity_spread * (f * v),
             b * (f * self.v_err(link)),
         )
     }
 }
 
 impl Oracle for BfDeltaOracle {
-    /// The largest channel of the terms' sum times A_r, each channel divided
-    /// by the receiver's dimness in it, B_min·A/Φ clamped to
-    /// [`DIM_RECEIVER_FLOOR`, 1], where B_min is the least radiosity of the
-    /// open leaves below the receiver ([`Element::radiosity_min`]): the error
-    /// that matters is relative to what the receiver shows, and a coarse
-    /// link's error lands on every leaf below it, the dimmest included (a
-    /// floor element reaching into a block's shadow), so a receiver whose
-    /// dimmest part is four times dimmer than the scene's mean emitted
-    /// radiosity is refined four times harder.
-    /// A receiver still at B = 0 in a channel (before the first solve, or
-    /// truly black) counts as bright there, so that nothing is refined on a
-    /// guess.
+    /// The larger of two errors, each the largest over the channels.
+    ///
+    /// Relative to the scene: the terms' sum times A_r over the channel's
+    /// emitted power, divided by the receiver's dimness in it, B_min·A/Φ
+    /// clamped to [`DIM_RECEIVER_FLOOR`, 1], where B_min is the least
+    /// radiosity of the open leaves below the receiver
+    /// ([`Element::radiosity_min`]): the error that matters is relative to
+    /// what the receiver shows, and a coarse link's error lands on every
+    /// leaf below it, the dimmest included (a floor element reaching into a
+    /// block's shadow), so a receiver whose dimmest part is four times
+    /// dimmer than the scene's mean emitted radiosity is refined four times
+    /// harder. A receiver still at B = 0 in a channel (before the first
+    /// solve, or truly black) counts as bright there, so that nothing is
+    /// refined on a guess.
+    ///
+    /// Relative to the receiver's patch: the power the split would move in
+    /// the receiver's reflected light, ρ_r·A_r·(terms), over the patch's
+    /// reflected power (B_p − E_p)·A_p, divided by [`PATCH_EPS_RATIO`]; 0 in
+    /// a channel where the patch reflects nothing yet.
     #[inline]
-    fn error(&self, link: &Link, receiver: &Element, source: &Element) -> Real {
+    fn error(&self, link: &Link, receiver: &Element, source: &Element, patch: &Element) -> Real {
         let (r, s, v) = self.terms(link, source);
         let sum = r + s + v;
         let mut worst: Real = 0.0;
@@ -319,9 +341,14 @@ impl Oracle for BfDeltaOracle {
             } else {
                 1.0
             };
-            worst = worst.max(sum.0[c] / dimness);
+            worst = worst.max(sum.0[c] * self.inv_power.0[c] * receiver.area / dimness);
+            let reflected = (patch.radiosity.0[c] - patch.emission.0[c]) * patch.area;
+            if reflected > 0.0 {
+                let moved = receiver.reflectance.0[c] * sum.0[c] * receiver.area;
+                worst = worst.max(moved / (reflected * PATCH_EPS_RATIO));
+            }
         }
-        worst * receiver.area
+        worst
     }
 
     /// The receiver when its form factor's variation dominates, the source when
@@ -332,7 +359,8 @@ impl Oracle for BfDeltaOracle {
     /// larger element (HSA91).
     fn split(&self, link: &Link, receiver: &Element, source: &Element) -> Split {
         let (r, s, v) = self.terms(link, source);
-        let (r, s, v) = (r.max_channel(), s.max_channel(), v.max_channel());
+        let relative = |x: Rgb| (x * self.inv_power).max_channel();
+        let (r, s, v) = (relative(r), relative(s), relative(v));
         if v >= r.max(s) {
             let (spread_r, spread_s) = (relative_spread(receiver), relative_spread(source));
             if spread_r > spread_s && receiver.area * SHADOW_SIDE_AREA_RATIO >= source.area {

@@ -102,7 +102,7 @@ const QUICK_TEST_MAX: usize = 16;
 
 /// The seed stream of the visibility rays between two elements.
 #[inline]
-fn stream(a: ElementId, b: ElementId) -> u64 {
+pub(crate) fn stream(a: ElementId, b: ElementId) -> u64 {
     ((a.0 as u64) << 32) | b.0 as u64
 }
 
@@ -265,7 +265,8 @@ impl LinkKernel<'_> {
         )
     }
 
-    fn visibility(
+    /// V between elements `a` and `b` by k × k rays of `stream`, and its verdict.
+    pub(crate) fn visibility(
         &self,
         elements: &[Element],
         (a, b): (ElementId, ElementId),
@@ -477,7 +478,9 @@ pub(crate) enum Criterion<'a> {
 
 impl Criterion<'_> {
     #[inline]
-    fn decide(&self, l: &Link, r: &Element, s: &Element) -> Decision {
+    /// The decision on link `l` from `r` (receiver, whose patch's root is
+    /// `patch`) to `s`.
+    fn decide(&self, l: &Link, r: &Element, s: &Element, patch: &Element) -> Decision {
         match *self {
             Criterion::Uniform(level) => {
                 if r.level < level && (r.area >= s.area || s.level >= level) {
@@ -503,7 +506,7 @@ impl Criterion<'_> {
                 eps,
                 min_area,
             } => {
-                if oracle.error(l, r, s) <= eps {
+                if oracle.error(l, r, s, patch) <= eps {
                     return Decision::Keep;
                 }
                 // An element is split only if its children keep at least A_ε.
@@ -563,6 +566,7 @@ pub(crate) fn refine(
                         l,
                         &elements[l.receiver.index()],
                         &elements[l.source.index()],
+                        &elements[elements[l.receiver.index()].patch as usize],
                     )
                 })
                 .collect()

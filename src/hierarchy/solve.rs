@@ -46,18 +46,33 @@ pub(crate) struct SolveState {
     e2: Real,
 }
 
-/// Σ ff · B_source over the links of receiver `e`, per [`ClosureGroup`].
+/// Σ ff · B_source over the links of receiver `e`, per [`ClosureGroup`]. An
+/// interior element leaves the links it hands down to its leaves, which
+/// gather them with their own visibility (`leaf_visibility`).
 #[inline]
 fn gather_one(h: &Hierarchy, b: &[Rgb], e: usize) -> [Rgb; G] {
     let (lo, hi) = (h.link_start[e] as usize, h.link_start[e + 1] as usize);
+    let handed_down = &h.leaf_links.handed_down;
     let mut sum = [[0.0; 3]; G];
-    for l in &h.links[lo..hi] {
-        let f = l.ff() as Real;
-        let s = b[l.source.index()];
-        let acc = &mut sum[l.group as usize];
+    let mut add = |group: usize, f: Real, s: Rgb| {
+        let acc = &mut sum[group];
         acc[0] += f * s.0[0];
         acc[1] += f * s.0[1];
         acc[2] += f * s.0[2];
+    };
+    for (i, l) in h.links[lo..hi].iter().enumerate() {
+        if handed_down.get(lo + i).copied().unwrap_or(false) {
+            continue;
+        }
+        add(l.group as usize, l.ff() as Real, b[l.source.index()]);
+    }
+    for ll in h.leaf_links.of(e) {
+        let l = &h.links[ll.link as usize];
+        add(
+            l.group as usize,
+            (l.f_point * ll.vis) as Real,
+            b[l.source.index()],
+        );
     }
     sum.map(Rgb)
 }

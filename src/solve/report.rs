@@ -66,6 +66,10 @@ pub struct Stats {
     pub links: u64,
     /// Bytes per link (or per matrix entry).
     pub link_bytes: u64,
+    /// Hierarchical: links gathered at the leaves below their receiver, each
+    /// with the leaf's own visibility (8 B each; 0 for classical methods).
+    #[serde(default)]
+    pub leaf_links: u64,
     /// Form-factor kernel evaluations.
     pub form_factor_evals: u64,
     /// Visibility rays.
