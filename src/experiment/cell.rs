@@ -70,7 +70,8 @@ pub struct CellResult {
     /// left out), where the reference has an image.
     #[serde(default)]
     pub image_error: Option<Real>,
-    /// Bytes of links (or matrix entries): links × bytes per link.
+    /// Bytes of links (or matrix entries): links × bytes per link, and the
+    /// hierarchy's leaf links × [`Hierarchy::LEAF_LINK_BYTES`](crate::hierarchy::Hierarchy::LEAF_LINK_BYTES).
     pub memory_bytes: u64,
     /// First iteration whose error against the reference was at most the
     /// spec's `error_target`.
@@ -479,7 +480,8 @@ pub fn run_cell(cell: &Cell, input: &CellInput) -> Result<CellResult, Experiment
         result.seconds_to_target = Some(hit.seconds);
     }
     if result.memory_bytes == 0 {
-        result.memory_bytes = result.stats.links * result.stats.link_bytes;
+        result.memory_bytes = result.stats.links * result.stats.link_bytes
+            + result.stats.leaf_links * crate::hierarchy::Hierarchy::LEAF_LINK_BYTES as u64;
     }
     Ok(result)
 }

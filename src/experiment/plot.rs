@@ -465,6 +465,7 @@ pub fn column_label(column: &str) -> String {
         "elements" => "elements".into(),
         "leaves" => "leaf elements".into(),
         "links" => "links (or matrix entries)".into(),
+        "leaf_links" => "leaf links".into(),
         "link_bytes" => "bytes per link".into(),
         "memory_bytes" => "link memory (bytes)".into(),
         "form_factor_evals" => "form-factor evaluations".into(),

@@ -555,6 +555,7 @@ pub const RUN_COLUMNS: &[&str] = &[
     "elements",
     "leaves",
     "links",
+    "leaf_links",
     "link_bytes",
     "memory_bytes",
     "form_factor_evals",

@@ -328,6 +328,9 @@ impl Hierarchy {
         self.cover_rays
     }
 
+    /// Bytes per leaf link (link index, visibility).
+    pub const LEAF_LINK_BYTES: usize = std::mem::size_of::<super::leaf_visibility::LeafLink>();
+
     /// The rays cast for the leaf links (`leaf_visibility`), part of the
     /// run's `rays`.
     pub fn leaf_rays(&self) -> u64 {

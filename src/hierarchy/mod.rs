@@ -415,13 +415,14 @@ impl Stages {
         })
     }
 
+    /// The leaves' closure and covered terms, then the leaf links, before a solve.
     fn update_leaf_terms(&self, h: &mut Hierarchy) {
         let kernel = self.kernel(h);
         refine::update_leaf_terms(h, &kernel, self.uniform());
-        if std::env::var("NOGAIN").is_err() {
-            let mut cache = self.casts.lock().unwrap_or_else(|e| e.into_inner());
-            h.leaf_links = leaf_visibility::leaf_links(h, &kernel, &mut cache, self.uniform());
-        }
+        let mut cache = self.casts.lock().unwrap_or_else(|e| e.into_inner());
+        let before = self.rays.load(Ordering::Relaxed);
+        h.leaf_links = leaf_visibility::leaf_links(h, &kernel, &mut cache, self.uniform());
+        h.leaf_rays += self.rays.load(Ordering::Relaxed) - before;
     }
 
     /// Kernel evaluations and rays so far.
