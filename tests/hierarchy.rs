@@ -897,7 +897,9 @@ fn leaf_links_tile_the_leaves_below_each_handed_down_link() {
     let mut gathered: Vec<Vec<u32>> = vec![Vec::new(); links.len()];
     for (leaf, link, vis) in h.leaf_links() {
         assert!(h.element(leaf).is_leaf());
-        assert!((0.0..=1.0).contains(&vis), "V̂ {vis}");
+        // V̂ over the leaf's open fraction relative to where it settled: ≥ 0,
+        // and ≤ 1 where nothing below the receiver is covered.
+        assert!(vis.is_finite() && vis >= 0.0, "V̂ {vis}");
         assert!(
             h.handed_down(link as usize),
             "link {link} is gathered twice"
@@ -931,25 +933,30 @@ fn leaf_links_tile_the_leaves_below_each_handed_down_link() {
 
 #[test]
 fn leaf_visibility_is_unbiased_against_the_links_own() {
-    // For a handed-down link, the area mean of its leaves' V̂ and the link's
-    // own V both estimate the receiver's mean visibility to the source
-    // without bias (no ray that gives a value also decides anything), so
-    // their difference averages to zero over the links, to the sampling
-    // error: |mean| ≤ 4 standard errors.
+    // For a handed-down link over a receiver with nothing covered below it,
+    // the area mean of its leaves' V̂ and the link's own V both estimate the
+    // receiver's mean visibility to the source without bias (no ray that
+    // gives a value also decides anything), so their difference averages to
+    // zero over the links, to the sampling error: |mean| ≤ 4 standard errors.
+    // (Where leaves are covered, V̂ is rescaled by open fractions that the
+    // covered test estimates from four points per leaf, and the link's V
+    // counts covered points as blocked: the two need not agree there.)
     let run = cornell_default();
     let h = &run.hierarchy;
     let links = h.links();
-    let mut area_vis = vec![(0.0, 0.0); links.len()];
+    let mut area_vis = vec![(0.0, 0.0, false); links.len()];
     for (leaf, link, vis) in h.leaf_links() {
-        let a = h.element(leaf).area;
-        area_vis[link as usize].0 += a * vis as Real;
-        area_vis[link as usize].1 += a;
+        let e = h.element(leaf);
+        let acc = &mut area_vis[link as usize];
+        acc.0 += e.area * vis as Real;
+        acc.1 += e.area;
+        acc.2 |= e.covered > 0.0;
     }
     let d: Vec<Real> = links
         .iter()
         .zip(&area_vis)
-        .filter(|(_, (_, a))| *a > 0.0)
-        .map(|(l, (av, a))| av / a - l.vis as Real)
+        .filter(|(_, (_, a, covered))| *a > 0.0 && !covered)
+        .map(|(l, (av, a, _))| av / a - l.vis as Real)
         .collect();
     let n = d.len() as Real;
     assert!(n > 100.0, "{n} handed-down links");
@@ -960,4 +967,54 @@ fn leaf_visibility_is_unbiased_against_the_links_own() {
         mean.abs() <= 4.0 * se,
         "mean V̂ − V = {mean:.4} over {n} links, standard error {se:.4}"
     );
+}
+
+#[test]
+fn a_run_that_stops_early_keeps_the_leaf_links_it_solved_with() {
+    // At a loose tolerance the refine ↔ solve loop ends on a pass that splits
+    // nothing; the hierarchy it returns must still hold the leaf links its B
+    // was solved with, so that a sweep from it sees the same system: its
+    // residual before the sweep is the last one the history recorded.
+    let config = HierarchyConfig {
+        stop: StopRule {
+            tolerance: 1e-2,
+            ..StopRule::default()
+        },
+        ..HierarchyConfig::default()
+    };
+    let mut run = hierarchy::run(&presets::cornell(), &config).unwrap();
+    assert!(run.report.stats.leaf_links > 0);
+    assert_eq!(
+        run.report.stats.leaf_links,
+        run.hierarchy.leaf_links().count() as u64
+    );
+    let last = run.report.history.last().unwrap().residual;
+    let again = run.hierarchy.sweep(Iteration::GaussSeidel);
+    assert!(
+        (again - last).abs() <= 1e-12 * last,
+        "recorded {last:e}, sweep from the returned hierarchy {again:e}"
+    );
+}
+
+#[test]
+fn leaf_links_count_against_the_link_budget() {
+    // A budget that holds the default run's links but not its leaf links as
+    // well is refused with the typed error, not wrapped or ignored.
+    let scene = presets::cornell();
+    let full = hierarchy::run(&scene, &HierarchyConfig::default()).unwrap();
+    let (links, leaf) = (full.report.stats.links, full.report.stats.leaf_links);
+    let config = HierarchyConfig {
+        max_links: links + leaf / 2,
+        ..HierarchyConfig::default()
+    };
+    match hierarchy::run(&scene, &config) {
+        Err(HierarchyError::TooManyLinks { needed, max }) => {
+            assert_eq!(max, links + leaf / 2);
+            assert!(needed > max);
+        }
+        other => panic!(
+            "expected TooManyLinks, got {:?}",
+            other.map(|r| r.report.stats)
+        ),
+    }
 }

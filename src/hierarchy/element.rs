@@ -53,7 +53,9 @@ pub struct Element {
     /// mean of its children's).
     pub radiosity: Rgb,
     /// Irradiance gathered along this element's own links, Σ F·B (W·m⁻²),
-    /// before it is pushed down to the leaves.
+    /// before it is pushed down to the leaves: at an interior element without
+    /// the links it hands down, at a leaf with the leaf links it gathers
+    /// from its ancestors' (`leaf_visibility`).
     pub irradiance: Rgb,
     /// Emitted radiosity E = π·Le in W·m⁻².
     pub emission: Rgb,
@@ -113,7 +115,9 @@ impl Element {
     }
 }
 
-/// A link: the receiver gathers `ff · B_source` into its irradiance.
+/// A link: the receiver gathers `ff · B_source` into its irradiance (or,
+/// when the link is handed down, each leaf below gathers it with its own
+/// visibility, `leaf_visibility`).
 ///
 /// 28 bytes: two `u32` ids, four `f32`s and two one-byte flags.
 #[derive(Clone, Copy, Debug, PartialEq)]

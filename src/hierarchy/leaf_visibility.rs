@@ -57,7 +57,9 @@ impl Link {
 pub(crate) struct LeafLink {
     /// The link's index in the arena (its source, group and F).
     pub(crate) link: u32,
-    /// The leaf's own visibility to the link's source, V̂.
+    /// The leaf's visibility V̂ to the link's source, as the element where
+    /// the estimate settled (the leaf or an ancestor) found it, times the
+    /// leaf's open fraction over that element's (see `tree_leaf_links`).
     pub(crate) vis: f32,
 }
 
@@ -92,6 +94,8 @@ struct Inherited {
     link: u32,
     /// The visibility from the deepest element cast so far on the path.
     vis: Real,
+    /// That element.
+    at: ElementId,
     /// True once that element found it all-or-nothing: the elements below inherit it.
     settled: bool,
 }
@@ -115,24 +119,30 @@ pub(crate) struct CastCache {
 }
 
 /// The leaf links of every leaf of `h` (inactive with `plain`, the uniform
-/// mesh that must match the classical method).
+/// mesh that must match the classical method), or `Err(count)` when there
+/// would be more than `budget` of them.
 pub(crate) fn leaf_links(
     h: &Hierarchy,
     kernel: &LinkKernel,
     cache: &mut CastCache,
     plain: bool,
-) -> LeafLinks {
+    budget: u64,
+) -> Result<LeafLinks, u64> {
     let n = h.elements.len();
     if plain {
-        return LeafLinks::default();
+        return Ok(LeafLinks::default());
     }
+    // The ray streams flip bits 60 and 61 of (element << 32 | source): the
+    // sets stay apart while element ids are below 2²⁸.
+    debug_assert!(n < 1 << 28, "{n} elements");
+    let open = open_fractions(h);
     cache.trees.resize_with(h.roots, HashMap::new);
     let (per_tree, delegated): (Vec<_>, Vec<_>) = cache
         .trees
         .par_iter_mut()
         .with_min_len(1)
         .enumerate()
-        .map(|(r, cache)| tree_leaf_links(h, kernel, cache, ElementId(r as u32)))
+        .map(|(r, cache)| tree_leaf_links(h, kernel, cache, &open, ElementId(r as u32)))
         .unzip();
     let mut handed_down = vec![false; h.links.len()];
     for l in delegated.into_iter().flatten() {
@@ -142,23 +152,46 @@ pub(crate) fn leaf_links(
     for (leaf, l) in per_tree.iter().flatten() {
         count[leaf.index()] = l.len() as u32;
     }
-    let mut start = Vec::with_capacity(n + 1);
-    let mut total = 0u32;
-    for c in &count {
-        start.push(total);
-        total += c;
+    let total: u64 = count.iter().map(|&c| c as u64).sum();
+    if total > budget.min(u32::MAX as u64) {
+        return Err(total);
     }
-    start.push(total);
+    let mut start = Vec::with_capacity(n + 1);
+    let mut at = 0u32;
+    for c in &count {
+        start.push(at);
+        at += c;
+    }
+    start.push(at);
     let mut links = vec![LeafLink { link: 0, vis: 0.0 }; total as usize];
     for (leaf, l) in per_tree.into_iter().flatten() {
         let lo = start[leaf.index()] as usize;
         links[lo..lo + l.len()].copy_from_slice(&l);
     }
-    LeafLinks {
+    Ok(LeafLinks {
         links,
         start,
         handed_down,
+    })
+}
+
+/// Per element: the fraction of its area that is open (not inside a closed
+/// solid, [`Element::covered`](super::Element::covered)), from its leaves.
+fn open_fractions(h: &Hierarchy) -> Vec<Real> {
+    // Children come after their parent in the arena: one backward pass.
+    let mut open_area = vec![0.0; h.elements.len()];
+    for i in (0..h.elements.len()).rev() {
+        let e = &h.elements[i];
+        open_area[i] = match h.children(ElementId(i as u32)) {
+            Some(c) => c.iter().map(|c| open_area[c.index()]).sum(),
+            None => e.area * (1.0 - e.covered.max(0.0)),
+        };
     }
+    open_area
+        .iter()
+        .zip(&h.elements)
+        .map(|(&o, e)| if e.area > 0.0 { o / e.area } else { 0.0 })
+        .collect()
 }
 
 /// Element `c`'s deciding rays towards `source` (cast once, then cached).
@@ -239,6 +272,7 @@ fn tree_leaf_links(
     h: &Hierarchy,
     kernel: &LinkKernel,
     cache: &mut HashMap<u64, Cast>,
+    open: &[Real],
     root: ElementId,
 ) -> (Vec<(ElementId, Vec<LeafLink>)>, Vec<u32>) {
     let mut out = Vec::new();
@@ -247,11 +281,24 @@ fn tree_leaf_links(
     while let Some((e, inherited)) = stack.pop() {
         let Some(children) = h.children(e) else {
             if !inherited.is_empty() {
+                // An estimate settled at an ancestor averages over its covered
+                // points too: V̂ = (its open fraction)·V_open. The leaf's own
+                // gather is divided by the leaf's open fraction, so it gets
+                // V_open·(leaf's open fraction).
+                let leaf_open = open[e.index()];
                 let links = inherited
                     .iter()
-                    .map(|i| LeafLink {
-                        link: i.link,
-                        vis: i.vis as f32,
+                    .map(|i| {
+                        let at = open[i.at.index()];
+                        let vis = if at > 0.0 {
+                            i.vis * leaf_open / at
+                        } else {
+                            0.0
+                        };
+                        LeafLink {
+                            link: i.link,
+                            vis: vis as f32,
+                        }
                     })
                     .collect();
                 out.push((e, links));
@@ -275,7 +322,12 @@ fn tree_leaf_links(
                 inherited.iter().filter(|i| i.settled).copied().collect();
             for &link in &open {
                 let (vis, settled) = estimate(h, kernel, cache, c, h.links[link as usize].source);
-                list.push(Inherited { link, vis, settled });
+                list.push(Inherited {
+                    link,
+                    vis,
+                    at: c,
+                    settled,
+                });
             }
             stack.push((c, list));
         }

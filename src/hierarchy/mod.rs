@@ -398,10 +398,7 @@ impl Stages {
             },
         };
         let kernel = self.kernel(h);
-        // Splits change the leaves and their ancestors' links: the leaf links
-        // are cast again before the next solve.
-        h.leaf_links = Default::default();
-        refine::refine(
+        let split = refine::refine(
             h,
             &kernel,
             &criterion,
@@ -412,17 +409,34 @@ impl Stages {
         .map_err(|e| HierarchyError::TooManyLinks {
             needed: e.needed,
             max: self.config.max_links,
-        })
+        })?;
+        // Splits change the leaves and their ancestors' links: the leaf links
+        // are cast again before the next solve. With no split they still hold.
+        if split > 0 {
+            h.leaf_links = Default::default();
+        }
+        Ok(split)
     }
 
-    /// The leaves' closure and covered terms, then the leaf links, before a solve.
-    fn update_leaf_terms(&self, h: &mut Hierarchy) {
+    /// The leaves' closure and covered terms, then the leaf links (when a
+    /// split has dropped them), before a solve. Links and leaf links together
+    /// must stay within the link budget.
+    fn update_leaf_terms(&self, h: &mut Hierarchy) -> Result<(), HierarchyError> {
         let kernel = self.kernel(h);
         refine::update_leaf_terms(h, &kernel, self.uniform());
-        let mut cache = self.casts.lock().unwrap_or_else(|e| e.into_inner());
-        let before = self.rays.load(Ordering::Relaxed);
-        h.leaf_links = leaf_visibility::leaf_links(h, &kernel, &mut cache, self.uniform());
-        h.leaf_rays += self.rays.load(Ordering::Relaxed) - before;
+        if h.leaf_links.start.is_empty() {
+            let mut cache = self.casts.lock().unwrap_or_else(|e| e.into_inner());
+            let before = self.rays.load(Ordering::Relaxed);
+            let budget = self.config.max_links.saturating_sub(h.links.len() as u64);
+            h.leaf_links =
+                leaf_visibility::leaf_links(h, &kernel, &mut cache, self.uniform(), budget)
+                    .map_err(|needed| HierarchyError::TooManyLinks {
+                        needed: needed + h.links.len() as u64,
+                        max: self.config.max_links,
+                    })?;
+            h.leaf_rays += self.rays.load(Ordering::Relaxed) - before;
+        }
+        Ok(())
     }
 
     /// Kernel evaluations and rays so far.
@@ -522,7 +536,7 @@ fn solve_hierarchy(
         } else {
             config.stop.tolerance.max(ROUND_TOLERANCE)
         };
-        stages.update_leaf_terms(&mut h);
+        stages.update_leaf_terms(&mut h)?;
         let mut state = SolveState::new(&h);
         let rec = solve::record(
             &mut state,
