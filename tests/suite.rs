@@ -365,18 +365,18 @@ macro_rules! per_scene {
 per_scene!(hierarchical_defaults:
     #[ignore = "fails: cabinet_back +17 %, cabinet_left +15 % (light in narrow gaps)"]
     gap_cabinet,
-    #[ignore = "fails: area-weighted 0.61 % (> 0.5 %)"]
+    #[ignore = "fails: area-weighted 0.62 % (> 0.5 %)"]
     contact_stack,
     louvre, white_room, multi_emitter,
     #[ignore = "slow (over 60 s on 2 cores, root linking is O(n²) in its 2 349 polygons) and fails: ceiling −5.0 %, back_wall −5.2 %, area-weighted 4.1 % (books 5 mm apart)"]
     clutter,
-    #[ignore = "fails: slab_back +62 %, block_back +8.4 % (light in narrow gaps), slab_left −4.6 %, area-weighted 0.83 %"]
+    #[ignore = "fails: slab_back +63 %, block_back +8.6 % (light in narrow gaps), slab_left −4.9 %, area-weighted 0.82 %"]
     gap_slot,
     thin_legs, checker_tiles, two_rooms,
-    #[ignore = "fails: slab_under +7.3 %, slab_edges −3.8 %"]
+    #[ignore = "fails: slab_under +7.3 %"]
     rotated_ngons,
     units_mm, units_m,
-    #[ignore = "fails: cabinet_back +26 %, cabinet_right +15 % (narrow gaps), slab_under +4.7 %"]
+    #[ignore = "fails: cabinet_back +27 %, cabinet_right +15 % (narrow gaps), slab_under +4.7 %"]
     mixed_room,
 );
 
