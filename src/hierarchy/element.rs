@@ -341,8 +341,9 @@ impl Hierarchy {
         self.leaf_rays
     }
 
-    /// The leaf links: (leaf, link index, the leaf's own visibility V̂),
-    /// grouped by leaf. Empty until a solve casts them.
+    /// The leaf links: (leaf, link index, V̂), grouped by leaf; V̂ is the
+    /// visibility where the leaf's estimate settled times the leaf's open
+    /// fraction over that element's. Empty until a solve casts them.
     pub fn leaf_links(&self) -> impl Iterator<Item = (ElementId, u32, f32)> + '_ {
         (0..self.elements.len()).flat_map(move |e| {
             self.leaf_links
@@ -356,6 +357,23 @@ impl Hierarchy {
     /// the receiver (`leaf_visibility`).
     pub fn handed_down(&self, i: usize) -> bool {
         self.leaf_links.handed_down.get(i).copied().unwrap_or(false)
+    }
+
+    /// Per element: its open area, the part not inside a closed solid
+    /// ([`Element::covered`]), summed from its leaves (children come after
+    /// their parent in the arena, so one backward pass does it).
+    pub(crate) fn open_areas(&self) -> Vec<Real> {
+        let mut open = vec![0.0; self.elements.len()];
+        for i in (0..self.elements.len()).rev() {
+            let e = &self.elements[i];
+            open[i] = if e.is_leaf() {
+                e.area * (1.0 - e.covered.max(0.0))
+            } else {
+                let c = e.first_child.index();
+                open[c..c + 4].iter().sum()
+            };
+        }
+        open
     }
 
     /// The number of leaves.

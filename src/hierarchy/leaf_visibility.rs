@@ -175,19 +175,10 @@ pub(crate) fn leaf_links(
     })
 }
 
-/// Per element: the fraction of its area that is open (not inside a closed
-/// solid, [`Element::covered`](super::Element::covered)), from its leaves.
+/// Per element: the fraction of its area that is open
+/// ([`Hierarchy::open_areas`]).
 fn open_fractions(h: &Hierarchy) -> Vec<Real> {
-    // Children come after their parent in the arena: one backward pass.
-    let mut open_area = vec![0.0; h.elements.len()];
-    for i in (0..h.elements.len()).rev() {
-        let e = &h.elements[i];
-        open_area[i] = match h.children(ElementId(i as u32)) {
-            Some(c) => c.iter().map(|c| open_area[c.index()]).sum(),
-            None => e.area * (1.0 - e.covered.max(0.0)),
-        };
-    }
-    open_area
+    h.open_areas()
         .iter()
         .zip(&h.elements)
         .map(|(&o, e)| if e.area > 0.0 { o / e.area } else { 0.0 })
@@ -306,7 +297,8 @@ fn tree_leaf_links(
             continue;
         };
         let lo = h.link_start[e.index()] as usize;
-        let mut open: Vec<u32> = inherited
+        // The links whose estimate the children cast again.
+        let mut pending: Vec<u32> = inherited
             .iter()
             .filter(|i| !i.settled)
             .map(|i| i.link)
@@ -314,13 +306,13 @@ fn tree_leaf_links(
         for (i, l) in h.links_of(e).iter().enumerate() {
             if l.leaf_checked() && !confirmed(h, kernel, cache, children, l.source) {
                 delegated.push((lo + i) as u32);
-                open.push((lo + i) as u32);
+                pending.push((lo + i) as u32);
             }
         }
         for c in children {
             let mut list: Vec<Inherited> =
                 inherited.iter().filter(|i| i.settled).copied().collect();
-            for &link in &open {
+            for &link in &pending {
                 let (vis, settled) = estimate(h, kernel, cache, c, h.links[link as usize].source);
                 list.push(Inherited {
                     link,

@@ -52,7 +52,6 @@ pub(crate) struct SolveState {
 #[inline]
 fn gather_one(h: &Hierarchy, b: &[Rgb], e: usize) -> [Rgb; G] {
     let (lo, hi) = (h.link_start[e] as usize, h.link_start[e + 1] as usize);
-    let handed_down = &h.leaf_links.handed_down;
     let mut sum = [[0.0; 3]; G];
     let mut add = |group: usize, f: Real, s: Rgb| {
         let acc = &mut sum[group];
@@ -61,7 +60,7 @@ fn gather_one(h: &Hierarchy, b: &[Rgb], e: usize) -> [Rgb; G] {
         acc[2] += f * s.0[2];
     };
     for (i, l) in h.links[lo..hi].iter().enumerate() {
-        if handed_down.get(lo + i).copied().unwrap_or(false) {
+        if h.handed_down(lo + i) {
             continue;
         }
         add(l.group as usize, l.ff() as Real, b[l.source.index()]);
@@ -95,17 +94,7 @@ impl SolveState {
         // B = 0), and what an element gathers, an average over its whole area
         // (its covered points' rays all fail, or their F is 0 behind the
         // source), is divided by its open fraction.
-        let mut weight = vec![0.0; n];
-        for &e in order.iter().rev() {
-            let e = e as usize;
-            let el = &h.elements[e];
-            weight[e] = if el.is_leaf() {
-                el.area * (1.0 - el.covered.max(0.0))
-            } else {
-                let c = el.first_child.index();
-                weight[c..c + 4].iter().sum()
-            };
-        }
+        let weight = h.open_areas();
         let open_gain: Vec<Real> = h
             .elements
             .iter()
