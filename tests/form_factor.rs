@@ -716,14 +716,17 @@ fn blocker_between_plates_lowers_f_by_the_shadowed_part() {
         relative_difference(hemi, occ, 1e-300) < 1e-2,
         "hemicube {hemi} vs reference {occ}"
     );
-    // Ray-cast visibility of the pair is the fraction of segments (uniform on both
-    // plates) that miss the blocker: 1 − (3/4)² = 0.4375, since the shadow's
-    // overlap with the upper plate has mean side 3/4. Eight seeds of 16 × 16
-    // stratified segments average to within 0.033 (3σ of the unstratified bound
-    // 0.5/√2048 = 0.011; stratification only lowers it).
+    // Ray-cast visibility is the kernel-weighted fraction of unoccluded
+    // segments, a ratio estimate of F_occ / F: F·V estimates F_occ. Over 32
+    // seeds of 16 × 16 stratified segments the mean must be within 4
+    // standard errors (from the seeds' own spread) of the reference's
+    // occ / free, plus the ratio estimate's bias, O(1/n) in the n = 256
+    // segments: 1/n = 0.004 bounds it. (Counting every segment alike would
+    // give the unweighted fraction 1 − (3/4)² = 0.4375 instead, 12 % low.)
     let scene_polys = vec![lower, upper, blocker];
     let bvh = Bvh::build(&scene_polys);
-    let mean_v: Real = (0..8)
+    let seeds = 32;
+    let v: Vec<Real> = (0..seeds)
         .map(|seed| {
             visibility(
                 &bvh,
@@ -735,19 +738,18 @@ fn blocker_between_plates_lowers_f_by_the_shadowed_part() {
                 &mut cost,
             )
         })
-        .sum::<Real>()
-        / 8.0;
+        .collect();
+    let n = seeds as Real;
+    let mean_v = v.iter().sum::<Real>() / n;
+    let se = (v.iter().map(|x| (x - mean_v).powi(2)).sum::<Real>() / (n - 1.0) / n).sqrt();
+    let expected = occ / free;
     assert!(
-        (mean_v - 0.4375).abs() < 0.03,
-        "V = {mean_v}, expected 0.4375"
+        (mean_v - expected).abs() <= 4.0 * se + 1.0 / 256.0,
+        "V = {mean_v} ± {se}, expected F_occ / F = {expected}"
     );
-    // F·V, the product the ray-cast methods use, is only an estimate of F_occ:
-    // V counts every segment alike where F_occ weights each by the kernel.
-    // Here it comes within 10% (measured 9%: 0.0909 against 0.0995).
-    let fv = free * mean_v;
     assert!(
-        relative_difference(fv, occ, 1e-300) < 0.1,
-        "F·V = {fv}, occluded {occ}, free {free}"
+        (expected - 0.4375).abs() > 4.0 * se + 1.0 / 256.0,
+        "the test cannot tell the kernel-weighted V from the unweighted fraction"
     );
 }
 

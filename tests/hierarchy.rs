@@ -895,8 +895,16 @@ fn leaf_links_tile_the_leaves_below_each_handed_down_link() {
     );
     // Per handed-down link: the leaves that gather it.
     let mut gathered: Vec<Vec<u32>> = vec![Vec::new(); links.len()];
-    for (leaf, link, vis) in h.leaf_links() {
+    for (leaf, link, f, vis) in h.leaf_links() {
         assert!(h.element(leaf).is_leaf());
+        // F is the leaf's own: exact point-to-polygon at its centroid (to f32).
+        let e = h.element(leaf);
+        let source = h.element(links[link as usize].source);
+        let exact = analytic::point_to_polygon(e.centroid, e.normal, &source.polygon);
+        assert!(
+            (f as Real - exact).abs() <= 1e-6 * exact.max(1e-3),
+            "leaf link F {f} against {exact}"
+        );
         // V̂ over the leaf's open fraction relative to where it settled: ≥ 0,
         // and ≤ 1 where nothing below the receiver is covered.
         assert!(vis.is_finite() && vis >= 0.0, "V̂ {vis}");
@@ -934,29 +942,41 @@ fn leaf_links_tile_the_leaves_below_each_handed_down_link() {
 #[test]
 fn leaf_visibility_is_unbiased_against_the_links_own() {
     // For a handed-down link over a receiver with nothing covered below it,
-    // the area mean of its leaves' V̂ and the link's own V both estimate the
-    // receiver's mean visibility to the source without bias (no ray that
-    // gives a value also decides anything), so their difference averages to
-    // zero over the links, to the sampling error: |mean| ≤ 4 standard errors.
-    // (Where leaves are covered, V̂ is rescaled by open fractions that the
-    // covered test estimates from four points per leaf, and the link's V
-    // counts covered points as blocked: the two need not agree there.)
-    let run = cornell_default();
+    // the link's V and each leaf's V̂ are kernel-weighted visibilities, ratio
+    // estimates of F_occ / F over the receiver and over the leaf. Weighted by
+    // each leaf's unoccluded transport A·F, the leaves' V̂ estimate what the
+    // link's V does, F_occ(receiver) / F(receiver), and no ray that gives a
+    // value also decides anything: their difference averages to zero over
+    // the links, to the sampling error: |mean| ≤ 4 standard errors. (Where
+    // leaves are covered, V̂ is rescaled by open fractions that the covered
+    // test estimates from four points per leaf, and the link's V counts
+    // covered points as blocked: the two need not agree there.)
+    //
+    // Both are ratio estimates, Σ K·v / Σ K over their own segments, biased
+    // by O(1/n) in the n = k² segments, by an amount that depends on how
+    // much the kernel varies over the pair: a coarse receiver's more than
+    // its leaves'. At the default k = 2 (4 segments) that difference is
+    // several standard errors of this test, so it runs at k = 4.
+    let config = HierarchyConfig {
+        visibility_samples: 4,
+        ..HierarchyConfig::default()
+    };
+    let run = hierarchy::run(&presets::cornell(), &config).unwrap();
     let h = &run.hierarchy;
     let links = h.links();
-    let mut area_vis = vec![(0.0, 0.0, false); links.len()];
-    for (leaf, link, vis) in h.leaf_links() {
+    let mut weighted = vec![(0.0, 0.0, false); links.len()];
+    for (leaf, link, f, vis) in h.leaf_links() {
         let e = h.element(leaf);
-        let acc = &mut area_vis[link as usize];
-        acc.0 += e.area * vis as Real;
-        acc.1 += e.area;
+        let acc = &mut weighted[link as usize];
+        acc.0 += e.area * f as Real * vis as Real;
+        acc.1 += e.area * f as Real;
         acc.2 |= e.covered > 0.0;
     }
     let d: Vec<Real> = links
         .iter()
-        .zip(&area_vis)
-        .filter(|(_, (_, a, covered))| *a > 0.0 && !covered)
-        .map(|(l, (av, a, _))| av / a - l.vis as Real)
+        .zip(&weighted)
+        .filter(|(_, (_, w, covered))| *w > 0.0 && !covered)
+        .map(|(l, (wv, w, _))| wv / w - l.vis as Real)
         .collect();
     let n = d.len() as Real;
     assert!(n > 100.0, "{n} handed-down links");

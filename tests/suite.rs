@@ -363,20 +363,19 @@ macro_rules! per_scene {
 // what fails (issue 13, "defaults that hold everywhere", is open for them);
 // `cargo test --release -- --ignored suite::` runs them and prints the tables.
 per_scene!(hierarchical_defaults:
-    #[ignore = "fails: cabinet_back +17 %, cabinet_left +15 % (light in narrow gaps)"]
+    #[ignore = "fails: cabinet_back +8.8 %, cabinet_left +8.8 % (light in narrow gaps)"]
     gap_cabinet,
-    #[ignore = "fails: area-weighted 0.62 % (> 0.5 %)"]
     contact_stack,
     louvre, white_room, multi_emitter,
-    #[ignore = "slow (over 60 s on 2 cores, root linking is O(n²) in its 2 349 polygons) and fails: ceiling −5.0 %, back_wall −5.2 %, area-weighted 4.1 % (books 5 mm apart)"]
+    #[ignore = "slow (over 60 s on 2 cores, root linking is O(n²) in its 2 349 polygons) and fails: shelf_boards −9.2 %, ceiling −3.9 %, back_wall −4.3 %, area-weighted 3.2 % (books 5 mm apart)"]
     clutter,
-    #[ignore = "fails: slab_back +63 %, block_back +8.6 % (light in narrow gaps), slab_left −4.9 %, area-weighted 0.82 %"]
+    #[ignore = "fails: slab_back +50 %, block_back +6.8 % (light in narrow gaps), slab_left −4.2 %, area-weighted 0.82 %"]
     gap_slot,
     thin_legs, checker_tiles, two_rooms,
-    #[ignore = "fails: slab_under +7.3 %"]
+    #[ignore = "fails: slab_under +6.9 %, slab_edges −3.4 %"]
     rotated_ngons,
     units_mm, units_m,
-    #[ignore = "fails: cabinet_back +27 %, cabinet_right +15 % (narrow gaps), slab_under +4.7 %"]
+    #[ignore = "fails: cabinet_back +22 %, cabinet_right +8.9 % (narrow gaps), slab_under +5.5 %"]
     mixed_room,
 );
 

@@ -1,6 +1,17 @@
-//! Visibility V_ij ∈ [0, 1]: what fraction of the segments between two polygons
-//! is unoccluded? Estimated by casting k × k jittered segments through the BVH
-//! (Wallace, Elmquist & Haines 1989; Hanrahan, Salzman & Aupperle 1991 §4).
+//! Visibility V_ij ∈ [0, 1]: what fraction of the energy exchanged between two
+//! polygons is unoccluded, F_occ / F? Estimated by casting k × k jittered
+//! segments through the BVH (Wallace, Elmquist & Haines 1989; Hanrahan,
+//! Salzman & Aupperle 1991 §4), each weighted by the form-factor kernel
+//! cos θ_i cos θ_j / r² at its ends.
+//!
+//! The kernel weight matters where what is hidden and what is seen differ
+//! in how much they exchange. A wall 5 cm behind a cabinet sees the floor
+//! only through the slot between them, at grazing angles to the wall (a
+//! small kernel), while the floor in front of the cabinet, which faces the
+//! wall better, is hidden: counting every segment alike overstates the
+//! light through the slot (the wall's gather from the floor and ceiling
+//! there +36 % and +42 % against an independent estimate of the visible
+//! form factor).
 
 use super::Cost;
 use crate::geometry::{Bvh, Polygon, PolygonWarp, Rng};
@@ -25,14 +36,17 @@ impl Default for VisibilityOptions {
     }
 }
 
-/// The fraction of k × k jittered segments between `a` and `b` that
-/// [`Bvh::occluded`] finds unoccluded, ignoring the BVH primitives `a_id` and
-/// `b_id` (the input patches `a` and `b` lie on; pass
-/// [`crate::geometry::NO_PRIMITIVE`] for none).
+/// The kernel-weighted fraction of k × k jittered segments between `a` and
+/// `b` that [`Bvh::occluded`] finds unoccluded, ignoring the BVH primitives
+/// `a_id` and `b_id` (the input patches `a` and `b` lie on; pass
+/// [`crate::geometry::NO_PRIMITIVE`] for none): Σ w·K·v / Σ w·K with K =
+/// cos θ_a cos θ_b / r², a ratio estimate of F_occ / F (consistent; its bias
+/// is of order 1/k²).
 ///
 /// Segment s joins stratum s of `a` to stratum π(s) of `b` (π a random
 /// permutation of the k² strata), each point jittered in its stratum; each segment is weighted
-/// by the product of its ends' area weights (1 for triangles and parallelograms).
+/// by the product of its ends' area weights (1 for triangles and parallelograms)
+/// and by the kernel.
 /// Deterministic: the jitter comes from `Rng::with_stream(seed, ids)`. Symmetric:
 /// `visibility(a, b) == visibility(b, a)` bit for bit, because the pair is put in
 /// a canonical order first.
@@ -40,7 +54,7 @@ impl Default for VisibilityOptions {
 /// Only segments that leave each polygon on its front side count (the part of
 /// a polygon behind the other's plane exchanges no energy with it, and the
 /// kernels already clip it away); when no sampled segment does, every segment
-/// counts.
+/// counts alike.
 ///
 /// Cost: k² rays, added to `cost.rays`. Neutral value: 1 (unoccluded) when every
 /// weight is zero (degenerate polygons).
@@ -109,15 +123,19 @@ pub fn visibility(
         if open {
             seen_all += w;
         }
-        if in_front {
-            front += w;
+        // cos θ_p cos θ_q / r² = (d·n_p)(−d·n_q) / |d|⁴; a segment of
+        // (numerically) zero length is left out rather than weighted ∞.
+        let d2 = d.length_squared();
+        let kernel = d.dot(p_normal) * -d.dot(q_normal) / (d2 * d2);
+        if in_front && kernel.is_finite() {
+            front += w * kernel;
             if open {
-                seen_front += w;
+                seen_front += w * kernel;
             }
         }
     }
     cost.rays += rays;
-    if front > 0.0 {
+    if front > 0.0 && front.is_finite() {
         (seen_front / front).clamp(0.0, 1.0)
     } else if all > 0.0 {
         (seen_all / all).clamp(0.0, 1.0)

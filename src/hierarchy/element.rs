@@ -137,7 +137,9 @@ pub struct Link {
     pub f_point: f32,
     /// How much that form factor changes over the receiver: the mean of
     /// |F(child centre) − F(centroid)| over the receiver's four would-be
-    /// children (0 unless the oracle asks for it).
+    /// children, or, for a source smaller than the receiver, how far F is
+    /// from the reciprocal value at the source's centroid if that is more
+    /// (0 unless the oracle asks for it).
     pub f_spread: f32,
     /// What the rays that decided the link's refinement saw.
     pub verdict: Verdict,
@@ -332,7 +334,7 @@ impl Hierarchy {
         self.cover_rays
     }
 
-    /// Bytes per leaf link (link index, visibility).
+    /// Bytes per leaf link (link index, form factor, visibility).
     pub const LEAF_LINK_BYTES: usize = std::mem::size_of::<super::leaf_visibility::LeafLink>();
 
     /// The rays cast for the leaf links (`leaf_visibility`), part of the
@@ -341,15 +343,16 @@ impl Hierarchy {
         self.leaf_rays
     }
 
-    /// The leaf links: (leaf, link index, V̂), grouped by leaf; V̂ is the
-    /// visibility where the leaf's estimate settled times the leaf's open
-    /// fraction over that element's. Empty until a solve casts them.
-    pub fn leaf_links(&self) -> impl Iterator<Item = (ElementId, u32, f32)> + '_ {
+    /// The leaf links: (leaf, link index, F, V̂), grouped by leaf; F is the
+    /// unoccluded form factor from the leaf's centroid to the link's source,
+    /// V̂ the visibility where the leaf's estimate settled times the leaf's
+    /// open fraction over that element's. Empty until a solve casts them.
+    pub fn leaf_links(&self) -> impl Iterator<Item = (ElementId, u32, f32, f32)> + '_ {
         (0..self.elements.len()).flat_map(move |e| {
             self.leaf_links
                 .of(e)
                 .iter()
-                .map(move |l| (ElementId(e as u32), l.link, l.vis))
+                .map(move |l| (ElementId(e as u32), l.link, l.f, l.vis))
         })
     }
 

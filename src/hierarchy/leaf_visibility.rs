@@ -31,9 +31,11 @@
 
 use super::element::{ElementId, Hierarchy, Link, Verdict};
 use super::refine::{LinkKernel, stream};
+use crate::form_factor::analytic;
 use crate::math::Real;
 use rayon::prelude::*;
 use std::collections::HashMap;
+use std::sync::atomic::Ordering;
 
 /// Flipped into the ray stream of an element's own visibility to an ancestor's source.
 const LEAF_STREAM: u64 = 1 << 61;
@@ -55,8 +57,11 @@ impl Link {
 /// A link gathered at a leaf below its receiver.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub(crate) struct LeafLink {
-    /// The link's index in the arena (its source, group and F).
+    /// The link's index in the arena (its source and group).
     pub(crate) link: u32,
+    /// The unoccluded form factor from the leaf's centroid to the link's
+    /// source (exact point-to-polygon).
+    pub(crate) f: f32,
     /// The leaf's visibility V̂ to the link's source, as the element where
     /// the estimate settled (the leaf or an ancestor) found it, times the
     /// leaf's open fraction over that element's (see `tree_leaf_links`).
@@ -163,7 +168,14 @@ pub(crate) fn leaf_links(
         at += c;
     }
     start.push(at);
-    let mut links = vec![LeafLink { link: 0, vis: 0.0 }; total as usize];
+    let mut links = vec![
+        LeafLink {
+            link: 0,
+            f: 0.0,
+            vis: 0.0
+        };
+        total as usize
+    ];
     for (leaf, l) in per_tree.into_iter().flatten() {
         let lo = start[leaf.index()] as usize;
         links[lo..lo + l.len()].copy_from_slice(&l);
@@ -276,8 +288,12 @@ fn tree_leaf_links(
                 // points too: V̂ = (its open fraction)·V_open. The leaf's own
                 // gather is divided by the leaf's open fraction, so it gets
                 // V_open·(leaf's open fraction).
+                // F is the leaf's own, exact at its centroid: the link's F
+                // belongs to its receiver's centroid, which may be far from
+                // the leaf (a wall element reaching into a gap).
+                let leaf = &h.elements[e.index()];
                 let leaf_open = open[e.index()];
-                let links = inherited
+                let links: Vec<LeafLink> = inherited
                     .iter()
                     .map(|i| {
                         let at = open[i.at.index()];
@@ -286,12 +302,19 @@ fn tree_leaf_links(
                         } else {
                             0.0
                         };
+                        let source = &h.elements[h.links[i.link as usize].source.index()];
+                        let f =
+                            analytic::point_to_polygon(leaf.centroid, leaf.normal, &source.polygon);
                         LeafLink {
                             link: i.link,
+                            f: f as f32,
                             vis: vis as f32,
                         }
                     })
                     .collect();
+                kernel
+                    .evals
+                    .fetch_add(links.len() as u64, Ordering::Relaxed);
                 out.push((e, links));
             }
             continue;

@@ -110,7 +110,10 @@ impl LinkKernel<'_> {
     /// The unoccluded coefficients of a link: (F, the oracle's estimate, the
     /// spread of F over the receiver, facing). F is the exact point-to-polygon
     /// form factor at the receiver's centroid, or with [`LinkKernel::spread`]
-    /// the mean of the exact values at its four would-be children's centres.
+    /// the mean of the exact values at its four would-be children's centres;
+    /// then the spread also counts how far that mean is from the reciprocal
+    /// value at a smaller source's centroid, and the estimate is the largest
+    /// of the point value, the disk approximation and the reciprocal value.
     #[inline]
     fn unoccluded(&self, r: &Element, s: &Element) -> (Real, Real, Real, bool) {
         let lie = facing(r, s);
@@ -140,7 +143,22 @@ impl LinkKernel<'_> {
         };
         let f_disk = s.area * cos_r * cos_s / (PI * r2 + s.area);
         self.evals.fetch_add(2, Ordering::Relaxed);
-        let estimate = f_point.max(f_disk);
+        let mut estimate = f_point.max(f_disk);
+        let mut f_spread = f_spread;
+        if self.spread && s.area < r.area {
+            // A source smaller than the receiver is the better differential:
+            // by reciprocity F_rs = F(s's centroid → r)·A_s/A_r. Where the
+            // receiver's point samples miss the source's near-field peak (a
+            // wall element 2 cm behind a slab, opposite one corner of a coarse
+            // slab element, reads F ≈ 0 at all four centres while the slab's
+            // leaves there see F ≈ 1), the two disagree, and the disagreement
+            // is F's variation over the receiver that the samples did not see.
+            self.evals.fetch_add(1, Ordering::Relaxed);
+            let f_recip =
+                analytic::point_to_polygon(s.centroid, s.normal, &r.polygon) * s.area / r.area;
+            estimate = estimate.max(f_recip);
+            f_spread = f_spread.max((f_recip - f_point).abs());
+        }
         // A receiver that crosses the source's plane has F = 0 on its part
         // behind it: the rule may find 0 at all four centres while its front
         // part sees the source, or average the two parts. Its spread is

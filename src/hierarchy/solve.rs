@@ -69,7 +69,7 @@ fn gather_one(h: &Hierarchy, b: &[Rgb], e: usize) -> [Rgb; G] {
         let l = &h.links[ll.link as usize];
         add(
             l.group as usize,
-            (l.f_point * ll.vis) as Real,
+            (ll.f * ll.vis) as Real,
             b[l.source.index()],
         );
     }
@@ -102,8 +102,8 @@ impl SolveState {
             .map(|(e, &w)| if w > 0.0 { e.area / w } else { 0.0 })
             .collect();
         // Closure at the leaves: per closure group, the unoccluded form
-        // factors of the links along a leaf's path (each at its own receiver)
-        // are scaled to sum to the leaf's own (Element::closure), which makes
+        // factors of the links along a leaf's path (each at its own receiver,
+        // a leaf link's at the leaf) are scaled to sum to the leaf's own (Element::closure), which makes
         // the link system exact for uniform radiosity. Apart, so that a deficit
         // is filled with the radiance of its own kind of source: one scale for
         // all links fills a leaf's deficit towards the dim patches along its
@@ -119,8 +119,15 @@ impl SolveState {
             } else {
                 [0.0; G]
             };
-            for l in &h.links[h.link_start[e] as usize..h.link_start[e + 1] as usize] {
-                p[l.group as usize] += l.f_point as Real;
+            // A handed-down link counts at each leaf below, with the leaf's F.
+            let lo = h.link_start[e] as usize;
+            for (i, l) in h.links[lo..h.link_start[e + 1] as usize].iter().enumerate() {
+                if !h.handed_down(lo + i) {
+                    p[l.group as usize] += l.f_point as Real;
+                }
+            }
+            for ll in h.leaf_links.of(e) {
+                p[h.links[ll.link as usize].group as usize] += ll.f as Real;
             }
             path[e] = p;
             if el.is_leaf() {
