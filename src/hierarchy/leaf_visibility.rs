@@ -16,11 +16,11 @@
 //! have missed an occluder) is not gathered there. Its visibility is cast
 //! again from each of the receiver's children, and again from theirs while
 //! it stays partial: the estimate descends the tree to the depth at which
-//! it is all-or-nothing, and every leaf below inherits it as V̂. Each leaf
-//! then gathers the link's source with F·V̂, F the link's unoccluded form
-//! factor (a *leaf link*). The solve stays linear in B; no form factor is
-//! evaluated again, and rays go only where a shadow boundary crosses a
-//! coarse receiver.
+//! an element's rays and its four children's are all-or-nothing and agree,
+//! and every leaf below inherits it as V̂. Each leaf then gathers the link's
+//! source with F·V̂, F the leaf's own unoccluded form factor to the source,
+//! exact at its centroid (a *leaf link*). The solve stays linear in B, and
+//! rays go only where a shadow boundary crosses a coarse receiver.
 //!
 //! The rays that decide whether an estimate settles never also give its
 //! value: an estimate kept for reading 0 (or 1) would be biased towards 0
@@ -217,7 +217,14 @@ fn decide<'c>(
 }
 
 /// Element `c`'s estimate of its visibility to `source`: settled (with the
-/// value rays' V) when `c` is a leaf or its deciding rays are not partial.
+/// value rays' V) when `c` is a leaf, or when its deciding rays are not
+/// partial and neither are those of its four children, which agree
+/// ([`confirmed`]). Four rays all blocked are weak evidence that an element
+/// sees nothing of a source: a wall element reaching 2.5 cm past a slab's
+/// edge into the slot behind it is 40 % visible to the room, and its rays
+/// all miss that part one time in eight; settled there, its V̂ put the
+/// room's light on leaves 10 cm inside the slot. The children's rays, cast
+/// anyway should the estimate descend, make it sixteen and stratified.
 fn estimate(
     h: &Hierarchy,
     kernel: &LinkKernel,
@@ -225,11 +232,13 @@ fn estimate(
     c: ElementId,
     source: ElementId,
 ) -> (Real, bool) {
-    let leaf = h.elements[c.index()].is_leaf();
-    let entry = decide(h, kernel, cache, c, source);
-    if !leaf && entry.verdict == Verdict::Partial {
-        return (entry.decide as Real, false);
+    let own = *decide(h, kernel, cache, c, source);
+    if let Some(children) = h.children(c) {
+        if own.verdict == Verdict::Partial || !confirmed(h, kernel, cache, children, source) {
+            return (own.decide as Real, false);
+        }
     }
+    let entry = cache.get_mut(&stream(c, source)).unwrap();
     if entry.value.is_nan() {
         entry.value = if entry.verdict == Verdict::Exact {
             entry.decide
