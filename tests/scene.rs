@@ -6,7 +6,8 @@ use radiosity::math::{PI, Real, Rgb, Vec3};
 use radiosity::scene::presets::{self, OfficeParams};
 use radiosity::scene::summary::summarize;
 use radiosity::scene::{
-    self, LoadedScene, Scene, SceneError, SceneErrorKind, SceneSpec, SceneWarningKind,
+    self, LoadOptions, LoadedScene, Material, Patch, Scene, SceneError, SceneErrorKind, SceneSpec,
+    SceneWarningKind, Surface, conform,
 };
 use std::path::{Path, PathBuf};
 
@@ -510,7 +511,11 @@ fn office_is_a_closed_valid_room() {
         polygons: 1000,
         seed: 7,
     };
-    let l = scene::load(&SceneSpec::Office(params)).expect("office loads");
+    // The generator's own polygons, before loading splits any along near faces.
+    let opts = LoadOptions {
+        split_near_faces: false,
+    };
+    let l = scene::load_with(&SceneSpec::Office(params), &opts).expect("office loads");
     assert!(l.warnings.is_empty(), "{:?}", l.warnings);
     let s = &l.scene;
     let bb = s.bbox();
@@ -816,4 +821,173 @@ fn malformed_files_give_errors_never_panics() {
     }
     // The mix must exercise both outcomes (seeded, so this is fixed).
     assert!(ok > 10 && ok < 190, "{ok} of 200 loaded");
+}
+
+/// A wall (4 × 2.7 at z = 0, facing +z) with one more face `q` in front of it,
+/// each its own surface.
+fn wall_and(q: Polygon) -> Scene {
+    let wall = Polygon::quad(
+        Vec3::new(0.0, 0.0, 0.0),
+        Vec3::new(4.0, 0.0, 0.0),
+        Vec3::new(4.0, 2.7, 0.0),
+        Vec3::new(0.0, 2.7, 0.0),
+    );
+    Scene {
+        name: "wall".into(),
+        patches: vec![
+            Patch {
+                polygon: wall,
+                material: 0,
+                surface: 0,
+            },
+            Patch {
+                polygon: q,
+                material: 1,
+                surface: 1,
+            },
+        ],
+        materials: vec![
+            Material::diffuse("wall", Rgb::splat(0.7)),
+            Material::diffuse("cabinet", Rgb::splat(0.5)),
+        ],
+        surfaces: vec![
+            Surface {
+                name: "wall".into(),
+            },
+            Surface {
+                name: "cabinet_back".into(),
+            },
+        ],
+        camera: None,
+    }
+}
+
+/// An x0..x1 × y0..y1 rectangle at depth z facing −z (towards the wall) or +z.
+fn rect_at(x0: Real, x1: Real, y0: Real, y1: Real, z: Real, towards_wall: bool) -> Polygon {
+    let q = Polygon::quad(
+        Vec3::new(x0, y0, z),
+        Vec3::new(x1, y0, z),
+        Vec3::new(x1, y1, z),
+        Vec3::new(x0, y1, z),
+    );
+    if towards_wall { q.flipped() } else { q }
+}
+
+#[test]
+fn a_wall_is_split_along_the_outline_of_a_face_5_cm_in_front_of_it() {
+    // A cabinet's back (0.6 × 2.0, 5 cm in front, reach 0.25 · 0.6 = 0.15 m).
+    let mut scene = wall_and(rect_at(0.1, 0.7, 0.0, 2.0, 0.05, true));
+    let wall = scene.patches[0].polygon;
+    assert_eq!(conform::split_along_near_faces(&mut scene), 1);
+    let pieces: Vec<&Patch> = scene.patches.iter().filter(|p| p.surface == 0).collect();
+    assert!(pieces.len() >= 3, "{} pieces", pieces.len());
+    // The pieces tile the wall: same plane and winding, areas summing to the
+    // wall's (to rounding), none a sliver, each inside the wall.
+    let total: Real = pieces.iter().map(|p| p.polygon.area()).sum();
+    assert!((total - wall.area()).abs() < 1e-12 * wall.area(), "{total}");
+    for p in &pieces {
+        assert!(p.polygon.normal().dot(Vec3::Z) > 1.0 - 1e-12);
+        assert!(p.polygon.vertices().iter().all(|v| v.z.abs() < 1e-12));
+        assert!(p.polygon.area() > 1e-3, "sliver {:?}", p.polygon);
+        assert_eq!(p.material, 0);
+        let c = p.polygon.centroid();
+        assert!((0.0..=4.0).contains(&c.x) && (0.0..=2.7).contains(&c.y));
+    }
+    // Exactly the cabinet's shadow is one piece group: the pieces behind it
+    // cover its 1.2 m² and no piece straddles its outline.
+    let behind: Real = pieces
+        .iter()
+        .filter(|p| {
+            let c = p.polygon.centroid();
+            (0.1..0.7).contains(&c.x) && c.y < 2.0
+        })
+        .map(|p| p.polygon.area())
+        .sum();
+    assert!((behind - 1.2).abs() < 1e-12, "behind {behind}");
+    const TOL: Real = 1e-9;
+    for p in &pieces {
+        let v = p.polygon.vertices();
+        let strictly_in = v
+            .iter()
+            .any(|v| v.x > 0.1 + TOL && v.x < 0.7 - TOL && v.y < 2.0 - TOL);
+        let strictly_out = v
+            .iter()
+            .any(|v| v.x < 0.1 - TOL || v.x > 0.7 + TOL || v.y > 2.0 + TOL);
+        assert!(
+            !(strictly_in && strictly_out),
+            "a piece straddles the outline: {:?}",
+            p.polygon
+        );
+    }
+    // The cabinet's back itself is not split: the wall's outline covers it.
+    assert_eq!(scene.patches.iter().filter(|p| p.surface == 1).count(), 1);
+}
+
+#[test]
+fn faces_far_tilted_behind_coplanar_or_covering_leave_the_wall_whole() {
+    let cases = [
+        (
+            "0.2 m in front (beyond the reach 0.15 m)",
+            rect_at(0.1, 0.7, 0.0, 2.0, 0.2, true),
+        ),
+        ("behind the wall", rect_at(0.1, 0.7, 0.0, 2.0, -0.05, false)),
+        (
+            "in the wall's plane",
+            rect_at(0.1, 0.7, 0.0, 2.0, 0.0, false),
+        ),
+        (
+            "tilted 10°",
+            Polygon::quad(
+                Vec3::new(0.1, 0.0, 0.05),
+                Vec3::new(0.7, 0.0, 0.05 + 0.6 * 0.176),
+                Vec3::new(0.7, 2.0, 0.05 + 0.6 * 0.176),
+                Vec3::new(0.1, 2.0, 0.05),
+            )
+            .flipped(),
+        ),
+        (
+            "covering the whole wall",
+            rect_at(-1.0, 5.0, -1.0, 4.0, 0.05, true),
+        ),
+        ("beside the wall", rect_at(5.0, 5.6, 0.0, 2.0, 0.05, true)),
+    ];
+    for (what, q) in cases {
+        let mut scene = wall_and(q);
+        let wall = scene.patches[0];
+        conform::split_along_near_faces(&mut scene);
+        let walls: Vec<&Patch> = scene.patches.iter().filter(|p| p.surface == 0).collect();
+        assert_eq!(walls, [&wall], "{what}");
+    }
+    // The face that covers the wall is itself split along the wall's outline
+    // (the wall is 5 cm in front of it, within its reach).
+    let mut scene = wall_and(rect_at(-1.0, 5.0, -1.0, 4.0, 0.05, true));
+    assert_eq!(conform::split_along_near_faces(&mut scene), 1);
+    assert!(scene.patches.iter().filter(|p| p.surface == 1).count() > 1);
+}
+
+#[test]
+fn loading_splits_near_faces_unless_asked_to_keep_the_patches() {
+    // The Cornell box has no face near a parallel one: its 20 patches stay.
+    let cornell = scene::load(&SceneSpec::Cornell).unwrap().scene;
+    assert_eq!(cornell.patches.len(), 20);
+    // gap_cabinet's back wall and left wall are cut along the cabinet.
+    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("experiments/scenes/gap_cabinet/gap_cabinet.obj");
+    let spec = SceneSpec::Obj { path };
+    let kept = scene::load_with(
+        &spec,
+        &LoadOptions {
+            split_near_faces: false,
+        },
+    )
+    .unwrap()
+    .scene;
+    let split = scene::load(&spec).unwrap().scene;
+    assert!(split.patches.len() > kept.patches.len());
+    // Same surfaces with the same areas.
+    assert_eq!(split.surfaces, kept.surfaces);
+    let (a, b) = (split.surface_areas(), kept.surface_areas());
+    for (x, y) in a.iter().zip(&b) {
+        assert!((x - y).abs() < 1e-9 * y.max(1.0), "{x} vs {y}");
+    }
 }

@@ -363,31 +363,30 @@ macro_rules! per_scene {
 // what fails (issue 13, "defaults that hold everywhere", is open for them);
 // `cargo test --release -- --ignored suite::` runs them and prints the tables.
 per_scene!(hierarchical_defaults:
-    #[ignore = "fails: cabinet_back +8.8 %, cabinet_left +8.8 % (light in narrow gaps)"]
+    #[ignore = "fails: cabinet_left +7.4 %, cabinet_back +6.0 % (light in narrow gaps)"]
     gap_cabinet,
     contact_stack,
     louvre, white_room, multi_emitter,
-    #[ignore = "slow (over 60 s on 2 cores, root linking is O(n²) in its 2 349 polygons) and fails: shelf_boards −9.2 %, ceiling −3.9 %, back_wall −4.3 %, area-weighted 3.2 % (books 5 mm apart)"]
+    #[ignore = "slow (about 2 min on 2 cores, root linking is O(n²) in its 3 396 patches) and fails: shelf_boards −7.5 %, table_tops −9.2 %, books_backs +15 %, ceiling −3.5 %, area-weighted 2.9 % (books 5 mm apart)"]
     clutter,
-    #[ignore = "fails: slab_back +50 %, block_back +6.8 % (light in narrow gaps), slab_left −4.2 %, area-weighted 0.82 %"]
+    #[ignore = "fails: block_back +5.3 %, slab_back −5.1 % (light in narrow gaps)"]
     gap_slot,
     thin_legs, checker_tiles, two_rooms,
-    #[ignore = "fails: slab_under +6.9 %, slab_edges −3.4 %"]
+    #[ignore = "fails: slab_under +6.8 %, slab_edges −3.6 % (the wedge under a leaning slab)"]
     rotated_ngons,
     units_mm, units_m,
-    #[ignore = "fails: cabinet_back +22 %, cabinet_right +8.9 % (narrow gaps), slab_under +5.5 %"]
+    #[ignore = "fails: cabinet_back +12 %, cabinet_right +3.9 % (narrow gaps), slab_under +8.8 % (the wedge under a leaning slab)"]
     mixed_room,
 );
 
 per_scene!(classical_defaults:
-    #[ignore = "fails: cabinet_back +41 %, cabinet_left +11 % (elements of diagonal/16 span the gaps)"]
     gap_cabinet,
     #[ignore = "fails: stack_right −13 %, stack_back −12 %, area-weighted 1.5 %"]
     contact_stack,
     louvre, white_room, multi_emitter,
-    #[ignore = "slow (21 s on 2 cores) and fails: shelf_boards −12 %, ceiling −4.3 %, books_backs +37 % (books 5 mm apart)"]
+    #[ignore = "slow (over 30 s on 2 cores) and fails: books_backs +30 %, boxes_sides −12 %, books_tops −12 %, shelf_boards −9.3 %, area-weighted 3.1 % (books 5 mm apart)"]
     clutter,
-    #[ignore = "fails: slab_back +356 %, slab_left −24 % (elements of diagonal/16 span the 2 cm gap), area-weighted 1.9 %"]
+    #[ignore = "fails: slab_back −28 % (elements of diagonal/16 across a 2 cm gap)"]
     gap_slot,
     #[ignore = "fails: stool_bottom −11 %"]
     thin_legs,
@@ -395,7 +394,7 @@ per_scene!(classical_defaults:
     #[ignore = "fails: room2_left_wall +3.6 %, area-weighted 1.6 % (the indirectly lit room)"]
     two_rooms,
     rotated_ngons, units_mm, units_m,
-    #[ignore = "fails: cabinet_back +39 %, cabinet_right +16 % (narrow gaps)"]
+    #[ignore = "fails: slab_under +10.4 % (the wedge under a leaning slab)"]
     mixed_room,
 );
 

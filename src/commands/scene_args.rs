@@ -30,6 +30,10 @@ pub struct SceneArgs {
     /// office: seed of the chairs' placement (default: 0).
     #[arg(long, value_name = "SEED")]
     pub scene_seed: Option<u64>,
+    /// Keep the input patches as they are: do not split them along the
+    /// outlines of near parallel faces (a cabinet's back close to a wall).
+    #[arg(long)]
+    pub keep_patches: bool,
 }
 
 impl SceneArgs {
@@ -94,10 +98,14 @@ impl SceneArgs {
     /// Loads the scene and prints the warnings that `keep` accepts.
     fn load_keeping(&self, keep: impl Fn(&SceneWarning) -> bool) -> anyhow::Result<Scene> {
         let spec = self.spec()?;
+        let opts = scene::LoadOptions {
+            split_near_faces: !self.keep_patches,
+        };
         let loaded = match &spec {
             // The error names the file already.
-            SceneSpec::Obj { .. } => scene::load(&spec)?,
-            _ => scene::load(&spec).with_context(|| format!("cannot build the {spec} preset"))?,
+            SceneSpec::Obj { .. } => scene::load_with(&spec, &opts)?,
+            _ => scene::load_with(&spec, &opts)
+                .with_context(|| format!("cannot build the {spec} preset"))?,
         };
         for w in loaded.warnings.iter().filter(|w| keep(w)) {
             eprintln!("warning: {w}");

@@ -4,14 +4,10 @@
 //! Salzman & Aupperle 1991 §4), each weighted by the form-factor kernel
 //! cos θ_i cos θ_j / r² at its ends.
 //!
-//! The kernel weight matters where what is hidden and what is seen differ
-//! in how much they exchange. A wall 5 cm behind a cabinet sees the floor
-//! only through the slot between them, at grazing angles to the wall (a
-//! small kernel), while the floor in front of the cabinet, which faces the
-//! wall better, is hidden: counting every segment alike overstates the
-//! light through the slot (the wall's gather from the floor and ceiling
-//! there +36 % and +42 % against an independent estimate of the visible
-//! form factor).
+//! The kernel weight matters where visibility correlates with the kernel:
+//! through a narrow slot a wall sees the floor at grazing angles (a small
+//! kernel) while the parts that face it well are hidden, and counting every
+//! segment alike overstates the light that comes through.
 
 use super::Cost;
 use crate::geometry::{Bvh, Polygon, PolygonWarp, Rng};

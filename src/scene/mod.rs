@@ -10,6 +10,7 @@
 //! assert!(loaded.warnings.is_empty());
 //! ```
 
+pub mod conform;
 mod cornell_data;
 pub mod error;
 pub mod model;
@@ -35,10 +36,32 @@ pub struct LoadedScene {
     pub warnings: Vec<SceneWarning>,
 }
 
+/// How [`load_with`] prepares a scene for the solvers.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct LoadOptions {
+    /// Split patches along the outlines of near parallel faces
+    /// ([`conform::split_along_near_faces`]; default: true).
+    pub split_near_faces: bool,
+}
+
+impl Default for LoadOptions {
+    fn default() -> Self {
+        LoadOptions {
+            split_near_faces: true,
+        }
+    }
+}
+
 /// Builds or reads the scene `spec` names and validates it
 /// ([`validate::validate`]): presets are checked like files, so a furnace with
-/// ρ = 1 is an error here, not a divergent solve later.
+/// ρ = 1 is an error here, not a divergent solve later. Patches are split
+/// along the outlines of near parallel faces ([`LoadOptions`]).
 pub fn load(spec: &SceneSpec) -> Result<LoadedScene, SceneError> {
+    load_with(spec, &LoadOptions::default())
+}
+
+/// [`load`] with options.
+pub fn load_with(spec: &SceneSpec, opts: &LoadOptions) -> Result<LoadedScene, SceneError> {
     let mut scene = match spec {
         SceneSpec::Cornell => presets::cornell(),
         SceneSpec::Furnace(p) => {
@@ -61,9 +84,18 @@ pub fn load(spec: &SceneSpec) -> Result<LoadedScene, SceneError> {
             }
             presets::office(*p)
         }
-        SceneSpec::Obj { path } => return obj::load(path),
+        SceneSpec::Obj { path } => {
+            let mut loaded = obj::load(path)?;
+            if opts.split_near_faces {
+                conform::split_along_near_faces(&mut loaded.scene);
+            }
+            return Ok(loaded);
+        }
     };
     let warnings = validate::validate(&mut scene)?;
+    if opts.split_near_faces {
+        conform::split_along_near_faces(&mut scene);
+    }
     Ok(LoadedScene { scene, warnings })
 }
 
