@@ -991,3 +991,50 @@ fn loading_splits_near_faces_unless_asked_to_keep_the_patches() {
         assert!((x - y).abs() < 1e-9 * y.max(1.0), "{x} vs {y}");
     }
 }
+
+#[test]
+fn a_slab_leaning_on_the_wall_cuts_its_footprint_out_of_it() {
+    // The underside of a slab touching the wall (z = 0) along y = 0.5 and
+    // rising away from it at 30° (n · n_wall = −cos 30°): the wall is cut along
+    // the underside's footprint, 0.6 × (1.2 · cos 30°).
+    let (c, s) = (30.0_f64.to_radians().cos(), 30.0_f64.to_radians().sin());
+    let underside = Polygon::quad(
+        Vec3::new(1.0, 0.5, 0.0),
+        Vec3::new(1.0, 0.5 + 1.2 * c, 1.2 * s),
+        Vec3::new(1.6, 0.5 + 1.2 * c, 1.2 * s),
+        Vec3::new(1.6, 0.5, 0.0),
+    );
+    assert!(
+        underside.normal().dot(Vec3::Z) < -0.26,
+        "{:?}",
+        underside.normal()
+    );
+    let mut scene = wall_and(underside);
+    assert_eq!(conform::split_along_near_faces(&mut scene), 1);
+    let footprint: Real = scene
+        .patches
+        .iter()
+        .filter(|p| p.surface == 0)
+        .filter(|p| {
+            let m = p.polygon.centroid();
+            (1.0..1.6).contains(&m.x) && (0.5..0.5 + 1.2 * c).contains(&m.y)
+        })
+        .map(|p| p.polygon.area())
+        .sum();
+    assert!((footprint - 0.6 * 1.2 * c).abs() < 1e-12, "{footprint}");
+    // The same face turned to look away from the wall, or standing square on
+    // it (a box's side on a floor), closes no wedge.
+    let standing = Polygon::quad(
+        Vec3::new(1.0, 0.5, 0.0),
+        Vec3::new(1.6, 0.5, 0.0),
+        Vec3::new(1.6, 0.5, 1.0),
+        Vec3::new(1.0, 0.5, 1.0),
+    );
+    for (what, q) in [
+        ("looking away", underside.flipped()),
+        ("standing", standing),
+    ] {
+        let mut scene = wall_and(q);
+        assert_eq!(conform::split_along_near_faces(&mut scene), 0, "{what}");
+    }
+}

@@ -372,10 +372,9 @@ per_scene!(hierarchical_defaults:
     #[ignore = "fails: block_back +5.3 %, slab_back −5.1 % (light in narrow gaps)"]
     gap_slot,
     thin_legs, checker_tiles, two_rooms,
-    #[ignore = "fails: slab_under +6.8 %, slab_edges −3.6 % (the wedge under a leaning slab)"]
     rotated_ngons,
     units_mm, units_m,
-    #[ignore = "fails: cabinet_back +12 %, cabinet_right +3.9 % (narrow gaps), slab_under +8.8 % (the wedge under a leaning slab)"]
+    #[ignore = "fails: cabinet_back +9.2 %, cabinet_right +6.2 % (light in narrow gaps)"]
     mixed_room,
 );
 
@@ -394,7 +393,6 @@ per_scene!(classical_defaults:
     #[ignore = "fails: room2_left_wall +3.6 %, area-weighted 1.6 % (the indirectly lit room)"]
     two_rooms,
     rotated_ngons, units_mm, units_m,
-    #[ignore = "fails: slab_under +10.4 % (the wedge under a leaning slab)"]
     mixed_room,
 );
 

@@ -10,7 +10,9 @@
 //! against Mitsuba; +3 % with the wall cut along the cabinet's outline). So
 //! each patch P is cut along the projection onto its plane of every face Q
 //! that is parallel to it (within [`PARALLEL_COS`]) and lies in front of it
-//! closer than [`GAP_RATIO`] times Q's width: P ∩ Q′ and the convex pieces
+//! closer than [`GAP_RATIO`] times Q's width, or that touches P's plane and
+//! looks at it ([`WEDGE_COS`]: the underside of a slab leaning on a floor,
+//! whose wedge is a gap too): P ∩ Q′ and the convex pieces
 //! of P \ Q′, each a triangle or a quad ([`super::polygonize`]). The pieces
 //! keep P's material and surface, so per-surface results are unchanged in
 //! meaning.
@@ -34,6 +36,13 @@ pub const GAP_RATIO: Real = 0.25;
 
 /// How parallel Q must be to P: |n_P · n_Q| at least this (about 2.6°).
 pub const PARALLEL_COS: Real = 0.999;
+
+/// A face that touches P's plane and looks at P (−n_P · n_Q at least this:
+/// tilted from facing P by at most about 75°) closes a wedge over P, such as
+/// a slab leaning against a wall or on a floor; P is cut along the face's
+/// footprint. Steeper faces (a box's side on a floor) project to slivers and
+/// close no narrow wedge.
+pub const WEDGE_COS: Real = 0.26;
 
 /// Scenes with more patches are left as they are: the sweep's candidate
 /// pairs grow faster than n (the 10⁵-polygon office takes 13 s on 2 cores);
@@ -132,20 +141,29 @@ pub fn split_along_near_faces(scene: &mut Scene) -> usize {
 }
 
 /// The outline of Q projected onto P's plane, counter-clockwise about P's
-/// normal, when Q is parallel to P and wholly in front of it within `reach`.
+/// normal, when Q is parallel to P and wholly in front of it within `reach`,
+/// or when Q touches P's plane and looks at P (a wedge).
 fn near_outline(p: &Polygon, n: Vec3, q: &Polygon, reach: Real, tol: Real) -> Option<Vec<Vec3>> {
-    if q.normal().dot(n).abs() < PARALLEL_COS {
+    let origin = p.vertices()[0];
+    let s: Vec<Real> = q.vertices().iter().map(|&v| (v - origin).dot(n)).collect();
+    let c = q.normal().dot(n);
+    let near = if c.abs() >= PARALLEL_COS {
+        s.iter().all(|&d| d > tol && d <= reach)
+    } else {
+        // A wedge: Q touches P's plane and looks at P, tilted from it by
+        // less than [`WEDGE_COS`] allows.
+        let lo = s.iter().copied().fold(Real::INFINITY, Real::min);
+        c <= -WEDGE_COS && lo.abs() <= tol
+    };
+    if !near {
         return None;
     }
-    let origin = p.vertices()[0];
-    let mut outline = Vec::with_capacity(q.len());
-    for &v in q.vertices() {
-        let s = (v - origin).dot(n);
-        if s <= tol || s > reach {
-            return None;
-        }
-        outline.push(v - n * s);
-    }
+    let mut outline: Vec<Vec3> = q
+        .vertices()
+        .iter()
+        .zip(&s)
+        .map(|(&v, &d)| v - n * d)
+        .collect();
     let winding: Vec3 = (0..outline.len())
         .map(|i| outline[i].cross(outline[(i + 1) % outline.len()]))
         .sum();
