@@ -367,7 +367,7 @@ per_scene!(hierarchical_defaults:
     gap_cabinet,
     contact_stack,
     louvre, white_room, multi_emitter,
-    #[ignore = "slow (about 2 min on 2 cores, root linking is O(n²) in its 3 396 patches) and fails: shelf_boards −7.5 %, table_tops −9.2 %, books_backs +15 %, ceiling −3.5 %, area-weighted 2.9 % (books 5 mm apart)"]
+    #[ignore = "slow (about 2 min on 2 cores: root linking is O(n²) in its 3 396 patches) and fails: shelf_boards −7.5 %, table_tops −9.2 %, books_backs +15 %, ceiling −3.5 %, area-weighted 2.9 % (books 5 mm apart)"]
     clutter,
     #[ignore = "fails: block_back +5.3 %, slab_back −5.1 % (light in narrow gaps)"]
     gap_slot,
@@ -383,7 +383,7 @@ per_scene!(classical_defaults:
     #[ignore = "fails: stack_right −13 %, stack_back −12 %, area-weighted 1.5 %"]
     contact_stack,
     louvre, white_room, multi_emitter,
-    #[ignore = "slow (over 30 s on 2 cores) and fails: books_backs +30 %, boxes_sides −12 %, books_tops −12 %, shelf_boards −9.3 %, area-weighted 3.1 % (books 5 mm apart)"]
+    #[ignore = "fails: books_backs +30 %, boxes_sides −12 %, books_tops −12 %, shelf_boards −9.3 %, area-weighted 3.1 % (books 5 mm apart)"]
     clutter,
     #[ignore = "fails: slab_back −28 % (elements of diagonal/16 across a 2 cm gap)"]
     gap_slot,
