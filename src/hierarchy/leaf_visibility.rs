@@ -238,7 +238,7 @@ fn estimate(
             return (own.decide as Real, false);
         }
     }
-    let entry = cache.get_mut(&stream(c, source)).unwrap();
+    let entry = decide(h, kernel, cache, c, source);
     if entry.value.is_nan() {
         entry.value = if entry.verdict == Verdict::Exact {
             entry.decide

@@ -164,10 +164,7 @@ fn near_outline(p: &Polygon, n: Vec3, q: &Polygon, reach: Real, tol: Real) -> Op
         .zip(&s)
         .map(|(&v, &d)| v - n * d)
         .collect();
-    let winding: Vec3 = (0..outline.len())
-        .map(|i| outline[i].cross(outline[(i + 1) % outline.len()]))
-        .sum();
-    if winding.dot(n) < 0.0 {
+    if twice_area_vector(&outline).dot(n) < 0.0 {
         outline.reverse();
     }
     Some(outline)
@@ -237,11 +234,16 @@ fn width(p: &Polygon) -> Real {
     if p.is_triangle() { 2.0 * w } else { w }
 }
 
-/// The area of the planar polygon `v` with normal `n`.
+/// Σ v_i × v_{i+1}: twice the vector area of the planar polygon `v`
+/// (Newell), along its normal when `v` winds counter-clockwise about it.
+fn twice_area_vector(v: &[Vec3]) -> Vec3 {
+    (0..v.len()).map(|i| v[i].cross(v[(i + 1) % v.len()])).sum()
+}
+
+/// The signed area of the planar polygon `v` about the normal `n`.
 fn area(v: &[Vec3], n: Vec3) -> Real {
     if v.len() < 3 {
         return 0.0;
     }
-    let twice: Vec3 = (0..v.len()).map(|i| v[i].cross(v[(i + 1) % v.len()])).sum();
-    0.5 * twice.dot(n)
+    0.5 * twice_area_vector(v).dot(n)
 }

@@ -84,19 +84,18 @@ pub fn load_with(spec: &SceneSpec, opts: &LoadOptions) -> Result<LoadedScene, Sc
             }
             presets::office(*p)
         }
-        SceneSpec::Obj { path } => {
-            let mut loaded = obj::load(path)?;
-            if opts.split_near_faces {
-                conform::split_along_near_faces(&mut loaded.scene);
-            }
-            return Ok(loaded);
-        }
+        SceneSpec::Obj { path } => return Ok(prepared(obj::load(path)?, opts)),
     };
     let warnings = validate::validate(&mut scene)?;
+    Ok(prepared(LoadedScene { scene, warnings }, opts))
+}
+
+/// A validated scene made ready for the solvers as `opts` asks.
+fn prepared(mut loaded: LoadedScene, opts: &LoadOptions) -> LoadedScene {
     if opts.split_near_faces {
-        conform::split_along_near_faces(&mut scene);
+        conform::split_along_near_faces(&mut loaded.scene);
     }
-    Ok(LoadedScene { scene, warnings })
+    loaded
 }
 
 fn positive(preset: &'static str, name: &'static str, value: Real) -> Result<(), SceneError> {
