@@ -26,6 +26,7 @@ pub mod hierarchy;
 pub mod math;
 pub mod mesh;
 pub mod output;
+pub mod params;
 pub mod render;
 pub mod scene;
 pub mod solution;

@@ -8,6 +8,7 @@ use radiosity::classic::{
 use radiosity::form_factor::Cost;
 use radiosity::geometry::Bvh;
 use radiosity::math::{PI, Real, Rgb};
+use radiosity::params::{MethodKind, MethodParams};
 use radiosity::scene::{Scene, presets};
 use radiosity::solve::{
     self, ColumnSource, DenseSystem, ProgressiveOptions, ProgressiveProblem, SolveError,
@@ -521,14 +522,21 @@ fn bad_input_is_refused_with_clear_errors() {
         "{err}"
     );
 
-    // Unknown method names are refused by the one parser, naming the known ones.
-    let err = DenseMethod::from_name("newton", None).unwrap_err();
+    // Unknown method names are refused by the one parser, naming the known ones;
+    // ω is checked, and reaches SOR.
+    let err = "newton".parse::<MethodKind>().unwrap_err();
     assert!(err.to_string().contains("gauss-seidel"), "{err}");
-    assert!(DenseMethod::from_name("sor", Some(3.0)).is_err());
+    let mut params = MethodParams::default();
+    params.relaxation.omega = Some(3.0);
+    assert!(ClassicConfig::from_params(MethodKind::Sor, &params, &scene).is_err());
+    params.relaxation.omega = Some(1.5);
     assert_eq!(
-        DenseMethod::from_name("sor", Some(1.5)).unwrap(),
+        ClassicConfig::from_params(MethodKind::Sor, &params, &scene)
+            .unwrap()
+            .method,
         DenseMethod::Sor { omega: 1.5 }
     );
+    assert!(ClassicConfig::from_params(MethodKind::Jacobi, &params, &scene).is_err());
 
     // The solvers refuse too, on a synthetic system.
     let system = DenseSystem {

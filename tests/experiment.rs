@@ -24,7 +24,7 @@ preset = "furnace"
 params = { reflectance = 0.5, emission = 1.0 }
 
 [reference]
-kind = "closed_form"
+kind = "closed-form"
 
 [[method]]
 name = "jacobi"
@@ -37,7 +37,7 @@ sweep.omega = [1.0, 1.2, 1.4]
 
 [[method]]
 name = "exact"
-kind = "form_factor"
+kind = "form-factor"
 kernel = "exact"
 sweep.samples = { from = 1, to = 16, steps = 3, scale = "log" }
 
@@ -206,7 +206,7 @@ fn small_spec_runs_end_to_end() {
     // Physics: the furnace's closed form L = Le/(1 − ρ) = 2. The exact kernel
     // from element centres covers each hemisphere with the other five faces, so
     // only the iteration error (tolerance 1e-9) remains: 1e-6 is loose by 10³.
-    for r in runs.iter().filter(|r| r["kind"] != "form_factor") {
+    for r in runs.iter().filter(|r| r["kind"] != "form-factor") {
         assert_eq!(r["status"], "ok", "{r:?}");
         assert_eq!(r["converged"], "true", "{r:?}");
         assert!(num(r, "error") < 1e-6, "furnace error {r:?}");
@@ -234,7 +234,7 @@ fn small_spec_runs_end_to_end() {
     // (midpoint rule, O(h²)): from 1 to 16 points per side, by well over 10×.
     let ff: Vec<f64> = runs
         .iter()
-        .filter(|r| r["kind"] == "form_factor")
+        .filter(|r| r["kind"] == "form-factor")
         .map(|r| num(r, "error"))
         .collect();
     assert_eq!(ff.len(), 3);
@@ -392,7 +392,7 @@ fn refused(text: &str, file: &Path) -> (usize, String, String) {
 fn malformed_specs_are_refused_with_line_and_key() {
     let dir = tempfile::tempdir().unwrap();
     let file = dir.path().join("bad.toml");
-    let base = "[[method]]\nname = \"m\"\nkind = \"form_factor\"\n";
+    let base = "[[method]]\nname = \"m\"\nkind = \"form-factor\"\n";
 
     // Unknown key at the top level (line 1) and inside a method (line 4).
     let (line, key, msg) = refused(&format!("colour = 1\n{base}"), &file);
@@ -405,7 +405,7 @@ fn malformed_specs_are_refused_with_line_and_key() {
     let (line, key, msg) = refused("[[method]]\nname = \"m\"\nkind = \"multigrid\"\n", &file);
     assert_eq!((line, key.as_str()), (3, "method[0].kind"), "{msg}");
     assert!(
-        msg.contains("multigrid") && msg.contains("form_factor"),
+        msg.contains("multigrid") && msg.contains("form-factor"),
         "{msg}"
     );
 
@@ -464,7 +464,7 @@ fn malformed_specs_are_refused_with_line_and_key() {
     assert!(msg.contains("rho"), "{msg}");
 
     // A missing OBJ file, named with its path.
-    let text = "[[scene]]\nname = \"room\"\nobj = \"no/such/room.obj\"\n[[method]]\nname = \"m\"\nkind = \"form_factor\"\n";
+    let text = "[[scene]]\nname = \"room\"\nobj = \"no/such/room.obj\"\n[[method]]\nname = \"m\"\nkind = \"form-factor\"\n";
     let (line, key, msg) = refused(text, &file);
     assert_eq!((line, key.as_str()), (3, "scene[0].obj"), "{msg}");
     assert!(

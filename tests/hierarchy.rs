@@ -24,7 +24,7 @@ fn quick(oracle: OracleKind) -> HierarchyConfig {
             _ => 2e-4,
         },
         min_area: MinArea::Fraction(1e-4),
-        visibility_samples: 2,
+        link_samples: 2,
         ..Default::default()
     }
 }
@@ -173,7 +173,7 @@ fn uniform_mesh_agrees_with_classical_direct_solve() {
         &scene,
         &HierarchyConfig {
             uniform_max_edge: Some(edge),
-            visibility_samples: 1,
+            link_samples: 1,
             stop: StopRule {
                 tolerance: 1e-12,
                 ..Default::default()
@@ -226,7 +226,7 @@ fn links_per_leaf_sweep(oracle: OracleKind) {
             oracle,
             eps,
             min_area: MinArea::Fraction(eps),
-            visibility_samples: 1,
+            link_samples: 1,
             ..Default::default()
         };
         let run = hierarchy::run(&scene, &config).unwrap();
@@ -347,7 +347,7 @@ fn invalid_options_are_typed_errors() {
             ..Default::default()
         },
         HierarchyConfig {
-            visibility_samples: 0,
+            link_samples: 0,
             ..Default::default()
         },
         // Link offsets are u32: a larger budget would wrap, not refuse.
@@ -471,10 +471,6 @@ fn report_and_params() {
             .windows(2)
             .all(|w| w[1].iteration >= w[0].iteration)
     );
-    let p = config.params_json();
-    assert_eq!(p["oracle"], "bf-vis");
-    assert_eq!(p["iteration"], "gauss-seidel");
-    assert!(p.contains_key("eps") && p.contains_key("max_links"));
 }
 
 /// Per-surface radiance of a classical solve, as the hierarchy's reference.
@@ -958,7 +954,7 @@ fn leaf_visibility_is_unbiased_against_the_links_own() {
     // its leaves'. At the default k = 2 (4 segments) that difference is
     // several standard errors of this test, so it runs at k = 4.
     let config = HierarchyConfig {
-        visibility_samples: 4,
+        link_samples: 4,
         ..HierarchyConfig::default()
     };
     let run = hierarchy::run(&presets::cornell(), &config).unwrap();

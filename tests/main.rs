@@ -8,6 +8,7 @@ mod form_factor;
 mod geometry;
 mod hierarchy;
 mod mesh;
+mod params;
 mod render;
 mod scene;
 mod suite;

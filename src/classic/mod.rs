@@ -19,6 +19,7 @@ pub mod matrix;
 use crate::form_factor;
 use crate::geometry::Bvh;
 use crate::math::{Real, Rgb};
+use crate::params::{DEFAULT_MAX_ITERATIONS, MethodKind, MethodParams, ParamError};
 use crate::scene::Scene;
 use crate::solution::{Solution, SolvedElement, SurfaceRadiance, surface_error};
 use crate::solve::{
@@ -29,8 +30,11 @@ use elements::Elements;
 use matrix::FormFactors;
 use std::time::Instant;
 
-/// The form-factor kernel of the classical method.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+/// The form-factor kernel of the classical method, spelt `exact`,
+/// `quadrature:ORDER` or `hemicube:RESOLUTION` in specs, on the command line
+/// and in JSON.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(try_from = "String", into = "String")]
 pub enum ClassicKernel {
     /// The exact point-to-polygon contour integral from the element's centre
     /// to the other element ([`form_factor::analytic::point_to_polygon`]), times visibility.
@@ -97,6 +101,36 @@ impl ClassicKernel {
     }
 }
 
+impl std::fmt::Display for ClassicKernel {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            ClassicKernel::Exact => f.write_str("exact"),
+            ClassicKernel::Quadrature { order } => write!(f, "quadrature:{order}"),
+            ClassicKernel::Hemicube { resolution } => write!(f, "hemicube:{resolution}"),
+        }
+    }
+}
+
+impl std::str::FromStr for ClassicKernel {
+    type Err = ClassicError;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        ClassicKernel::from_name(s)
+    }
+}
+
+impl TryFrom<String> for ClassicKernel {
+    type Error = ClassicError;
+    fn try_from(s: String) -> Result<Self, Self::Error> {
+        ClassicKernel::from_name(&s)
+    }
+}
+
+impl From<ClassicKernel> for String {
+    fn from(k: ClassicKernel) -> String {
+        k.to_string()
+    }
+}
+
 /// How the system is solved.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum DenseMethod {
@@ -127,62 +161,34 @@ impl DenseMethod {
         }
     }
 
-    /// The names [`DenseMethod::from_name`] knows.
-    pub const NAMES: [&'static str; 5] = ["jacobi", "gauss-seidel", "sor", "direct", "progressive"];
-
-    /// The method called `name` (one of [`DenseMethod::NAMES`]); `omega` is
-    /// SOR's factor (default [`DEFAULT_OMEGA`] when not given) and is refused for the other
-    /// methods. Progressive refinement gets [`ProgressiveOptions::default`].
-    pub fn from_name(name: &str, omega: Option<Real>) -> Result<DenseMethod, ClassicError> {
-        let method = match name {
-            "jacobi" => DenseMethod::Jacobi,
-            "gauss-seidel" | "gauss_seidel" | "gs" => DenseMethod::GaussSeidel,
-            "sor" => {
-                let omega = omega.unwrap_or(DEFAULT_OMEGA);
-                solve::validate_omega(omega)?;
-                return Ok(DenseMethod::Sor { omega });
-            }
-            "direct" => DenseMethod::Direct,
-            "progressive" => DenseMethod::Progressive(ProgressiveOptions::default()),
-            _ => return Err(ClassicError::UnknownMethod(name.to_string())),
-        };
-        match omega {
-            Some(w) => Err(ClassicError::OmegaWithoutSor {
-                method: method.name(),
-                omega: w,
-            }),
-            None => Ok(method),
-        }
-    }
-
     /// True for the methods that store the n × n matrix.
     pub fn needs_matrix(&self) -> bool {
         !matches!(self, DenseMethod::Progressive(_))
     }
 }
 
-/// Everything a classical run is told.
+/// Everything a classical run is told, resolved: [`ClassicConfig::from_params`]
+/// makes one from the user-facing [`ClassicParams`](crate::params::ClassicParams),
+/// where every default lives.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ClassicConfig {
-    /// Maximum element edge in scene units (default: `None`, the scene's
-    /// bounding-box diagonal / [`DEFAULT_EDGE_DIVISOR`]).
+    /// Maximum element edge in scene units (`None`: the scene's bounding-box
+    /// diagonal / [`DEFAULT_EDGE_DIVISOR`]).
     pub max_edge: Option<Real>,
-    /// The form-factor kernel (default: [`ClassicKernel::Exact`]).
+    /// The form-factor kernel.
     pub kernel: ClassicKernel,
-    /// The solver (default: [`DenseMethod::GaussSeidel`]).
+    /// The solver.
     pub method: DenseMethod,
-    /// When to stop (default: [`StopRule::default`]; for progressive refinement
-    /// the tolerance applies to the unshot power fraction and the iteration cap
-    /// counts shots).
+    /// When to stop (for progressive refinement the tolerance applies to the
+    /// unshot power fraction and the iteration cap counts shots).
     pub stop: StopRule,
     /// Visibility: k × k jittered segments per element pair
-    /// ([`form_factor::visibility()`]; default: 1, one jittered segment; 0
-    /// skips the occlusion test, right only for convex scenes). The hemicube
-    /// has its own and ignores it.
+    /// ([`form_factor::visibility()`]; 0 skips the occlusion test, right only
+    /// for convex scenes). The hemicube has its own and ignores it.
     pub visibility_samples: usize,
-    /// Seed of every random choice (default: 0).
+    /// Seed of every random choice.
     pub seed: u64,
-    /// Largest matrix to allocate, in MB of 2²⁰ bytes (default: 4096).
+    /// Largest matrix to allocate, in MB of 2²⁰ bytes.
     pub max_matrix_mb: Real,
     /// Per-surface reference radiance L (indexed like `scene.surfaces`): each
     /// history record's `error` is then [`surface_error`] against it (default: none).
@@ -197,21 +203,67 @@ pub const DEFAULT_OMEGA: Real = 1.15;
 pub const DEFAULT_EDGE_DIVISOR: Real = 16.0;
 
 impl Default for ClassicConfig {
+    /// Gauss-Seidel with the configuration of [`MethodParams::default`]:
+    /// every default lives in `params`.
     fn default() -> Self {
+        let p = MethodParams::default();
         ClassicConfig {
-            max_edge: None,
-            kernel: ClassicKernel::Exact,
+            max_edge: p.classic.max_edge,
+            kernel: p.classic.kernel,
             method: DenseMethod::GaussSeidel,
-            stop: StopRule::default(),
-            visibility_samples: 1,
-            seed: 0,
-            max_matrix_mb: 4096.0,
+            stop: p.stop.rule(DEFAULT_MAX_ITERATIONS),
+            visibility_samples: p.classic.visibility_samples as usize,
+            seed: p.seed.seed,
+            max_matrix_mb: p.classic.max_matrix_mb,
             reference: None,
         }
     }
 }
 
 impl ClassicConfig {
+    /// The configuration of method `kind` (a classical one) that `params`
+    /// describe on `scene`: progressive refinement's shot cap defaults to
+    /// [`default_progressive_shots`] of the scene's mesh.
+    pub fn from_params(
+        kind: MethodKind,
+        params: &MethodParams,
+        scene: &Scene,
+    ) -> Result<ClassicConfig, ParamError> {
+        params.validate(kind)?;
+        let method = match kind {
+            MethodKind::Jacobi => DenseMethod::Jacobi,
+            MethodKind::GaussSeidel => DenseMethod::GaussSeidel,
+            MethodKind::Sor => DenseMethod::Sor {
+                omega: params.relaxation.omega(),
+            },
+            MethodKind::Direct => DenseMethod::Direct,
+            MethodKind::Progressive => DenseMethod::Progressive(ProgressiveOptions::default()),
+            MethodKind::Hierarchical | MethodKind::FormFactor => {
+                return Err(ParamError {
+                    key: "kind".into(),
+                    message: format!("{kind} is not a classical method"),
+                });
+            }
+        };
+        let c = &params.classic;
+        let mut config = ClassicConfig {
+            max_edge: c.max_edge,
+            kernel: c.kernel,
+            method,
+            stop: params.stop.rule(DEFAULT_MAX_ITERATIONS),
+            visibility_samples: c.visibility_samples as usize,
+            seed: params.seed.seed,
+            max_matrix_mb: c.max_matrix_mb,
+            reference: None,
+        };
+        if kind == MethodKind::Progressive && params.stop.max_iterations.is_none() {
+            // Shots, not sweeps.
+            config.stop.max_iterations =
+                default_progressive_shots(scene, config.resolved_max_edge(scene));
+        }
+        Ok(config)
+    }
+
     /// The method's name (`jacobi`, `gauss-seidel`, `sor`, `direct`, `progressive`).
     pub fn method_name(&self) -> &'static str {
         self.method.name()
@@ -221,42 +273,6 @@ impl ClassicConfig {
     pub fn resolved_max_edge(&self, scene: &Scene) -> Real {
         self.max_edge
             .unwrap_or_else(|| scene.bbox().diagonal() / DEFAULT_EDGE_DIVISOR)
-    }
-
-    /// The parameters as a JSON object (the run record's `params`). `max_edge`
-    /// is `null` when it is the scene-relative default; [`ClassicRun::max_edge`]
-    /// has the value used.
-    pub fn params_json(&self) -> serde_json::Map<String, serde_json::Value> {
-        use serde_json::json;
-        let mut m = serde_json::Map::new();
-        m.insert("max_edge".into(), json!(self.max_edge));
-        m.insert("kernel".into(), json!(self.kernel.name()));
-        match self.kernel {
-            ClassicKernel::Quadrature { order } => {
-                m.insert("order".into(), json!(order));
-            }
-            ClassicKernel::Hemicube { resolution } => {
-                m.insert("resolution".into(), json!(resolution));
-            }
-            ClassicKernel::Exact => {}
-        }
-        m.insert("visibility_samples".into(), json!(self.visibility_samples));
-        m.insert("seed".into(), json!(self.seed));
-        m.insert("max_matrix_mb".into(), json!(self.max_matrix_mb));
-        m.insert("tolerance".into(), json!(self.stop.tolerance));
-        m.insert("max_iterations".into(), json!(self.stop.max_iterations));
-        m.insert("time_budget".into(), json!(self.stop.time_budget));
-        match self.method {
-            DenseMethod::Sor { omega } => {
-                m.insert("omega".into(), json!(omega));
-            }
-            DenseMethod::Progressive(p) => {
-                m.insert("snapshot_every".into(), json!(p.snapshot_every));
-                m.insert("ambient".into(), json!(p.ambient));
-            }
-            _ => {}
-        }
-        m
     }
 
     /// Checks every parameter that does not need the scene.
@@ -324,17 +340,6 @@ pub enum ClassicError {
         "kernel `{0}` is unknown or out of range: use exact, quadrature:N (N in 1..={MAX_QUADRATURE_ORDER}) or hemicube:N (N in 2..={MAX_HEMICUBE_RESOLUTION})"
     )]
     Kernel(String),
-    /// A method name that is not one of [`DenseMethod::NAMES`].
-    #[error("unknown method `{0}`: use one of jacobi, gauss-seidel, sor, direct, progressive")]
-    UnknownMethod(String),
-    /// ω given for a method other than SOR.
-    #[error("--omega {omega} applies only to --method sor, not to {method}")]
-    OmegaWithoutSor {
-        /// The method given.
-        method: &'static str,
-        /// The ω given.
-        omega: Real,
-    },
     /// The scene has no patches.
     #[error("the scene has no patches to solve")]
     EmptyScene,

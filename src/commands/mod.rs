@@ -2,7 +2,6 @@
 
 mod experiment;
 mod formfactor;
-pub mod hierarchical_args;
 mod info;
 pub(crate) mod scene_args;
 pub mod solve;
@@ -41,6 +40,9 @@ pub enum Command {
     Reference(reference::ReferenceArgs),
     /// Compare an image or per-surface radiance with a reference.
     Compare(compare::CompareArgs),
+    /// Print every method's parameters (key, default, meaning) as Markdown:
+    /// the keys of experiment specs, `solve`'s options (kebab-case) and run records.
+    Params,
 }
 
 /// The main job, what `cargo run --release` does without arguments: solve the
@@ -75,5 +77,9 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Some(Command::Render(args)) => render::run(&args),
         Some(Command::Reference(args)) => reference::run(&args),
         Some(Command::Compare(args)) => compare::run(&args),
+        Some(Command::Params) => {
+            print!("{}", radiosity::params::markdown_table());
+            Ok(())
+        }
     }
 }

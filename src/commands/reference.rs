@@ -115,7 +115,7 @@ pub fn run(args: &ReferenceArgs) -> anyhow::Result<()> {
         stats.seconds.total = t0.elapsed().as_secs_f64();
         let record = RunRecord {
             scene: scene.name.clone(),
-            method: "path_tracer".to_string(),
+            method: "path-tracer".to_string(),
             params,
             stats,
             surfaces,

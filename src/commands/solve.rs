@@ -5,51 +5,46 @@
 use super::scene_args::SceneArgs;
 use anyhow::Context;
 use clap::Args;
-use radiosity::classic::{self, ClassicConfig, ClassicKernel, DenseMethod};
-use radiosity::math::{Real, Rgb};
+use radiosity::classic::{self, ClassicConfig};
+use radiosity::hierarchy::{self, HierarchyConfig, MinArea};
+use radiosity::math::Rgb;
 use radiosity::output::{RunRecord, write_atomic};
+use radiosity::params::{
+    ClassicParams, HierarchyParams, MethodKind, MethodParams, RelaxationParams, SeedParams,
+    StopParams,
+};
 use radiosity::scene::Scene;
 use radiosity::solution::Solution;
-use radiosity::solve::{SolveReport, StopRule};
+use radiosity::solve::SolveReport;
 use std::path::PathBuf;
 
-/// Options of `radiosity solve`.
+/// Options of `radiosity solve`. The method's options are the library's
+/// parameter groups (`radiosity::params`), so each has the name, default and
+/// description that experiment specs and run records use.
 #[derive(Debug, Args)]
 pub struct SolveArgs {
     /// The scene: a preset with its parameters, or an OBJ file.
     #[command(flatten)]
     pub scene: SceneArgs,
-    /// The method: hierarchical, or a classical jacobi, gauss-seidel, sor, direct or progressive (default: gauss-seidel).
-    #[arg(long, default_value = "gauss-seidel")]
-    pub method: String,
-    /// SOR's over-relaxation factor ω in (0, 2) (default: 1.15; only with --method sor).
-    #[arg(long, allow_hyphen_values = true)]
-    pub omega: Option<Real>,
-    /// Maximum element edge in scene units (default: the bounding-box diagonal / 16).
-    #[arg(long, allow_hyphen_values = true)]
-    pub max_edge: Option<Real>,
-    /// Form-factor kernel: exact (default), quadrature[:ORDER] (order 4) or
-    /// hemicube[:RESOLUTION] (resolution 256).
-    #[arg(long, default_value = "exact")]
-    pub kernel: String,
-    /// Stop at this relative residual (unshot power fraction for progressive) (default: 1e-6).
-    #[arg(long, allow_hyphen_values = true)]
-    pub tolerance: Option<Real>,
-    /// Stop after this many iterations (default: 1000; progressive: 50 shots per element).
-    #[arg(long)]
-    pub max_iterations: Option<usize>,
-    /// Stop after this many seconds of solving (default: none).
-    #[arg(long, allow_hyphen_values = true)]
-    pub time_budget: Option<Real>,
-    /// Visibility: k × k segment pairs per element pair, 0 for none (default: 1).
-    #[arg(long, default_value_t = 1)]
-    pub visibility_samples: usize,
-    /// Seed of every random choice (default: 0).
-    #[arg(long, default_value_t = 0)]
-    pub seed: u64,
-    /// Refuse a form-factor matrix larger than this many MB (default: 4096).
-    #[arg(long, default_value_t = 4096.0, allow_hyphen_values = true)]
-    pub max_matrix_mb: Real,
+    /// The method: hierarchical, or a classical jacobi, gauss-seidel, sor,
+    /// direct or progressive.
+    #[arg(long, default_value_t = MethodKind::GaussSeidel)]
+    pub method: MethodKind,
+    /// When iterations stop.
+    #[command(flatten)]
+    pub stop: StopParams,
+    /// Over-relaxation (sor; hierarchical with --iteration sor).
+    #[command(flatten)]
+    pub relaxation: RelaxationParams,
+    /// The seed.
+    #[command(flatten)]
+    pub seed: SeedParams,
+    /// The classical methods' mesh, kernel and matrix.
+    #[command(flatten)]
+    pub classic: ClassicParams,
+    /// Hierarchical radiosity's refinement and links.
+    #[command(flatten)]
+    pub hierarchy: HierarchyParams,
     /// A run record (e.g. of `--method direct --json FILE`) whose per-surface
     /// radiance is the reference: the history then records the error against it.
     #[arg(long)]
@@ -57,16 +52,26 @@ pub struct SolveArgs {
     /// Write the run record (DESIGN.md's JSON schema) to this file.
     #[arg(long)]
     pub json: Option<PathBuf>,
-    /// Options of `--method hierarchical`.
-    #[command(flatten)]
-    pub hierarchical: super::hierarchical_args::HierarchicalArgs,
     /// The mesh, image and plot to write.
     #[command(flatten)]
     pub outputs: super::solve_outputs::SolveOutputArgs,
 }
 
+impl SolveArgs {
+    /// The method's parameters as the command line gives them.
+    pub fn params(&self) -> MethodParams {
+        MethodParams {
+            stop: self.stop.clone(),
+            relaxation: self.relaxation.clone(),
+            seed: self.seed.clone(),
+            classic: self.classic.clone(),
+            hierarchy: self.hierarchy.clone(),
+            ..MethodParams::default()
+        }
+    }
+}
+
 /// What any method's run hands to the printing and JSON code.
-#[derive(Debug)]
 pub struct Outcome {
     /// The method's name as the JSON gives it.
     pub method: String,
@@ -78,29 +83,6 @@ pub struct Outcome {
     pub report: SolveReport,
     /// Warnings to print.
     pub warnings: Vec<String>,
-}
-
-/// The classical method's configuration from the command line.
-pub fn classic_config(args: &SolveArgs) -> anyhow::Result<ClassicConfig> {
-    let method = DenseMethod::from_name(&args.method, args.omega)?;
-    let kernel = ClassicKernel::from_name(&args.kernel)?;
-    let defaults = StopRule::default();
-    let config = ClassicConfig {
-        max_edge: args.max_edge,
-        kernel,
-        method,
-        stop: StopRule {
-            tolerance: args.tolerance.unwrap_or(defaults.tolerance),
-            max_iterations: args.max_iterations.unwrap_or(defaults.max_iterations),
-            time_budget: args.time_budget,
-        },
-        visibility_samples: args.visibility_samples,
-        seed: args.seed,
-        max_matrix_mb: args.max_matrix_mb,
-        reference: None,
-    };
-    config.validate()?;
-    Ok(config)
 }
 
 /// Per-surface reference radiance from a run record, matched to the scene's
@@ -135,50 +117,70 @@ fn load_reference(scene: &Scene, path: &std::path::Path) -> anyhow::Result<Vec<R
         .collect()
 }
 
-fn solve_classic(scene: &Scene, args: &SolveArgs) -> anyhow::Result<Outcome> {
-    let mut config = classic_config(args)?;
-    if let Some(path) = &args.reference {
-        config.reference = Some(load_reference(scene, path)?);
-    }
-    let is_progressive = matches!(config.method, DenseMethod::Progressive(_));
-    if is_progressive && args.max_iterations.is_none() {
-        // Shots, not sweeps: the library's per-element default.
-        config.stop.max_iterations =
-            classic::default_progressive_shots(scene, config.resolved_max_edge(scene));
-    }
-    let run = classic::run(scene, &config)?;
-    let mut params = config.params_json();
-    params.insert("max_edge".into(), serde_json::json!(run.max_edge));
-    Ok(Outcome {
-        method: config.method_name().to_string(),
-        params,
-        solution: run.solution,
-        report: run.report,
-        warnings: run.warnings,
-    })
-}
-
-/// The one place where `--method` picks a method family: every classical name
-/// goes to [`classic`] (which refuses unknown names); another family (e.g.
-/// `hierarchical`, with its options in its own flattened `Args` struct) adds
-/// its name here, ahead of the classical fall-through.
+/// Solves `scene` with the method and parameters the command line gives.
+/// The record's parameters are the method's keys, with the values the solve
+/// resolved (ε, the smallest area, the longest edge, the shot cap) filled in.
 fn solve_with(scene: &Scene, args: &SolveArgs) -> anyhow::Result<Outcome> {
-    if args.method != "hierarchical" && !DenseMethod::NAMES.contains(&args.method.as_str()) {
-        anyhow::bail!(
-            "unknown method `{}`: use hierarchical or one of {}",
-            args.method,
-            DenseMethod::NAMES.join(", ")
-        );
+    let kind = args.method;
+    let params = args.params();
+    let reference = args
+        .reference
+        .as_ref()
+        .map(|p| load_reference(scene, p))
+        .transpose()?;
+    let mut record = params.to_json(kind);
+    let resolved = |record: &mut serde_json::Map<_, _>, key: &str, v: serde_json::Value| {
+        record.insert(key.to_string(), v);
+    };
+    match kind {
+        MethodKind::Hierarchical => {
+            let mut config = HierarchyConfig::from_params(&params)?;
+            config.reference = reference;
+            resolved(&mut record, "eps", config.eps.into());
+            match config.min_area {
+                MinArea::Absolute(a) => resolved(&mut record, "min_area", a.into()),
+                MinArea::Fraction(f) => resolved(&mut record, "min_area_fraction", f.into()),
+            }
+            resolved(
+                &mut record,
+                "max_iterations",
+                config.stop.max_iterations.into(),
+            );
+            let run = hierarchy::run(scene, &config)
+                .with_context(|| format!("hierarchical solve of `{}`", scene.name))?;
+            Ok(Outcome {
+                method: kind.name().to_string(),
+                params: record,
+                solution: run.solution,
+                report: run.report,
+                warnings: Vec::new(),
+            })
+        }
+        MethodKind::FormFactor => anyhow::bail!(
+            "form-factor is an experiment kind, not a solve method: use `radiosity formfactor`"
+        ),
+        _ => {
+            let mut config = ClassicConfig::from_params(kind, &params, scene)?;
+            config.reference = reference;
+            let run = classic::run(scene, &config)?;
+            resolved(&mut record, "max_edge", run.max_edge.into());
+            resolved(
+                &mut record,
+                "max_iterations",
+                config.stop.max_iterations.into(),
+            );
+            if kind == MethodKind::Sor {
+                resolved(&mut record, "omega", params.relaxation.omega().into());
+            }
+            Ok(Outcome {
+                method: kind.name().to_string(),
+                params: record,
+                solution: run.solution,
+                report: run.report,
+                warnings: run.warnings,
+            })
+        }
     }
-    if args.method == "hierarchical" {
-        let reference = args
-            .reference
-            .as_ref()
-            .map(|p| load_reference(scene, p))
-            .transpose()?;
-        return super::hierarchical_args::solve(scene, args, reference);
-    }
-    solve_classic(scene, args)
 }
 
 /// Runs `radiosity solve`.

@@ -7,20 +7,18 @@ use super::ExperimentError;
 use super::spec::{Cell, MethodKind, ParamValue, ReferenceSpec, SceneEntry, Spec, StoredReference};
 use crate::classic::{self, ClassicConfig, ClassicError, DenseMethod};
 use crate::form_factor::hemicube::NO_SKIP;
-use crate::form_factor::{
-    Cost, DEFAULT_HEMICUBE_RESOLUTION, DEFAULT_QUADRATURE_ORDER, Hemicube, HemicubeScratch, Kernel,
-    analytic, disk, estimate,
-};
+use crate::form_factor::{Cost, Hemicube, HemicubeScratch, Kernel, analytic, disk, estimate};
 use crate::geometry::Polygon;
-use crate::hierarchy::{self, HierarchyConfig, Iteration, MinArea, OracleKind};
+use crate::hierarchy::{self, HierarchyConfig};
 use crate::math::{Real, Rgb, Vec3};
 use crate::mesh::{self, MeshOptions};
+use crate::params::{CaseSet, KernelKind, MethodParams};
 use crate::render::compare::{self, IMAGE_BIN};
 use crate::render::path_tracer::{PathTracer, PathTracerOptions};
 use crate::render::{HdrImage, MeshRenderer, PinholeCamera, RenderOptions};
 use crate::scene::Scene;
 use crate::solution::{Solution, SurfaceRadiance, max_surface_relative_error, surface_error};
-use crate::solve::{IterationRecord, ProgressiveOptions, Seconds, Stats, StopRule};
+use crate::solve::{IterationRecord, Seconds, Stats, StopRule};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -565,19 +563,17 @@ fn image_error(
     .map_err(|e| e.to_string())
 }
 
-fn real_param(cell: &Cell, name: &str) -> Option<Real> {
-    cell.params.get(name).and_then(ParamValue::as_real)
-}
-
-/// The stopping rule of a cell: `tolerance`, `max_iterations`, `time_budget`
-/// over [`StopRule::default`].
-fn stop_rule(cell: &Cell) -> StopRule {
-    let d = StopRule::default();
-    StopRule {
-        tolerance: real_param(cell, "tolerance").unwrap_or(d.tolerance),
-        max_iterations: real_param(cell, "max_iterations").map_or(d.max_iterations, |v| v as usize),
-        time_budget: real_param(cell, "time_budget").or(d.time_budget),
-    }
+/// The cell's parameters, typed (the spec checked them when it was read).
+fn method_params(cell: &Cell, kind: MethodKind) -> Result<MethodParams, ExperimentError> {
+    let table = cell
+        .params
+        .iter()
+        .map(|(k, v)| (k.clone(), v.to_toml()))
+        .collect();
+    MethodParams::from_table(kind, &table).map_err(|e| ExperimentError::Cell {
+        label: cell.id.clone(),
+        message: e.to_string(),
+    })
 }
 
 fn run_hierarchical(
@@ -589,44 +585,14 @@ fn run_hierarchical(
         label: cell.id.clone(),
         message: "hierarchical radiosity needs a scene".into(),
     })?;
-    let text = |k: &str| cell.params.get(k).and_then(ParamValue::as_text);
-    let d = HierarchyConfig::default();
-    // Validated by the spec; absent means the library's default.
-    let oracle = text("oracle")
-        .and_then(|name| name.parse::<OracleKind>().ok())
-        .unwrap_or(d.oracle);
-    let omega = real_param(cell, "omega");
-    let iteration = match (text("iteration"), omega) {
-        (Some("jacobi"), _) => Iteration::Jacobi,
-        (Some("sor"), w) | (None, w @ Some(_)) => Iteration::Sor {
-            omega: w.unwrap_or(classic::DEFAULT_OMEGA),
-        },
-        _ => Iteration::GaussSeidel,
-    };
-    let min_area = match (
-        real_param(cell, "min_area"),
-        real_param(cell, "min_area_fraction"),
-    ) {
-        (Some(a), _) => MinArea::Absolute(a),
-        (None, Some(f)) => MinArea::Fraction(f),
-        (None, None) => d.min_area,
-    };
-    let config = HierarchyConfig {
-        oracle,
-        eps: real_param(cell, "eps").unwrap_or(HierarchyConfig::default_eps(oracle)),
-        min_area,
-        iteration,
-        stop: stop_rule(cell),
-        visibility_samples: real_param(cell, "visibility_samples")
-            .map_or(d.visibility_samples, |v| v as usize),
-        seed: real_param(cell, "seed").map_or(d.seed, |v| v as u64),
-        max_links: real_param(cell, "max_links").map_or(d.max_links, |v| v as u64),
-        reference: input
-            .reference
-            .map(|r| r.surfaces.iter().map(|s| s.radiance).collect()),
-        uniform_level: real_param(cell, "uniform_level").map(|v| v as u32),
-        uniform_max_edge: real_param(cell, "uniform_max_edge"),
-    };
+    let params = method_params(cell, MethodKind::Hierarchical)?;
+    let mut config = HierarchyConfig::from_params(&params).map_err(|e| ExperimentError::Cell {
+        label: cell.id.clone(),
+        message: e.to_string(),
+    })?;
+    config.reference = input
+        .reference
+        .map(|r| r.surfaces.iter().map(|s| s.radiance).collect());
     let run = hierarchy::run(scene, &config).map_err(|e| ExperimentError::Cell {
         label: cell.id.clone(),
         message: e.to_string(),
@@ -655,37 +621,16 @@ fn run_classic(
         label: cell.id.clone(),
         message: "a classical method needs a scene".into(),
     })?;
-    let d = ClassicConfig::default();
-    let method = match kind {
-        MethodKind::Jacobi => DenseMethod::Jacobi,
-        MethodKind::Sor => DenseMethod::Sor {
-            omega: real_param(cell, "omega").unwrap_or(classic::DEFAULT_OMEGA),
-        },
-        MethodKind::Direct => DenseMethod::Direct,
-        MethodKind::Progressive => DenseMethod::Progressive(ProgressiveOptions {
-            snapshot_every: 0,
-            ambient: true,
-        }),
-        _ => DenseMethod::GaussSeidel,
-    };
-    let mut config = ClassicConfig {
-        max_edge: real_param(cell, "max_edge"),
-        method,
-        stop: stop_rule(cell),
-        visibility_samples: real_param(cell, "visibility_samples")
-            .map_or(d.visibility_samples, |v| v as usize),
-        seed: real_param(cell, "seed").map_or(d.seed, |v| v as u64),
-        max_matrix_mb: real_param(cell, "max_matrix_mb").unwrap_or(d.max_matrix_mb),
-        reference: input
-            .reference
-            .map(|r| r.surfaces.iter().map(|s| s.radiance).collect()),
-        ..d
-    };
-    if kind == MethodKind::Progressive && real_param(cell, "max_iterations").is_none() {
-        // Shots, not sweeps: the same per-element default as `radiosity solve`.
-        config.stop.max_iterations =
-            classic::default_progressive_shots(scene, config.resolved_max_edge(scene));
-    }
+    let params = method_params(cell, kind)?;
+    let mut config =
+        ClassicConfig::from_params(kind, &params, scene).map_err(|e| ExperimentError::Cell {
+            label: cell.id.clone(),
+            message: e.to_string(),
+        })?;
+    config.reference = input
+        .reference
+        .map(|r| r.surfaces.iter().map(|s| s.radiance).collect());
+    let method = config.method;
     let run = classic::run(scene, &config).map_err(|e| ExperimentError::Cell {
         label: cell.id.clone(),
         message: e.to_string(),
@@ -768,38 +713,22 @@ fn read_cases() -> Result<Vec<Case>, ExperimentError> {
     Ok(cases)
 }
 
-fn int_param(cell: &Cell, name: &str, default: usize) -> usize {
-    cell.params
-        .get(name)
-        .and_then(ParamValue::as_real)
-        .map_or(default, |v| v as usize)
-}
-
 fn run_form_factor(cell: &Cell, result: &mut CellResult) -> Result<(), ExperimentError> {
-    let text = |name: &str, default: &str| -> String {
-        cell.params
-            .get(name)
-            .and_then(ParamValue::as_text)
-            .unwrap_or(default)
-            .to_string()
-    };
-    let kernel_name = text("kernel", "exact");
-    let which = text("cases", "all");
-    let order = int_param(cell, "order", DEFAULT_QUADRATURE_ORDER);
-    let resolution = int_param(cell, "resolution", DEFAULT_HEMICUBE_RESOLUTION);
-    let samples = int_param(cell, "samples", 1).max(1);
-    let kernel = match kernel_name.as_str() {
-        "quadrature" => Kernel::Quadrature { order },
-        "disk" => Kernel::Disk,
-        "hemicube" => Kernel::Hemicube { resolution },
-        _ => Kernel::Exact,
+    let p = method_params(cell, MethodKind::FormFactor)?.form_factor;
+    let (order, resolution) = (p.order as usize, p.resolution as usize);
+    let samples = p.samples as usize;
+    let kernel = match p.kernel {
+        KernelKind::Exact => Kernel::Exact,
+        KernelKind::Quadrature => Kernel::Quadrature { order },
+        KernelKind::Disk => Kernel::Disk,
+        KernelKind::Hemicube => Kernel::Hemicube { resolution },
     };
     let cases: Vec<Case> = read_cases()?
         .into_iter()
-        .filter(|c| match which.as_str() {
-            "point" => matches!(c.receiver, Receiver::Point(..)),
-            "polygon" => matches!(c.receiver, Receiver::Polygon(_)),
-            _ => true,
+        .filter(|c| match p.cases {
+            CaseSet::Point => matches!(c.receiver, Receiver::Point(..)),
+            CaseSet::Polygon => matches!(c.receiver, Receiver::Polygon(_)),
+            CaseSet::All => true,
         })
         .collect();
     let start = Instant::now();

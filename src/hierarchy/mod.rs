@@ -52,11 +52,14 @@ pub use oracle::{
 use crate::form_factor::Cost;
 use crate::geometry::Bvh;
 use crate::math::{Real, Rgb};
+use crate::params::{
+    DEFAULT_MAX_ITERATIONS, DEFAULT_MIN_AREA_FRACTION, IterationKind, MethodKind, MethodParams,
+    ParamError,
+};
 use crate::scene::Scene;
 use crate::solution::{Solution, SurfaceRadiance};
 use crate::solve::{Seconds, SolveReport, Stats, StopRule};
 use refine::{Criterion, LinkKernel};
-use serde_json::{Map, Value, json};
 use solve::SolveState;
 use std::sync::Mutex;
 use std::sync::atomic::{AtomicU64, Ordering};
@@ -116,30 +119,27 @@ impl Iteration {
     }
 }
 
-/// The options of a hierarchical solve.
+/// The options of a hierarchical solve, resolved: [`HierarchyConfig::from_params`]
+/// makes one from the user-facing [`HierarchyParams`](crate::params::HierarchyParams),
+/// where every default lives.
 #[derive(Clone, Debug, PartialEq)]
 pub struct HierarchyConfig {
-    /// The refinement oracle (default: `bf-delta`, the most accurate per cost
-    /// on the Cornell box and the office scenes against fine classical and
-    /// path-traced references).
+    /// The refinement oracle.
     pub oracle: OracleKind,
-    /// The oracle's threshold ε (default: [`HierarchyConfig::default_eps`] of the
-    /// oracle): dimensionless ε_F for `ff`; for `bf` and `bf-vis` ε_BF, the power a
-    /// link may carry as a fraction of the scene's emitted power (largest channel).
+    /// The oracle's threshold ε: dimensionless ε_F for `ff`; for the others a
+    /// fraction of the scene's emitted power (largest channel).
     pub eps: Real,
-    /// The minimum element area A_ε (default: 3·10⁻⁵ of the scene's total area,
-    /// matching the default ε_BF: a link carrying a 3·10⁻⁵ share of the power
-    /// stops at elements holding a 3·10⁻⁵ share of the area).
+    /// The minimum element area A_ε.
     pub min_area: MinArea,
-    /// The iteration (default: Gauss-Seidel).
+    /// The iteration.
     pub iteration: Iteration,
-    /// When each solve stops (default: [`StopRule::default`], residual 10⁻⁶).
+    /// When each solve stops.
     pub stop: StopRule,
-    /// k for the k × k jittered visibility rays of each link, 1 to 16 (default: 2).
-    pub visibility_samples: usize,
-    /// The seed of every jittered ray set (default: 0).
+    /// k for the k × k jittered visibility rays of each link, 1 to 16.
+    pub link_samples: usize,
+    /// The seed of every jittered ray set.
     pub seed: u64,
-    /// The most links refinement may create (default: 5·10⁷).
+    /// The most links refinement may create.
     pub max_links: u64,
     /// Per-surface reference radiance (in scene surface order); when given, each
     /// history record carries `solution::surface_error` against it (default: none).
@@ -154,43 +154,15 @@ pub struct HierarchyConfig {
 }
 
 impl HierarchyConfig {
-    /// The default ε of each oracle: 2·10⁻² for `ff`, 3·10⁻⁵ for `bf` and
-    /// `bf-vis`, 8·10⁻⁵ for `bf-delta`. All are scene-independent: a form factor
-    /// is dimensionless, and the others are fractions of the emitted power.
+    /// The default ε of each oracle, where those defaults live. All are
+    /// scene-independent: a form factor is dimensionless, and the others are
+    /// fractions of the emitted power.
     pub fn default_eps(oracle: OracleKind) -> Real {
         match oracle {
             OracleKind::Ff => 2e-2,
             OracleKind::Bf | OracleKind::BfVis => 3e-5,
             OracleKind::BfDelta => 8e-5,
         }
-    }
-
-    /// The parameters as a JSON object, for `RunRecord::params`.
-    pub fn params_json(&self) -> Map<String, Value> {
-        let mut m = Map::new();
-        m.insert("oracle".into(), json!(self.oracle.name()));
-        m.insert("eps".into(), json!(self.eps));
-        match self.min_area {
-            MinArea::Absolute(a) => m.insert("min_area".into(), json!(a)),
-            MinArea::Fraction(f) => m.insert("min_area_fraction".into(), json!(f)),
-        };
-        m.insert("iteration".into(), json!(self.iteration.name()));
-        m.insert("omega".into(), json!(self.iteration.omega()));
-        m.insert("tolerance".into(), json!(self.stop.tolerance));
-        m.insert("max_iterations".into(), json!(self.stop.max_iterations));
-        if let Some(t) = self.stop.time_budget {
-            m.insert("time_budget".into(), json!(t));
-        }
-        m.insert("visibility_samples".into(), json!(self.visibility_samples));
-        m.insert("seed".into(), json!(self.seed));
-        m.insert("max_links".into(), json!(self.max_links));
-        if let Some(l) = self.uniform_level {
-            m.insert("uniform_level".into(), json!(l));
-        }
-        if let Some(e) = self.uniform_max_edge {
-            m.insert("uniform_max_edge".into(), json!(e));
-        }
-        m
     }
 
     fn validate(&self) -> Result<(), HierarchyError> {
@@ -214,10 +186,10 @@ impl HierarchyConfig {
         if !(w > 0.0 && w < 2.0) {
             return bad("omega", w.to_string(), "over-relaxation needs 0 < ω < 2");
         }
-        if self.visibility_samples == 0 || self.visibility_samples > 16 {
+        if self.link_samples == 0 || self.link_samples > 16 {
             return bad(
-                "visibility_samples",
-                self.visibility_samples.to_string(),
+                "link_samples",
+                self.link_samples.to_string(),
                 "use k between 1 and 16 (k × k rays per link)",
             );
         }
@@ -240,20 +212,45 @@ impl HierarchyConfig {
 }
 
 impl Default for HierarchyConfig {
+    /// The configuration of [`MethodParams::default`]: every default lives
+    /// in `params`.
     fn default() -> Self {
-        HierarchyConfig {
-            oracle: OracleKind::BfDelta,
-            eps: HierarchyConfig::default_eps(OracleKind::BfDelta),
-            min_area: MinArea::Fraction(3e-5),
-            iteration: Iteration::GaussSeidel,
-            stop: StopRule::default(),
-            visibility_samples: 2,
-            seed: 0,
-            max_links: 50_000_000,
+        HierarchyConfig::from_params(&MethodParams::default())
+            .expect("the default parameters are valid")
+    }
+}
+
+impl HierarchyConfig {
+    /// The configuration `params` describe (the groups [`MethodKind::Hierarchical`]
+    /// takes), with ε, the smallest area and ω resolved to their defaults where
+    /// not given.
+    pub fn from_params(params: &MethodParams) -> Result<HierarchyConfig, ParamError> {
+        params.validate(MethodKind::Hierarchical)?;
+        let h = &params.hierarchy;
+        let iteration = match h.iteration {
+            IterationKind::Jacobi => Iteration::Jacobi,
+            IterationKind::GaussSeidel => Iteration::GaussSeidel,
+            IterationKind::Sor => Iteration::Sor {
+                omega: params.relaxation.omega(),
+            },
+        };
+        let min_area = match (h.min_area, h.min_area_fraction) {
+            (Some(a), _) => MinArea::Absolute(a),
+            (None, f) => MinArea::Fraction(f.unwrap_or(DEFAULT_MIN_AREA_FRACTION)),
+        };
+        Ok(HierarchyConfig {
+            oracle: h.oracle,
+            eps: h.eps.unwrap_or(HierarchyConfig::default_eps(h.oracle)),
+            min_area,
+            iteration,
+            stop: params.stop.rule(DEFAULT_MAX_ITERATIONS),
+            link_samples: h.link_samples as usize,
+            seed: params.seed.seed,
+            max_links: h.max_links,
             reference: None,
             uniform_level: None,
             uniform_max_edge: None,
-        }
+        })
     }
 }
 
@@ -335,7 +332,7 @@ impl Stages {
         Ok(Stages {
             config: config.clone(),
             occluders: visibility::Occluders::new(bvh, polygons, &normals, &centroids),
-            oracle: config.oracle.build(scene, config.visibility_samples),
+            oracle: config.oracle.build(scene, config.link_samples),
             min_area: config.min_area.resolve(scene),
             evals: AtomicU64::new(0),
             rays: AtomicU64::new(0),
@@ -350,7 +347,7 @@ impl Stages {
     fn kernel(&self, h: &Hierarchy) -> LinkKernel<'_> {
         LinkKernel {
             occluders: &self.occluders,
-            samples: self.config.visibility_samples,
+            samples: self.config.link_samples,
             seed: self.config.seed,
             classic_index: h.classic_index.clone(),
             evals: &self.evals,

@@ -11,7 +11,10 @@ use std::fmt;
 use std::str::FromStr;
 
 /// The refinement criterion, chosen by name.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+#[derive(
+    Clone, Copy, Debug, Default, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize,
+)]
+#[serde(rename_all = "kebab-case")]
 pub enum OracleKind {
     /// `ff`: split while the estimated unoccluded form factor max(F_pq, F_qp)
     /// exceeds ε_F (HSA91 §4). ε is dimensionless.

@@ -7,21 +7,19 @@ use serde::{Deserialize, Serialize};
 /// When an iterative solver stops.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct StopRule {
-    /// Stop when the relative residual ‖E + ρFB − B‖/‖E‖ falls to this (default: 1e-6).
+    /// Stop when the relative residual ‖E + ρFB − B‖/‖E‖ falls to this.
     pub tolerance: Real,
-    /// Stop after this many iterations (default: 1000).
+    /// Stop after this many iterations.
     pub max_iterations: usize,
     /// Stop after this many seconds of solving (default: none).
     pub time_budget: Option<Real>,
 }
 
 impl Default for StopRule {
+    /// The rule of [`StopParams::default`](crate::params::StopParams) with
+    /// [`DEFAULT_MAX_ITERATIONS`](crate::params::DEFAULT_MAX_ITERATIONS) sweeps.
     fn default() -> Self {
-        StopRule {
-            tolerance: 1e-6,
-            max_iterations: 1000,
-            time_budget: None,
-        }
+        crate::params::StopParams::default().rule(crate::params::DEFAULT_MAX_ITERATIONS)
     }
 }
 
