@@ -23,6 +23,7 @@ pub mod experiment;
 pub mod form_factor;
 pub mod geometry;
 pub mod hierarchy;
+pub mod io;
 pub mod math;
 pub mod mesh;
 pub mod output;

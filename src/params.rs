@@ -417,8 +417,8 @@ pub struct HierarchyParams {
 }
 
 /// The hierarchy's default smallest element, as a fraction of the scene's
-/// area (3·10⁻⁵: one element per 3·10⁻⁵ share of the area, as bf's default ε
-/// is a 3·10⁻⁵ share of the power).
+/// total area: a floor on refinement (a resource cap, not tied to ε), whose
+/// accuracy the suite's tests at the defaults measure.
 pub const DEFAULT_MIN_AREA_FRACTION: Real = 3e-5;
 
 impl Default for HierarchyParams {

@@ -397,22 +397,19 @@ fn run_reports_stats_and_reference_error() {
         ..Default::default()
     };
     let direct = classic::run(&scene, &base).unwrap();
-    let reference: Vec<Rgb> = direct
-        .solution
-        .surface_radiance(&scene)
-        .iter()
-        .map(|s| s.radiance)
-        .collect();
+    let reference = direct.solution.surface_radiance(&scene);
+    let error = |s: &[radiosity::solution::SurfaceRadiance]| {
+        radiosity::solution::surface_error(s, &reference)
+    };
     let config = ClassicConfig {
         method: DenseMethod::GaussSeidel,
-        reference: Some(reference),
         stop: StopRule {
             tolerance: 1e-12,
             ..Default::default()
         },
         ..base
     };
-    let run = classic::run(&scene, &config).unwrap();
+    let run = classic::run_evaluated(&scene, &config, Some(&error)).unwrap();
     let st = run.report.stats;
     assert_eq!(st.elements as usize, run.solution.elements.len());
     assert!(st.links > 0 && st.links <= st.elements * st.elements);
@@ -507,20 +504,6 @@ fn bad_input_is_refused_with_clear_errors() {
         });
         assert!(matches!(err, ClassicError::MaxEdge(_)), "{edge}: {err}");
     }
-    let err = refuse(ClassicConfig {
-        reference: Some(vec![Rgb::ZERO; 3]),
-        ..Default::default()
-    });
-    assert!(
-        matches!(
-            err,
-            ClassicError::Reference {
-                given: 3,
-                surfaces: 16
-            }
-        ),
-        "{err}"
-    );
 
     // Unknown method names are refused by the one parser, naming the known ones;
     // ω is checked, and reaches SOR.

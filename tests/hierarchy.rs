@@ -5,7 +5,7 @@
 
 use radiosity::form_factor::analytic;
 use radiosity::hierarchy::{
-    self, Hierarchy, HierarchyConfig, HierarchyError, Iteration, MinArea, OracleKind,
+    self, Hierarchy, HierarchyConfig, HierarchyError, Iteration, MinArea, OracleKind, Uniform,
 };
 use radiosity::math::{Real, Rgb};
 use radiosity::scene::presets::{self, FurnaceParams};
@@ -115,7 +115,6 @@ fn uniform_level_agrees_with_dense_direct_solve() {
         Iteration::Sor { omega: 1.2 },
     ] {
         let config = HierarchyConfig {
-            uniform_level: Some(2),
             iteration,
             stop: StopRule {
                 tolerance: 1e-11,
@@ -123,7 +122,7 @@ fn uniform_level_agrees_with_dense_direct_solve() {
             },
             ..Default::default()
         };
-        let run = hierarchy::run(&scene, &config).unwrap();
+        let run = hierarchy::run_uniform(&scene, &config, Uniform::Level(2)).unwrap();
         let h = &run.hierarchy;
         h.assert_well_formed();
         // Every leaf sits at level 2 and links only to leaves.
@@ -169,10 +168,9 @@ fn uniform_mesh_agrees_with_classical_direct_solve() {
         },
     )
     .unwrap();
-    let run = hierarchy::run(
+    let run = hierarchy::run_uniform(
         &scene,
         &HierarchyConfig {
-            uniform_max_edge: Some(edge),
             link_samples: 1,
             stop: StopRule {
                 tolerance: 1e-12,
@@ -180,6 +178,7 @@ fn uniform_mesh_agrees_with_classical_direct_solve() {
             },
             ..Default::default()
         },
+        Uniform::MaxEdge(edge),
     )
     .unwrap();
     run.hierarchy.assert_well_formed();
@@ -449,11 +448,15 @@ fn iterations_agree_and_gauss_seidel_beats_jacobi() {
 #[test]
 fn report_and_params() {
     let scene = presets::cornell();
-    let config = HierarchyConfig {
-        reference: Some(vec![Rgb::splat(0.1); scene.surfaces.len()]),
-        ..quick(OracleKind::BfVis)
+    let config = quick(OracleKind::BfVis);
+    let reference = radiosity::solution::reference_surfaces(
+        &scene,
+        &vec![Rgb::splat(0.1); scene.surfaces.len()],
+    );
+    let error = |s: &[radiosity::solution::SurfaceRadiance]| {
+        radiosity::solution::surface_error(s, &reference)
     };
-    let run = hierarchy::run(&scene, &config).unwrap();
+    let run = hierarchy::run_evaluated(&scene, &config, &error).unwrap();
     let s = run.report.stats;
     assert_eq!(
         s.link_bytes as usize,

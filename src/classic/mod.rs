@@ -21,10 +21,10 @@ use crate::geometry::Bvh;
 use crate::math::{Real, Rgb};
 use crate::params::{DEFAULT_MAX_ITERATIONS, MethodKind, MethodParams, ParamError};
 use crate::scene::Scene;
-use crate::solution::{Solution, SolvedElement, SurfaceRadiance, surface_error};
+use crate::solution::{Solution, SolvedElement, SurfaceRadiance};
 use crate::solve::{
-    self, DenseSystem, ProgressiveOptions, ProgressiveProblem, SolveError, SolveOptions,
-    SolveReport, StopRule,
+    self, DenseSystem, ErrorFn, ProgressiveOptions, ProgressiveProblem, SolveError, SolveOptions,
+    SolveReport, StopRule, SurfaceErrorFn,
 };
 use elements::Elements;
 use matrix::FormFactors;
@@ -190,9 +190,6 @@ pub struct ClassicConfig {
     pub seed: u64,
     /// Largest matrix to allocate, in MB of 2²⁰ bytes.
     pub max_matrix_mb: Real,
-    /// Per-surface reference radiance L (indexed like `scene.surfaces`): each
-    /// history record's `error` is then [`surface_error`] against it (default: none).
-    pub reference: Option<Vec<Rgb>>,
 }
 
 /// SOR's ω when a name alone is given (1.15: the fewest sweeps on the Cornell
@@ -215,7 +212,6 @@ impl Default for ClassicConfig {
             visibility_samples: p.classic.visibility_samples as usize,
             seed: p.seed.seed,
             max_matrix_mb: p.classic.max_matrix_mb,
-            reference: None,
         }
     }
 }
@@ -254,7 +250,6 @@ impl ClassicConfig {
             visibility_samples: c.visibility_samples as usize,
             seed: params.seed.seed,
             max_matrix_mb: c.max_matrix_mb,
-            reference: None,
         };
         if kind == MethodKind::Progressive && params.stop.max_iterations.is_none() {
             // Shots, not sweeps.
@@ -343,14 +338,6 @@ pub enum ClassicError {
     /// The scene has no patches.
     #[error("the scene has no patches to solve")]
     EmptyScene,
-    /// The reference has the wrong number of surfaces.
-    #[error("the reference gives {given} surface radiances, the scene has {surfaces} surfaces")]
-    Reference {
-        /// Radiances given.
-        given: usize,
-        /// Surfaces of the scene.
-        surfaces: usize,
-    },
     /// The n × n matrix would exceed the memory limit.
     #[error("{}", too_large_message(*.elements, *.at_least, *.megabytes, *.limit_mb, *.suggestion))]
     MatrixTooLarge {
@@ -450,18 +437,20 @@ fn to_solution(elements: &Elements, b: &[Rgb]) -> Solution {
 /// Meshes `scene` into uniform elements, computes form factors with the
 /// config's kernel, solves with its method and returns the solution and report.
 pub fn run(scene: &Scene, config: &ClassicConfig) -> Result<ClassicRun, ClassicError> {
+    run_evaluated(scene, config, None)
+}
+
+/// [`run`], recording each iteration's `error` of the per-surface radiance
+/// (e.g. [`surface_error`] against a reference) when `error` is given.
+pub fn run_evaluated(
+    scene: &Scene,
+    config: &ClassicConfig,
+    error: Option<SurfaceErrorFn>,
+) -> Result<ClassicRun, ClassicError> {
     let start = Instant::now();
     config.validate()?;
     if scene.patches.is_empty() {
         return Err(ClassicError::EmptyScene);
-    }
-    if let Some(r) = &config.reference {
-        if r.len() != scene.surfaces.len() {
-            return Err(ClassicError::Reference {
-                given: r.len(),
-                surfaces: scene.surfaces.len(),
-            });
-        }
     }
     let max_edge = config.resolved_max_edge(scene);
     if !(max_edge > 0.0 && max_edge.is_finite()) {
@@ -492,22 +481,12 @@ pub fn run(scene: &Scene, config: &ClassicConfig) -> Result<ClassicRun, ClassicE
         config.seed,
     );
 
-    // The error against the reference, per surface.
-    let reference: Option<Vec<SurfaceRadiance>> = config
-        .reference
-        .as_ref()
-        .map(|r| crate::solution::reference_surfaces(scene, r));
-    let error_fn = |b: &[Rgb]| -> Real {
-        let est = surface_radiance(scene, &elements, b);
-        surface_error(&est, reference.as_deref().unwrap_or(&[]))
-    };
+    // The caller's error measure, of the per-surface radiance.
+    let error_fn =
+        |b: &[Rgb]| -> Real { error.map_or(0.0, |f| f(&surface_radiance(scene, &elements, b))) };
     let opts = SolveOptions {
         stop: config.stop,
-        error: if reference.is_some() {
-            Some(&error_fn)
-        } else {
-            None
-        },
+        error: error.map(|_| &error_fn as ErrorFn),
     };
 
     let n = elements.len() as u64;

@@ -9,8 +9,8 @@ use radiosity::form_factor::{
     Cost, Hemicube, HemicubeScratch, Kernel, VisibilityOptions, estimate, visibility,
 };
 use radiosity::geometry::{Bvh, Polygon};
+use radiosity::io::write_atomic;
 use radiosity::math::Real;
-use radiosity::output::write_atomic;
 use radiosity::scene::Scene;
 use rayon::prelude::*;
 use serde::Serialize;

@@ -7,15 +7,16 @@ use anyhow::Context;
 use clap::Args;
 use radiosity::classic::{self, ClassicConfig};
 use radiosity::hierarchy::{self, HierarchyConfig, MinArea};
+use radiosity::io::write_atomic;
 use radiosity::math::Rgb;
-use radiosity::output::{RunRecord, write_atomic};
+use radiosity::output::RunRecord;
 use radiosity::params::{
     ClassicParams, HierarchyParams, MethodKind, MethodParams, RelaxationParams, SeedParams,
     StopParams,
 };
 use radiosity::scene::Scene;
-use radiosity::solution::Solution;
-use radiosity::solve::SolveReport;
+use radiosity::solution::{Solution, SurfaceRadiance, surface_error};
+use radiosity::solve::{SolveReport, SurfaceErrorFn};
 use std::path::PathBuf;
 
 /// Options of `radiosity solve`. The method's options are the library's
@@ -127,15 +128,17 @@ fn solve_with(scene: &Scene, args: &SolveArgs) -> anyhow::Result<Outcome> {
         .reference
         .as_ref()
         .map(|p| load_reference(scene, p))
-        .transpose()?;
+        .transpose()?
+        .map(|r| radiosity::solution::reference_surfaces(scene, &r));
+    let error = |s: &[SurfaceRadiance]| surface_error(s, reference.as_deref().unwrap_or(&[]));
+    let error = reference.is_some().then_some(&error as SurfaceErrorFn);
     let mut record = params.to_json(kind);
     let resolved = |record: &mut serde_json::Map<_, _>, key: &str, v: serde_json::Value| {
         record.insert(key.to_string(), v);
     };
     match kind {
         MethodKind::Hierarchical => {
-            let mut config = HierarchyConfig::from_params(&params)?;
-            config.reference = reference;
+            let config = HierarchyConfig::from_params(&params)?;
             resolved(&mut record, "eps", config.eps.into());
             match config.min_area {
                 MinArea::Absolute(a) => resolved(&mut record, "min_area", a.into()),
@@ -146,8 +149,11 @@ fn solve_with(scene: &Scene, args: &SolveArgs) -> anyhow::Result<Outcome> {
                 "max_iterations",
                 config.stop.max_iterations.into(),
             );
-            let run = hierarchy::run(scene, &config)
-                .with_context(|| format!("hierarchical solve of `{}`", scene.name))?;
+            let run = match error {
+                Some(error) => hierarchy::run_evaluated(scene, &config, error),
+                None => hierarchy::run(scene, &config),
+            }
+            .with_context(|| format!("hierarchical solve of `{}`", scene.name))?;
             Ok(Outcome {
                 method: kind.name().to_string(),
                 params: record,
@@ -160,9 +166,8 @@ fn solve_with(scene: &Scene, args: &SolveArgs) -> anyhow::Result<Outcome> {
             "form-factor is an experiment kind, not a solve method: use `radiosity formfactor`"
         ),
         _ => {
-            let mut config = ClassicConfig::from_params(kind, &params, scene)?;
-            config.reference = reference;
-            let run = classic::run(scene, &config)?;
+            let config = ClassicConfig::from_params(kind, &params, scene)?;
+            let run = classic::run_evaluated(scene, &config, error)?;
             resolved(&mut record, "max_edge", run.max_edge.into());
             resolved(
                 &mut record,

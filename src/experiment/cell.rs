@@ -586,14 +586,17 @@ fn run_hierarchical(
         message: "hierarchical radiosity needs a scene".into(),
     })?;
     let params = method_params(cell, MethodKind::Hierarchical)?;
-    let mut config = HierarchyConfig::from_params(&params).map_err(|e| ExperimentError::Cell {
+    let config = HierarchyConfig::from_params(&params).map_err(|e| ExperimentError::Cell {
         label: cell.id.clone(),
         message: e.to_string(),
     })?;
-    config.reference = input
-        .reference
-        .map(|r| r.surfaces.iter().map(|s| s.radiance).collect());
-    let run = hierarchy::run(scene, &config).map_err(|e| ExperimentError::Cell {
+    let error =
+        |s: &[SurfaceRadiance]| surface_error(s, input.reference.map_or(&[][..], |r| &r.surfaces));
+    let run = match input.reference {
+        Some(_) => hierarchy::run_evaluated(scene, &config, &error),
+        None => hierarchy::run(scene, &config),
+    }
+    .map_err(|e| ExperimentError::Cell {
         label: cell.id.clone(),
         message: e.to_string(),
     })?;
@@ -622,19 +625,19 @@ fn run_classic(
         message: "a classical method needs a scene".into(),
     })?;
     let params = method_params(cell, kind)?;
-    let mut config =
+    let config =
         ClassicConfig::from_params(kind, &params, scene).map_err(|e| ExperimentError::Cell {
             label: cell.id.clone(),
             message: e.to_string(),
         })?;
-    config.reference = input
-        .reference
-        .map(|r| r.surfaces.iter().map(|s| s.radiance).collect());
     let method = config.method;
-    let run = classic::run(scene, &config).map_err(|e| ExperimentError::Cell {
-        label: cell.id.clone(),
-        message: e.to_string(),
-    })?;
+    let error =
+        |s: &[SurfaceRadiance]| surface_error(s, input.reference.map_or(&[][..], |r| &r.surfaces));
+    let run = classic::run_evaluated(scene, &config, input.reference.map(|_| &error as _))
+        .map_err(|e| ExperimentError::Cell {
+            label: cell.id.clone(),
+            message: e.to_string(),
+        })?;
     result.stats = run.report.stats;
     result.converged = run.report.converged;
     result.final_residual = run.report.history.last().map(|h| h.residual);

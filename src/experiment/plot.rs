@@ -5,7 +5,7 @@
 //! resolution. [`convergence`] is the one-call form the command line reuses.
 
 use super::ExperimentError;
-use crate::output::write_atomic;
+use crate::io::write_atomic;
 use plotters::coord::Shift;
 use plotters::coord::ranged1d::{AsRangedCoord, ValueFormatter};
 use plotters::prelude::*;

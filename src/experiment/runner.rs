@@ -13,7 +13,7 @@ use super::ExperimentError;
 use super::cell::{self, CellInput, CellResult, Reference, ReferenceImage};
 use super::spec::{Cell, Spec};
 use super::table;
-use crate::output::write_atomic;
+use crate::io::write_atomic;
 use crate::scene::Scene;
 use std::path::{Path, PathBuf};
 use std::str::FromStr;

@@ -11,8 +11,8 @@ use super::ExperimentError;
 use super::cell::{CellResult, Reference};
 use super::plot::{self, Chart, Series};
 use super::spec::{MethodSpec, PlotSpec, PlotTable, Spec};
+use crate::io::write_atomic;
 use crate::math::Real;
-use crate::output::write_atomic;
 use serde_json::{Value, json};
 use std::path::{Path, PathBuf};
 

@@ -51,14 +51,15 @@ pub use oracle::{
 
 use crate::form_factor::Cost;
 use crate::geometry::Bvh;
-use crate::math::{Real, Rgb};
+use crate::math::Real;
 use crate::params::{
     DEFAULT_MAX_ITERATIONS, DEFAULT_MIN_AREA_FRACTION, IterationKind, MethodKind, MethodParams,
     ParamError,
 };
 use crate::scene::Scene;
-use crate::solution::{Solution, SurfaceRadiance};
-use crate::solve::{Seconds, SolveReport, Stats, StopRule};
+use crate::solution::Solution;
+use crate::solve::driver::{Run, drive};
+use crate::solve::{Seconds, SolveReport, Stats, StopRule, SurfaceErrorFn};
 use refine::{Criterion, LinkKernel};
 use solve::SolveState;
 use std::sync::Mutex;
@@ -141,16 +142,18 @@ pub struct HierarchyConfig {
     pub seed: u64,
     /// The most links refinement may create.
     pub max_links: u64,
-    /// Per-surface reference radiance (in scene surface order); when given, each
-    /// history record carries `solution::surface_error` against it (default: none).
-    pub reference: Option<Vec<Rgb>>,
-    /// Refine every link down to this uniform level instead of asking the oracle,
-    /// giving the dense system on uniform elements (default: none).
-    pub uniform_level: Option<u32>,
-    /// Refine every element until its longest edge is at most this (scene units),
-    /// linking leaf to leaf: the uniform mesh of `classic::elements::uniform`,
-    /// for agreement with the dense solve (default: none).
-    pub uniform_max_edge: Option<Real>,
+}
+
+/// Refinement without an oracle, for agreement with the dense solve: every
+/// element split to a uniform mesh, linked leaf to leaf
+/// ([`run_uniform`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Uniform {
+    /// Every element split to this quadtree level.
+    Level(u32),
+    /// Every element split until its longest edge is at most this (scene
+    /// units): the mesh of `classic::elements::uniform`.
+    MaxEdge(Real),
 }
 
 impl HierarchyConfig {
@@ -247,9 +250,6 @@ impl HierarchyConfig {
             link_samples: h.link_samples as usize,
             seed: params.seed.seed,
             max_links: h.max_links,
-            reference: None,
-            uniform_level: None,
-            uniform_max_edge: None,
         })
     }
 }
@@ -309,6 +309,7 @@ const ROUND_TOLERANCE: Real = 1e-3;
 /// one gather + push-pull.
 pub struct Stages {
     config: HierarchyConfig,
+    uniform: Option<Uniform>,
     occluders: visibility::Occluders,
     oracle: Box<dyn Oracle>,
     min_area: Real,
@@ -321,6 +322,16 @@ pub struct Stages {
 impl Stages {
     /// Checks `config` and builds the visibility structures for `scene`.
     pub fn new(scene: &Scene, config: &HierarchyConfig) -> Result<Stages, HierarchyError> {
+        Stages::with_uniform(scene, config, None)
+    }
+
+    /// [`Stages::new`], refining to a uniform mesh instead of asking the
+    /// oracle when `uniform` is given.
+    pub fn with_uniform(
+        scene: &Scene,
+        config: &HierarchyConfig,
+        uniform: Option<Uniform>,
+    ) -> Result<Stages, HierarchyError> {
         config.validate()?;
         if scene.patches.is_empty() {
             return Err(HierarchyError::EmptyScene(scene.name.clone()));
@@ -331,6 +342,7 @@ impl Stages {
         let bvh = Bvh::build(&polygons);
         Ok(Stages {
             config: config.clone(),
+            uniform,
             occluders: visibility::Occluders::new(bvh, polygons, &normals, &centroids),
             oracle: config.oracle.build(scene, config.link_samples),
             min_area: config.min_area.resolve(scene),
@@ -341,7 +353,7 @@ impl Stages {
     }
 
     fn uniform(&self) -> bool {
-        self.config.uniform_level.is_some() || self.config.uniform_max_edge.is_some()
+        self.uniform.is_some()
     }
 
     fn kernel(&self, h: &Hierarchy) -> LinkKernel<'_> {
@@ -361,12 +373,12 @@ impl Stages {
     /// between every pair of roots that face each other and are not fully occluded.
     pub fn link(&self, scene: &Scene) -> Hierarchy {
         let mut h = Hierarchy::roots_of(scene);
-        h.classic_index = match (self.config.uniform_level, self.config.uniform_max_edge) {
-            (Some(level), _) => Some(refine::uniform_mesh(&mut h, |e| e.level < level)),
-            (None, Some(edge)) => Some(refine::uniform_mesh(&mut h, |e| {
+        h.classic_index = match self.uniform {
+            Some(Uniform::Level(level)) => Some(refine::uniform_mesh(&mut h, |e| e.level < level)),
+            Some(Uniform::MaxEdge(edge)) => Some(refine::uniform_mesh(&mut h, |e| {
                 refine::exceeds_edge(e, edge)
             })),
-            (None, None) => None,
+            None => None,
         };
         let kernel = self.kernel(&h);
         refine::link_roots(&mut h, &kernel, self.uniform());
@@ -385,10 +397,10 @@ impl Stages {
         observed: bool,
         observe: &mut dyn FnMut(&Hierarchy),
     ) -> Result<u64, HierarchyError> {
-        let criterion = match (self.config.uniform_level, self.config.uniform_max_edge) {
-            (Some(level), _) => Criterion::Uniform(level),
-            (None, Some(edge)) => Criterion::UniformEdge(edge),
-            (None, None) => Criterion::Oracle {
+        let criterion = match self.uniform {
+            Some(Uniform::Level(level)) => Criterion::Uniform(level),
+            Some(Uniform::MaxEdge(edge)) => Criterion::UniformEdge(edge),
+            None => Criterion::Oracle {
                 oracle: self.oracle.as_ref(),
                 eps: self.config.eps,
                 min_area: self.min_area,
@@ -464,7 +476,41 @@ impl Hierarchy {
 
 /// Solves `scene` hierarchically.
 pub fn run(scene: &Scene, config: &HierarchyConfig) -> Result<HierarchyRun, HierarchyError> {
-    solve_hierarchy(scene, config, None)
+    solve_hierarchy(scene, config, Hooks::default())
+}
+
+/// [`run`], recording each iteration's `error` of the per-surface radiance
+/// (e.g. [`surface_error`](crate::solution::surface_error) against a reference).
+pub fn run_evaluated(
+    scene: &Scene,
+    config: &HierarchyConfig,
+    error: SurfaceErrorFn,
+) -> Result<HierarchyRun, HierarchyError> {
+    solve_hierarchy(
+        scene,
+        config,
+        Hooks {
+            error: Some(error),
+            ..Hooks::default()
+        },
+    )
+}
+
+/// [`run`] on a uniform mesh linked leaf to leaf instead of the oracle's
+/// refinement: the dense system, for agreement with the classical solve.
+pub fn run_uniform(
+    scene: &Scene,
+    config: &HierarchyConfig,
+    uniform: Uniform,
+) -> Result<HierarchyRun, HierarchyError> {
+    solve_hierarchy(
+        scene,
+        config,
+        Hooks {
+            uniform: Some(uniform),
+            ..Hooks::default()
+        },
+    )
 }
 
 /// [`run`], calling `after_pass` with the hierarchy after every refinement pass
@@ -474,20 +520,68 @@ pub fn run_observed(
     config: &HierarchyConfig,
     mut after_pass: impl FnMut(&Hierarchy),
 ) -> Result<HierarchyRun, HierarchyError> {
-    solve_hierarchy(scene, config, Some(&mut after_pass))
+    solve_hierarchy(
+        scene,
+        config,
+        Hooks {
+            observer: Some(&mut after_pass),
+            ..Hooks::default()
+        },
+    )
+}
+
+/// What a caller adds to a run: an error measure, a uniform mesh, an observer.
+#[derive(Default)]
+struct Hooks<'a> {
+    error: Option<SurfaceErrorFn<'a>>,
+    uniform: Option<Uniform>,
+    observer: Option<&'a mut dyn FnMut(&Hierarchy)>,
+}
+
+/// The hierarchy's state under the shared iteration loop.
+struct HierarchySweep<'a> {
+    state: SolveState,
+    h: &'a Hierarchy,
+    scene: &'a Scene,
+    iteration: Iteration,
+    error: Option<SurfaceErrorFn<'a>>,
+}
+
+impl crate::solve::driver::Sweep for HierarchySweep<'_> {
+    fn sweep(&mut self) {
+        match self.iteration {
+            Iteration::Jacobi => self.state.jacobi(self.h),
+            Iteration::GaussSeidel => self.state.gauss_seidel(self.h, 1.0),
+            Iteration::Sor { omega } => self.state.gauss_seidel(self.h, omega),
+        }
+    }
+
+    fn residual(&mut self) -> Real {
+        self.state.residual(self.h)
+    }
+
+    fn error(&mut self) -> Option<Real> {
+        let f = self.error?;
+        Some(f(&self.state.surface_radiance(self.h, self.scene)))
+    }
 }
 
 fn solve_hierarchy(
     scene: &Scene,
     config: &HierarchyConfig,
-    mut observer: Option<&mut dyn FnMut(&Hierarchy)>,
+    hooks: Hooks,
 ) -> Result<HierarchyRun, HierarchyError> {
+    let Hooks {
+        error,
+        uniform,
+        mut observer,
+    } = hooks;
     let observed = observer.is_some();
     let start = Instant::now();
     let mut seconds = Seconds::default();
 
     // Setup: the BVH, candidate occluders and the initial links between input polygons.
-    let stages = Stages::new(scene, config)?;
+    let stages = Stages::with_uniform(scene, config, uniform)?;
     let mut h = stages.link(scene);
     if h.links.len() as u64 > config.max_links {
         return Err(HierarchyError::TooManyLinks {
@@ -500,13 +594,8 @@ fn solve_hierarchy(
         observe(&h);
     }
     let uniform = stages.uniform();
-    let reference: Option<Vec<SurfaceRadiance>> = config
-        .reference
-        .as_ref()
-        .map(|r| crate::solution::reference_surfaces(scene, r));
 
-    let mut history = Vec::new();
-    let mut iterations = 0usize;
+    let mut run = Run::new(start);
     let mut converged = false;
     let rounds = if !uniform && config.oracle.uses_radiosity() {
         MAX_ROUNDS
@@ -534,45 +623,19 @@ fn solve_hierarchy(
             config.stop.tolerance.max(ROUND_TOLERANCE)
         };
         stages.update_leaf_terms(&mut h)?;
-        let mut state = SolveState::new(&h);
-        let rec = solve::record(
-            &mut state,
-            &h,
+        let mut system = HierarchySweep {
+            state: SolveState::new(&h),
+            h: &h,
             scene,
-            reference.as_deref(),
-            iterations,
-            start.elapsed().as_secs_f64(),
-        );
-        let mut residual = rec.residual;
-        history.push(rec);
-        while residual > tolerance && iterations < config.stop.max_iterations {
-            if let Some(budget) = config.stop.time_budget {
-                if seconds.solve + t.elapsed().as_secs_f64() >= budget {
-                    break;
-                }
-            }
-            match config.iteration {
-                Iteration::Jacobi => state.jacobi(&h),
-                Iteration::GaussSeidel => state.gauss_seidel(&h, 1.0),
-                Iteration::Sor { omega } => state.gauss_seidel(&h, omega),
-            }
-            iterations += 1;
-            let rec = solve::record(
-                &mut state,
-                &h,
-                scene,
-                reference.as_deref(),
-                iterations,
-                start.elapsed().as_secs_f64(),
-            );
-            residual = rec.residual;
-            history.push(rec);
-        }
+            iteration: config.iteration,
+            error,
+        };
+        let residual = drive(&mut system, &config.stop, tolerance, &mut run);
+        let state = system.state;
         state.store(&mut h);
         seconds.solve += t.elapsed().as_secs_f64();
         converged = residual <= config.stop.tolerance;
-        let out_of_time = config.stop.time_budget.is_some_and(|b| seconds.solve >= b);
-        if last || iterations >= config.stop.max_iterations || out_of_time {
+        if last || run.exhausted(&config.stop) || !residual.is_finite() {
             break;
         }
     }
@@ -586,13 +649,13 @@ fn solve_hierarchy(
         leaf_links: h.leaf_links.links.len() as u64,
         form_factor_evals: stages.cost().form_factor_evals,
         rays: stages.cost().rays,
-        iterations: iterations as u64,
+        iterations: run.iterations as u64,
         seconds,
     };
     Ok(HierarchyRun {
         solution: h.solution(),
         report: SolveReport {
-            history,
+            history: run.history,
             stats,
             converged,
         },

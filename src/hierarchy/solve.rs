@@ -16,8 +16,7 @@
 use super::element::{ClosureGroup, Hierarchy};
 use crate::math::{Real, Rgb};
 use crate::scene::Scene;
-use crate::solution::{SurfaceRadiance, surface_error};
-use crate::solve::IterationRecord;
+use crate::solution::SurfaceRadiance;
 use rayon::prelude::*;
 
 /// The number of closure groups.
@@ -315,25 +314,5 @@ impl SolveState {
                     )
                 }),
         )
-    }
-}
-
-/// The history record of the current state.
-pub(crate) fn record(
-    state: &mut SolveState,
-    h: &Hierarchy,
-    scene: &Scene,
-    reference: Option<&[SurfaceRadiance]>,
-    iteration: usize,
-    seconds: Real,
-) -> IterationRecord {
-    let residual = state.residual(h);
-    let error = reference.map(|r| surface_error(&state.surface_radiance(h, scene), r));
-    IterationRecord {
-        iteration,
-        seconds,
-        residual,
-        error,
-        unshot: None,
     }
 }

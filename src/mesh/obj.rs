@@ -37,5 +37,5 @@ pub fn to_string(mesh: &Mesh, surface_names: &[String]) -> String {
 
 /// Writes `mesh` as OBJ to `path` atomically.
 pub fn write(path: &Path, mesh: &Mesh, surface_names: &[String]) -> std::io::Result<()> {
-    crate::output::write_atomic(path, to_string(mesh, surface_names).as_bytes())
+    crate::io::write_atomic(path, to_string(mesh, surface_names).as_bytes())
 }

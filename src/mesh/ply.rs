@@ -182,7 +182,7 @@ pub fn to_bytes(mesh: &Mesh, opts: &PlyOptions) -> Vec<u8> {
 
 /// Writes `mesh` to `path` atomically.
 pub fn write(path: &Path, mesh: &Mesh, opts: &PlyOptions) -> Result<(), PlyError> {
-    crate::output::write_atomic(path, &to_bytes(mesh, opts)).map_err(|source| PlyError::Io {
+    crate::io::write_atomic(path, &to_bytes(mesh, opts)).map_err(|source| PlyError::Io {
         path: path.to_path_buf(),
         source,
     })

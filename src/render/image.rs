@@ -158,7 +158,7 @@ impl HdrImage {
                 });
             }
         };
-        crate::output::write_atomic(path, &bytes).map_err(|source| ImageError::Io {
+        crate::io::write_atomic(path, &bytes).map_err(|source| ImageError::Io {
             path: path.to_path_buf(),
             source,
         })

@@ -1,14 +1,13 @@
 //! Iterative solvers of the dense system (Cohen & Greenberg 1985; Cohen &
 //! Wallace 1993, §5.3): Jacobi, Gauss-Seidel and successive over-relaxation.
 //!
-//! Each starts from B⁰ = E, records the state before the first sweep as
-//! iteration 0, and after every sweep the exact relative residual
-//! ‖E + ρFB − B‖/‖E‖ (one extra matrix-vector product per sweep), stopping on
-//! the [`StopRule`](super::StopRule).
+//! Each starts from B⁰ = E and runs under the shared loop
+//! ([`driver::drive`](super::driver::drive)): the state before the first sweep
+//! is iteration 0, and every sweep records the exact relative residual
+//! ‖E + ρFB − B‖/‖E‖ (one extra matrix-vector product per sweep).
 
-use super::{
-    DenseSolution, DenseSystem, IterationRecord, SolveError, SolveOptions, validate_omega,
-};
+use super::driver::{Run, Sweep, drive};
+use super::{DenseSolution, DenseSystem, SolveError, SolveOptions, validate_omega};
 use crate::math::{Real, Rgb};
 use rayon::prelude::*;
 use std::time::Instant;
@@ -61,47 +60,52 @@ pub fn sor(
     Ok(iterate(system, opts, |b| sor_sweep(system, b, omega)))
 }
 
-/// The loop every iterative solver shares: start from E, sweep, record, stop.
-fn iterate(
-    system: &DenseSystem,
-    opts: &SolveOptions,
-    mut sweep: impl FnMut(&mut [Rgb]),
+/// A dense system with its B, under the shared [`drive`] loop.
+struct DenseSweep<'a, F> {
+    system: &'a DenseSystem,
+    b: Vec<Rgb>,
+    sweep: F,
+    error: Option<super::ErrorFn<'a>>,
+}
+
+impl<F: FnMut(&mut [Rgb])> Sweep for DenseSweep<'_, F> {
+    fn sweep(&mut self) {
+        (self.sweep)(&mut self.b);
+    }
+
+    fn residual(&mut self) -> Real {
+        self.system.residual(&self.b)
+    }
+
+    fn error(&mut self) -> Option<Real> {
+        self.error.map(|f| f(&self.b))
+    }
+}
+
+/// Starts from E and drives `sweep` under the options' stop rule.
+fn iterate<'a>(
+    system: &'a DenseSystem,
+    opts: &SolveOptions<'a>,
+    sweep: impl FnMut(&mut [Rgb]),
 ) -> DenseSolution {
     let start = Instant::now();
-    let stop = &opts.stop;
-    let mut b = system.emission.clone();
-    let record = |iteration: usize, b: &[Rgb], residual: Real| IterationRecord {
-        iteration,
-        seconds: start.elapsed().as_secs_f64(),
-        residual,
-        error: opts.error.map(|f| f(b)),
-        unshot: None,
+    let mut run = Run::new(start);
+    let mut state = DenseSweep {
+        system,
+        b: system.emission.clone(),
+        sweep,
+        error: opts.error,
     };
-    let mut residual = system.residual(&b);
-    let mut history = vec![record(0, &b, residual)];
-    let mut iterations = 0;
-    // A non-finite residual (divergence) stops the loop unconverged.
-    while residual > stop.tolerance && residual.is_finite() && iterations < stop.max_iterations {
-        if stop
-            .time_budget
-            .is_some_and(|t| start.elapsed().as_secs_f64() >= t)
-        {
-            break;
-        }
-        sweep(&mut b);
-        iterations += 1;
-        residual = system.residual(&b);
-        history.push(record(iterations, &b, residual));
-    }
+    let residual = drive(&mut state, &opts.stop, opts.stop.tolerance, &mut run);
     let mut report = super::SolveReport {
-        history,
-        converged: residual <= stop.tolerance,
+        history: run.history,
+        converged: residual <= opts.stop.tolerance,
         ..Default::default()
     };
-    report.stats.iterations = iterations as u64;
+    report.stats.iterations = run.iterations as u64;
     report.stats.seconds.solve = start.elapsed().as_secs_f64();
     DenseSolution {
-        radiosity: b,
+        radiosity: state.b,
         report,
     }
 }

@@ -9,6 +9,7 @@
 
 pub mod dense;
 pub mod direct;
+pub mod driver;
 pub mod iterative;
 pub mod progressive;
 pub mod report;
@@ -27,6 +28,12 @@ use crate::math::{Real, Rgb};
 /// An error measure of a radiosity vector against a reference (e.g. per-surface
 /// radiance against a path tracer), recorded in [`IterationRecord::error`].
 pub type ErrorFn<'a> = &'a (dyn Fn(&[Rgb]) -> Real + Sync);
+
+/// An error measure of per-surface mean radiance (in scene surface order)
+/// against a reference: what a caller passes a solver to record its error
+/// each iteration, e.g. [`surface_error`](crate::solution::surface_error) against
+/// a path tracer's surfaces.
+pub type SurfaceErrorFn<'a> = &'a (dyn Fn(&[crate::solution::SurfaceRadiance]) -> Real + Sync);
 
 /// What every solver is told: when to stop, and how to measure the error.
 #[derive(Clone, Copy, Default)]

@@ -1,0 +1,85 @@
+//! The one iteration loop. Every iterative solver, the dense Jacobi,
+//! Gauss-Seidel and SOR sweeps as much as the hierarchy's gather + push-pull,
+//! is a [`Sweep`] that [`drive`] runs: it records the state before the first
+//! sweep and after each, and stops on the [`StopRule`] or when the residual
+//! stops being finite (divergence).
+
+use super::{IterationRecord, StopRule};
+use crate::math::Real;
+use std::time::Instant;
+
+/// A system an iterative solver sweeps.
+pub trait Sweep {
+    /// One iteration from the current state.
+    fn sweep(&mut self);
+    /// The relative residual ‖E + ρFB − B‖ / ‖E‖ of the current state.
+    fn residual(&mut self) -> Real;
+    /// The current state's error against a reference, when the caller
+    /// passed a measure of it.
+    fn error(&mut self) -> Option<Real>;
+}
+
+/// The clock, count and history of one run, across every [`drive`] it makes
+/// (the hierarchy drives once per refinement round).
+#[derive(Clone, Debug)]
+pub struct Run {
+    start: Instant,
+    /// Sweeps made so far.
+    pub iterations: usize,
+    /// Seconds spent in [`drive`] so far: what the time budget counts.
+    pub solving: Real,
+    /// One record per state: before the first sweep of each drive, and after
+    /// each sweep.
+    pub history: Vec<IterationRecord>,
+}
+
+impl Run {
+    /// A run whose history times count from `start`.
+    pub fn new(start: Instant) -> Run {
+        Run {
+            start,
+            iterations: 0,
+            solving: 0.0,
+            history: Vec::new(),
+        }
+    }
+
+    /// Whether `stop`'s iteration cap or time budget is spent.
+    pub fn exhausted(&self, stop: &StopRule) -> bool {
+        self.iterations >= stop.max_iterations
+            || stop.time_budget.is_some_and(|b| self.solving >= b)
+    }
+
+    fn record(&mut self, system: &mut impl Sweep) -> Real {
+        let residual = system.residual();
+        let record = IterationRecord {
+            iteration: self.iterations,
+            seconds: self.start.elapsed().as_secs_f64(),
+            residual,
+            error: system.error(),
+            unshot: None,
+        };
+        self.history.push(record);
+        residual
+    }
+}
+
+/// Records `system`, then sweeps it until its residual is at most
+/// `tolerance`, `stop`'s iteration cap or time budget is spent (counted over
+/// the whole `run`), or the residual is not finite. Returns the last residual.
+///
+/// `tolerance` is `stop.tolerance` for a final solve; an intermediate one (the
+/// hierarchy's rounds before refinement ends) may stop earlier.
+pub fn drive(system: &mut impl Sweep, stop: &StopRule, tolerance: Real, run: &mut Run) -> Real {
+    let t = Instant::now();
+    let before = run.solving;
+    let mut residual = run.record(system);
+    while residual > tolerance && residual.is_finite() && !run.exhausted(stop) {
+        system.sweep();
+        run.iterations += 1;
+        residual = run.record(system);
+        run.solving = before + t.elapsed().as_secs_f64();
+    }
+    run.solving = before + t.elapsed().as_secs_f64();
+    residual
+}
