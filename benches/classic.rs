@@ -104,6 +104,7 @@ fn progressive(c: &mut Criterion) {
             time_budget: None,
         },
         error: None,
+        progress: None,
     };
     let mut g = c.benchmark_group("classic/progressive");
     g.measurement_time(Duration::from_secs(3)).sample_size(10);

@@ -28,6 +28,7 @@ pub mod math;
 pub mod mesh;
 pub mod output;
 pub mod params;
+pub mod progress;
 pub mod render;
 pub mod scene;
 pub mod solution;

@@ -12,7 +12,7 @@
 use crate::classic::{
     ClassicKernel, DEFAULT_EDGE_DIVISOR, DEFAULT_OMEGA, PROGRESSIVE_SHOTS_PER_ELEMENT,
 };
-use crate::form_factor::{DEFAULT_HEMICUBE_RESOLUTION, DEFAULT_QUADRATURE_ORDER};
+use crate::form_factor::DEFAULT_HEMICUBE_RESOLUTION;
 use crate::hierarchy::{HierarchyConfig, OracleKind};
 use crate::math::Real;
 use crate::solve::StopRule;
@@ -287,11 +287,15 @@ pub struct ClassicParams {
         "Longest element edge, scene units (default: the scene's bounding-box diagonal / {DEFAULT_EDGE_DIVISOR})"
     ))]
     pub max_edge: Option<Real>,
-    /// Form-factor kernel: exact, quadrature[:ORDER] or hemicube[:RESOLUTION]
-    /// (defaults [`DEFAULT_QUADRATURE_ORDER`] and [`DEFAULT_HEMICUBE_RESOLUTION`]).
+    /// Form-factor kernel: exact, quadrature (adaptive, to
+    /// [`quadrature::DEFAULT_TOLERANCE`](crate::form_factor::quadrature::DEFAULT_TOLERANCE)),
+    /// quadrature:ORDER (forced) or hemicube or hemicube:RESOLUTION (default
+    /// [`DEFAULT_HEMICUBE_RESOLUTION`]).
     #[arg(long, default_value_t = ClassicParams::default().kernel, help = format!(
-        "Form-factor kernel: exact, quadrature[:ORDER] (order {DEFAULT_QUADRATURE_ORDER}) or \
-         hemicube[:RESOLUTION] (resolution {DEFAULT_HEMICUBE_RESOLUTION})"
+        "Form-factor kernel: exact, quadrature (adaptive: the order doubled until two estimates \
+         agree to {}), quadrature:ORDER (forced) or hemicube[:RESOLUTION] (resolution \
+         {DEFAULT_HEMICUBE_RESOLUTION})",
+        short(crate::form_factor::quadrature::DEFAULT_TOLERANCE)
     ))]
     pub kernel: ClassicKernel,
     /// Visibility: k × k jittered segments per element pair, 0 for none (right
@@ -511,9 +515,15 @@ pub struct FormFactorParams {
     /// Form-factor kernel: exact, quadrature, disk or hemicube.
     #[arg(long, default_value_t = FormFactorParams::default().kernel)]
     pub kernel: KernelKind,
-    /// Gauss-Legendre points per direction of the quadrature kernel.
-    #[arg(long, default_value_t = FormFactorParams::default().order)]
-    pub order: u64,
+    /// Gauss-Legendre points per direction of the quadrature kernel, forced
+    /// (default: adaptive, the order doubled until two estimates agree to
+    /// [`quadrature::DEFAULT_TOLERANCE`](crate::form_factor::quadrature::DEFAULT_TOLERANCE)).
+    #[arg(long, help = format!(
+        "Gauss-Legendre points per direction of the quadrature kernel, forced (default: adaptive, \
+         the order doubled until two estimates agree to {})",
+        short(crate::form_factor::quadrature::DEFAULT_TOLERANCE)
+    ))]
+    pub order: Option<u64>,
     /// Hemicube resolution, pixels along the top face's side.
     #[arg(long, default_value_t = FormFactorParams::default().resolution)]
     pub resolution: u64,
@@ -531,7 +541,7 @@ impl Default for FormFactorParams {
     fn default() -> Self {
         FormFactorParams {
             kernel: KernelKind::Exact,
-            order: DEFAULT_QUADRATURE_ORDER as u64,
+            order: None,
             resolution: DEFAULT_HEMICUBE_RESOLUTION as u64,
             samples: 1,
             cases: CaseSet::All,
@@ -541,7 +551,9 @@ impl Default for FormFactorParams {
 
 impl FormFactorParams {
     fn validate(&self) -> Result<(), ParamError> {
-        in_int_range("order", self.order, 1, 64)?;
+        if let Some(order) = self.order {
+            in_int_range("order", order, 1, 64)?;
+        }
         in_int_range("resolution", self.resolution, 2, 8192)?;
         in_int_range("samples", self.samples, 1, 1024)
     }

@@ -100,60 +100,92 @@ fn assert_named_within(each: &[(String, f64)], file: &str, names: &[&str], bound
     }
 }
 
+/// The bounds for the default solve against a fine classical solve of
+/// the same scene (a deterministic reference with no σ): 1 % on the big
+/// surfaces, 2 % on every surface, 0.5 % area-weighted.
+const AGAINST_CLASSICAL: (f64, f64, f64) = (0.01, 0.02, 0.005);
+
+/// The default solve against a stored path-traced record (with per-surface
+/// standard errors): the README's stated targets for the hierarchy at its
+/// defaults (0.5 % area-weighted, 3 % on every surface, 1 % on surfaces of
+/// ≥ 5 % of the area) plus 3σ of the reference, as `tests/suite.rs` holds the
+/// suite scenes to them against Mitsuba.
+fn assert_meets_targets_against_path_tracer(scene: &Scene, got: &[SurfaceRadiance], file: &str) {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/data")
+        .join(file);
+    let record = crate::suite::read_record(&path);
+    assert!(
+        record.surfaces.iter().all(|s| s.stderr.is_some()),
+        "{file}: no standard errors"
+    );
+    crate::suite::check_against(
+        &record,
+        file,
+        "hierarchical",
+        scene,
+        got,
+        &crate::suite::HIERARCHICAL,
+    );
+}
+
 #[test]
 fn default_cornell_against_fine_classical() {
     // Reference: Gauss-Seidel on 28 mm elements (9 152), 3 × 3 rays per pair.
-    // The bounds: 1 % on the big surfaces (measured: 0.61 % at most,
-    // the ceiling) and 2 % on every surface (measured: 1.79 %, short_block_right;
-    // the dim faces that look at shadowed floor are the worst: 1.5–2.1 % over
-    // seeds 0–3, under 1 % at ε = 3·10⁻⁶). Area-weighted: 0.22 %.
+    // Bounds: AGAINST_CLASSICAL. (For the record: 0.61 % at most on the big
+    // surfaces, the ceiling; 1.79 % on short_block_right, the worst: the dim
+    // faces that look at shadowed floor, 1.5–2.1 % over seeds 0–3, under 1 %
+    // at ε = 3·10⁻⁶; 0.22 % area-weighted.)
     let scene = presets::cornell();
     let got = default_solve(&scene);
     let file = "cornell_classical_28mm.json";
-    let each = assert_within(&got, file, "light", 0.02, 0.005);
-    assert_named_within(&each, file, &CORNELL_BIG, 0.01);
+    let (big, every, overall) = AGAINST_CLASSICAL;
+    let each = assert_within(&got, file, "light", every, overall);
+    assert_named_within(&each, file, &CORNELL_BIG, big);
 }
 
 #[test]
 fn default_cornell_against_path_traced_ground_truth() {
     // Reference: the path tracer, 400 000 points per surface (standard errors
-    // ≈ 0.2 %). Measured: 0.31 % area-weighted, big surfaces within 0.68 %,
-    // worst 2.6 % on short_block_front (see above; the fine classical solve is
-    // 0.8 % high there itself). Bounds: 1 % on the big surfaces, 0.5 %
-    // overall, 3.5 % worst.
+    // 0.1–0.3 % on the big surfaces, 0.65 % on short_block_front). For the
+    // record: 0.31 % area-weighted, big surfaces within 0.68 %, worst 2.6 % on
+    // short_block_front, where the fine classical solve is 0.8 % high itself.
     let scene = presets::cornell();
     let got = default_solve(&scene);
-    let file = "cornell_path_traced.json";
-    let each = assert_within(&got, file, "light", 0.035, 0.005);
-    assert_named_within(&each, file, &CORNELL_BIG, 0.01);
+    assert_meets_targets_against_path_tracer(&scene, &got, "cornell_path_traced.json");
 }
 
 #[test]
-fn default_office_within_two_percent_of_classical_and_path_traced() {
+fn default_office_against_classical_and_path_traced() {
     // An office with 102 input polygons (desks and chairs on a tiled floor),
-    // against Gauss-Seidel on 13 cm elements (31 488, 3 × 3 rays) and the path
-    // tracer (10⁶ points per surface); the two references agree to 0.2 %.
-    // Measured: worst 0.43 % (ceiling) and 0.61 % (ceiling) against the path
-    // tracer.
+    // against Gauss-Seidel on 13 cm elements (31 488, 3 × 3 rays; bounds
+    // AGAINST_CLASSICAL, every surface here being big but the chairs) and the
+    // path tracer (10⁶ points per surface); the two references agree to
+    // 0.2 %. For the record: worst 0.43 % (ceiling) and 0.61 % (ceiling)
+    // against the path tracer.
     let scene = presets::office(OfficeParams {
         polygons: 100,
         ..Default::default()
     });
     let got = default_solve(&scene);
-    for file in [
+    let (_, every, overall) = AGAINST_CLASSICAL;
+    assert_within(
+        &got,
         "office100_classical_13cm.json",
-        "office100_path_traced.json",
-    ] {
-        assert_within(&got, file, "lights", 0.02, 0.01);
-    }
+        "lights",
+        every,
+        overall,
+    );
+    assert_meets_targets_against_path_tracer(&scene, &got, "office100_path_traced.json");
 }
 
 #[test]
 fn default_office_of_a_thousand_polygons_against_path_traced() {
-    // 994 input polygons, 10⁶ path-traced points per surface. Measured: worst
-    // 0.65 % (chairs), 0.20 % area-weighted; the `bf` oracle at its default ε is
-    // 6.7 % off on the walls here, which is why `bf-delta` is the default.
+    // 994 input polygons, 10⁶ path-traced points per surface. For the record:
+    // worst 0.65 % (chairs), 0.20 % area-weighted; the `bf` oracle at its
+    // default ε is 6.7 % off on the walls here, which is why `bf-delta` is
+    // the default.
     let scene = presets::office(OfficeParams::default());
     let got = default_solve(&scene);
-    assert_within(&got, "office1000_path_traced.json", "lights", 0.02, 0.01);
+    assert_meets_targets_against_path_tracer(&scene, &got, "office1000_path_traced.json");
 }

@@ -18,8 +18,8 @@ use radiosity::solve::{
 /// The Cornell box at max edge 120 mm: 548 elements, "a few hundred".
 const CORNELL_EDGE: Real = 120.0;
 
-/// A good SOR factor for the Cornell system at [`CORNELL_EDGE`], found by
-/// `sor_omega_sweep` (ignored test; run it with `--ignored --nocapture`).
+/// A good SOR factor for the Cornell system at [`CORNELL_EDGE`]: the fewest
+/// sweeps on a grid of step 0.05 (`sor_omega_sweep` checks it).
 const GOOD_OMEGA: Real = 1.15;
 
 fn system_for(scene: &Scene, max_edge: Real, visibility_samples: usize) -> DenseSystem {
@@ -36,7 +36,7 @@ fn opts(tolerance: Real, max_iterations: usize) -> SolveOptions<'static> {
             max_iterations,
             time_budget: None,
         },
-        error: None,
+        ..Default::default()
     }
 }
 
@@ -234,6 +234,9 @@ fn gauss_seidel_beats_jacobi_and_sor_beats_gauss_seidel() {
         .report
         .stats
         .iterations;
+    // Stein–Rosenberg: the Jacobi matrix ρF is non-negative with spectral
+    // radius < 1 (rows of F sum to ≤ 1, ρ < 1), so Gauss-Seidel's spectral
+    // radius is strictly smaller than Jacobi's.
     assert!(g < j, "Gauss-Seidel {g} iterations, Jacobi {j}");
     assert!(
         s < g,
@@ -242,25 +245,52 @@ fn gauss_seidel_beats_jacobi_and_sor_beats_gauss_seidel() {
 }
 
 #[test]
-#[ignore = "a sweep for the report: cargo test --release sor_omega_sweep -- --ignored --nocapture"]
 fn sor_omega_sweep() {
+    // SOR converges to the one solution of the system whatever ω: for a
+    // strictly diagonally dominant matrix (I − ρF with q = max_i ρ_i Σ_j F_ij
+    // < 1) it converges for every 0 < ω < 2/(1 + q) (the H-matrix bound, which
+    // needs ρ(|J|) ≤ q). Within that range every ω must reach the direct
+    // answer (to 1e-8, as in `iterative_methods_converge_to_direct_on_cornell`);
+    // beyond it the sweep must still show GOOD_OMEGA's claim, the fewest
+    // sweeps on the grid 0.90, 0.95, …, 1.50.
     let scene = presets::cornell();
     let system = system_for(&scene, CORNELL_EDGE, 1);
-    let o = opts(1e-10, 10_000);
-    println!("n = {}", system.n);
-    println!(
-        "jacobi {}",
-        solve::jacobi(&system, &o).unwrap().report.stats.iterations
-    );
-    for k in 0..=18 {
+    let q = (0..system.n)
+        .map(|i| system.reflectance[i].max_channel() * system.row(i).iter().sum::<Real>())
+        .fold(0.0, Real::max);
+    assert!(q < 1.0, "not diagonally dominant: q = {q}");
+    let guaranteed = 2.0 / (1.0 + q);
+    let reference = solve::direct(&system, &opts(0.0, 1)).unwrap().radiosity;
+    let floor = 1e-3 * max_b(&reference);
+    let mut sweeps = Vec::new();
+    for k in 0..=12 {
         let omega = 0.9 + 0.05 * k as Real;
-        let it = solve::sor(&system, omega, &o)
-            .unwrap()
-            .report
-            .stats
-            .iterations;
-        println!("omega {omega:.2} iterations {it}");
+        if omega < guaranteed {
+            // Residual 1e-14: as in the test above, ≲ 5e-14·‖E‖ of error.
+            let run = solve::sor(&system, omega, &opts(1e-14, 10_000)).unwrap();
+            assert!(
+                run.report.converged,
+                "ω = {omega} < {guaranteed}: not converged"
+            );
+            let (d, i) = max_rel(&run.radiosity, &reference, floor);
+            assert!(d < 1e-8, "ω = {omega}: element {i} off by {d:e}");
+        }
+        // Sweeps to 1e-10, as GOOD_OMEGA is used in the comparison above.
+        let run = solve::sor(&system, omega, &opts(1e-10, 10_000)).unwrap();
+        assert!(run.report.converged, "ω = {omega}: not converged");
+        eprintln!("ω {omega:.2}: {} sweeps", run.report.stats.iterations);
+        sweeps.push((omega, run.report.stats.iterations));
     }
+    let best = sweeps.iter().map(|s| s.1).min().unwrap();
+    let good = sweeps
+        .iter()
+        .find(|s| (s.0 - GOOD_OMEGA).abs() < 1e-9)
+        .unwrap()
+        .1;
+    assert_eq!(
+        good, best,
+        "GOOD_OMEGA = {GOOD_OMEGA} is not the best: {sweeps:?}"
+    );
 }
 
 #[test]
@@ -637,12 +667,23 @@ fn furnace_with_quadrature_and_hemicube_kernels() {
         let ff = FormFactors::new(&els, &bvh, kernel, 0, 0);
         let (mut system, cost) = classic::matrix::assemble(&scene, &ff, 4096.0).unwrap();
         assert!(cost.form_factor_evals > 0);
+        // Before normalising, closure. The quadrature integrates the exact
+        // point-to-polygon kernel over the receiver, and from any point inside
+        // the closed cube the other faces cover its whole hemisphere: every
+        // Gauss point's factors sum to 1 to rounding (1e-9 leaves room for the
+        // contour integral next to an edge, ~1e-10). The hemicube sits at the
+        // element's centre, where every pixel shows a face and the deltas sum
+        // to 1 (1e-12, `form_factor::hemicube_deltas_sum_to_one`); only pixel
+        // centres that fall exactly on a projected edge between two faces can
+        // be lost, at most one row of pixels, res · (2/res)²/π = 4/(π·res).
+        let bound = match kernel {
+            ClassicKernel::Hemicube { resolution } => 4.0 / (PI * resolution as Real),
+            _ => 1e-9,
+        };
         for i in 0..system.n {
             let sum: Real = system.row(i).iter().sum();
-            // Before normalising, closure within 2% (hemicube at 64, and
-            // order-4 quadrature between edge-sharing elements: measured 0.2%).
             assert!(
-                (sum - 1.0).abs() < 0.02,
+                (sum - 1.0).abs() < bound,
                 "{kernel:?}: row {i} sums to {sum}"
             );
         }
@@ -674,72 +715,58 @@ fn furnace_with_quadrature_and_hemicube_kernels() {
 }
 
 #[test]
-fn kernels_agree_on_the_cornell_box() {
-    // Exact (centre point), quadrature and hemicube form factors of the same
-    // 548 elements agree on the five big surfaces (floor, ceiling, walls)
-    // within 4% (measured ≤ 3%: the centre-point error next to shared edges)
-    // and on every surface within 15% (measured ≤ 11%, on the dim faces of
-    // the blocks, 2 × 2 elements each, where one visibility ray per pair and
-    // the hemicube's pixels cut the shadows differently). The hemicube's
-    // progressive column (a row at the shooter and reciprocity) converges near
-    // its matrix answer.
+#[ignore = "slow: about a minute on 2 cores (dense systems of 2 192 elements by each kernel); run with --ignored"]
+fn every_kernel_meets_the_classical_targets_on_the_cornell_box() {
+    // The README's targets for the classical defaults (elements ≤ the
+    // diagonal/16: 1 % area-weighted, 10 % on every surface, 2 % on surfaces
+    // of ≥ 5 % of the area), against the Cornell box's Mitsuba 3 reference +
+    // 3σ, as `suite::cornell_classical_defaults_against_mitsuba` holds the
+    // default (exact) kernel to them: the other kernels must not cost the
+    // method its stated accuracy. The hemicube's progressive column (one
+    // hemicube at the shooter and reciprocity, not each receiver's own) is
+    // held to the same. It stops at an unshot fraction of 10⁻⁴, which leaves
+    // B short by ≲ 10⁻⁴/(1 − 0.78) ≈ 5·10⁻⁴, well inside the 1 % compared.
     let scene = presets::cornell();
-    let base = ClassicConfig {
-        max_edge: Some(CORNELL_EDGE),
-        method: DenseMethod::Direct,
-        ..Default::default()
-    };
-    let surfaces = |config: &ClassicConfig| {
-        classic::run(&scene, config)
-            .unwrap()
-            .solution
-            .surface_radiance(&scene)
-    };
-    let exact = surfaces(&base);
-    let floor = 0.01;
-    let mut hemicube_direct = Vec::new();
-    for kernel in [
-        ClassicKernel::Quadrature { order: 4 },
-        ClassicKernel::Hemicube { resolution: 128 },
+    let reference = crate::suite::cornell_mitsuba();
+    for (name, kernel, method) in [
+        (
+            "quadrature:4, direct",
+            ClassicKernel::Quadrature { order: 4 },
+            DenseMethod::Direct,
+        ),
+        (
+            "hemicube:256, direct",
+            ClassicKernel::Hemicube { resolution: 256 },
+            DenseMethod::Direct,
+        ),
+        (
+            "hemicube:256, progressive",
+            ClassicKernel::Hemicube { resolution: 256 },
+            DenseMethod::Progressive(ProgressiveOptions::default()),
+        ),
     ] {
-        let other = surfaces(&ClassicConfig {
+        let config = ClassicConfig {
             kernel,
-            ..base.clone()
-        });
-        let d = radiosity::solution::max_surface_relative_error(&other, &exact, floor);
-        assert!(d < 0.15, "{kernel:?} vs exact: {d}");
-        for (o, e) in other.iter().zip(&exact).filter(|(_, e)| e.area > 1e5) {
-            let d = radiosity::solution::max_surface_relative_error(
-                std::slice::from_ref(o),
-                std::slice::from_ref(e),
-                floor,
-            );
-            assert!(d < 0.04, "{kernel:?} vs exact on {}: {d}", e.name);
-        }
-        if matches!(kernel, ClassicKernel::Hemicube { .. }) {
-            hemicube_direct = other;
-        }
+            method,
+            stop: StopRule {
+                tolerance: 1e-4,
+                max_iterations: 1_000_000,
+                time_budget: None,
+            },
+            ..Default::default()
+        };
+        let run = classic::run(&scene, &config).unwrap();
+        assert!(run.report.converged, "{name}: not converged");
+        let got = run.solution.surface_radiance(&scene);
+        crate::suite::check_against(
+            &reference,
+            "cornell",
+            &format!("classical ({name})"),
+            &scene,
+            &got,
+            &crate::suite::CLASSICAL,
+        );
     }
-    let hemi = ClassicConfig {
-        kernel: ClassicKernel::Hemicube { resolution: 128 },
-        ..base.clone()
-    };
-    let direct = hemicube_direct;
-    let progressive = surfaces(&ClassicConfig {
-        method: DenseMethod::Progressive(ProgressiveOptions::default()),
-        // Unshot fraction 1e-3: what is left changes B by ≲ 1e-3/(1 − 0.78),
-        // well inside the 5% compared.
-        stop: StopRule {
-            tolerance: 1e-3,
-            max_iterations: 100_000,
-            time_budget: None,
-        },
-        ..hemi
-    });
-    let d = radiosity::solution::max_surface_relative_error(&progressive, &direct, floor);
-    // Reciprocity F_ji = F_ij A_i/A_j with the shooter's hemicube instead of
-    // each receiver's own: a few % apart at resolution 128.
-    assert!(d < 0.05, "hemicube progressive vs direct: {d}");
 }
 
 #[test]

@@ -126,6 +126,48 @@ fn closed_box_absorbs_what_it_emits_classical() {
 }
 
 #[test]
+fn closed_box_absorbs_what_it_emits_hierarchical() {
+    // The hierarchy's links are not reciprocal (each link's F is a point rule
+    // at the receiver, and the leaf closure scales rows, not columns), so
+    // unlike the classical quadrature above nothing makes Σ_i A_i F_ij = A_j
+    // hold exactly, and the balance is a real test of where the light goes:
+    // a link system that sent too much light one way would absorb more than
+    // is emitted. (In the furnace, where B is uniform, the balance would be
+    // the area-weighted residual again.)
+    let scene = closed_box_lit_from_one_face();
+    let run = hierarchy::run(&scene, &HierarchyConfig::default()).unwrap();
+    let b = balance(&scene, &run.solution, 16, 3);
+    assert_eq!(b.escaped, 0.0, "every ray hits a face of the closed cube");
+    // The bound is the hierarchy's stated accuracy on big surfaces (every face
+    // here is 1/6 of the area): 1 % of each element's B. Absorbed power is
+    // Σ A (1 − ρ)(B − E)/ρ, so an error δB = 0.01·B moves it by at most
+    // 0.01·Σ A (1 − ρ) B/ρ.
+    let bound: Real = 0.01
+        * run
+            .solution
+            .elements
+            .iter()
+            .map(|e| {
+                let m = scene.material_of(e.patch as usize);
+                let w = (Rgb::ONE - m.reflectance).zip(m.reflectance, |a, r| a / r);
+                e.polygon.area() * (e.radiosity * w).sum()
+            })
+            .sum::<Real>();
+    let imbalance = b.absorbed - b.emitted;
+    eprintln!(
+        "emitted {:.6e} absorbed {:.6e}: imbalance {:.3e} of the emitted power, bound {:.3e}",
+        b.emitted,
+        b.absorbed,
+        imbalance / b.emitted,
+        bound / b.emitted
+    );
+    assert!(
+        imbalance.abs() <= bound,
+        "imbalance {imbalance:e} > {bound:e}"
+    );
+}
+
+#[test]
 fn open_box_absorbs_what_does_not_escape_classical() {
     let scene = open_empty_cornell_box();
     let b = balance(&scene, &classical_quadrature(&scene, 140.0), 4_000_000, 1);

@@ -130,6 +130,57 @@ fn rows(path: &Path) -> Vec<std::collections::HashMap<String, String>> {
         .collect()
 }
 
+/// What an SVG chart shows: its size, its text elements in order and, per
+/// colour of filled circle markers in order of first appearance, how many.
+struct SvgChart {
+    size: (u32, u32),
+    texts: Vec<String>,
+    markers: Vec<([u8; 3], usize)>,
+}
+
+/// Reads `svg` (plotters' output: one element per line) into an [`SvgChart`].
+fn svg_chart(svg: &str) -> SvgChart {
+    assert!(
+        svg.starts_with("<svg") && svg.trim_end().ends_with("</svg>"),
+        "not an SVG document"
+    );
+    let attr = |tag: &str, name: &str| -> Option<String> {
+        let key = format!(" {name}=\"");
+        let start = tag.find(&key)? + key.len();
+        Some(tag[start..].split('"').next()?.to_string())
+    };
+    let root = &svg[..svg.find('>').unwrap()];
+    let dim = |name| {
+        attr(root, name)
+            .and_then(|v| v.parse().ok())
+            .expect("width and height")
+    };
+    let mut texts = Vec::new();
+    let mut rest = svg;
+    while let Some(i) = rest.find("<text") {
+        let after = &rest[i..];
+        let open = after.find('>').unwrap() + 1;
+        let close = after.find("</text>").expect("closed <text>");
+        texts.push(after[open..close].trim().to_string());
+        rest = &after[close..];
+    }
+    let mut markers: Vec<([u8; 3], usize)> = Vec::new();
+    for tag in svg.split('<').filter(|t| t.starts_with("circle ")) {
+        let fill = attr(tag, "fill").expect("a filled marker");
+        let hex = fill.strip_prefix('#').expect("#RRGGBB");
+        let c = [0, 2, 4].map(|k| u8::from_str_radix(&hex[k..k + 2], 16).unwrap());
+        match markers.iter_mut().find(|m| m.0 == c) {
+            Some(m) => m.1 += 1,
+            None => markers.push((c, 1)),
+        }
+    }
+    SvgChart {
+        size: (dim("width"), dim("height")),
+        texts,
+        markers,
+    }
+}
+
 #[test]
 fn small_spec_runs_end_to_end() {
     let dir = tempfile::tempdir().unwrap();
@@ -191,6 +242,7 @@ fn small_spec_runs_end_to_end() {
             "scene",
             "method",
             "iteration",
+            "sweeps",
             "seconds",
             "residual",
             "error",
@@ -263,22 +315,85 @@ fn small_spec_runs_end_to_end() {
     );
     assert_eq!(summary["references"][0]["scene"], "furnace");
     assert_eq!(summary["runs"].as_array().unwrap().len(), SMALL_CELLS);
-    for plot in [
-        "residual_vs_iteration",
-        "iterations_vs_omega",
-        "error_vs_samples",
+    // Each plot, in both formats: the SVG names its title, both axes and one
+    // legend entry per series, and marks every data point (series of up to
+    // 40 points get a marker each) in its series' colour; the PNG is the same
+    // chart: the SVG's size, and every series colour drawn.
+    let history_points = |method: &str, omega: &str| {
+        let id = &runs
+            .iter()
+            .find(|r| r["method"] == method && r["omega"] == omega)
+            .unwrap()["id"];
+        hist.iter().filter(|h| &h["id"] == id).count()
+    };
+    let residual_points = vec![
+        ("jacobi", history_points("jacobi", "")),
+        ("sor ω=1.0", history_points("sor", "1.0")),
+        ("sor ω=1.2", history_points("sor", "1.2")),
+        ("sor ω=1.4", history_points("sor", "1.4")),
+    ];
+    for (plot, title, x_axis, y_axis, series) in [
+        (
+            "residual_vs_iteration",
+            "residual vs iteration",
+            "iteration",
+            "residual",
+            residual_points,
+        ),
+        (
+            "iterations_vs_omega",
+            "iterations vs omega",
+            "ω",
+            "iterations",
+            vec![("sor", 3)],
+        ),
+        (
+            "error_vs_samples",
+            "error vs samples",
+            "samples",
+            "error",
+            vec![("exact", 3)],
+        ),
     ] {
-        for ext in ["svg", "png"] {
-            let p = out.join("plots").join(format!("{plot}.{ext}"));
-            let len = std::fs::metadata(&p).map(|m| m.len()).unwrap_or(0);
-            assert!(len > 1000, "{p:?} missing or tiny ({len} bytes)");
+        let dir = out.join("plots");
+        let svg = std::fs::read_to_string(dir.join(format!("{plot}.svg"))).unwrap();
+        let chart = svg_chart(&svg);
+        assert_eq!(
+            chart.texts.first().map(String::as_str),
+            Some(title),
+            "{plot}: {:?}",
+            chart.texts
+        );
+        // After the title, plotters writes the y axis's label, then the x axis's.
+        assert!(
+            chart.texts.len() > 3
+                && chart.texts[1].contains(y_axis)
+                && chart.texts[2].contains(x_axis),
+            "{plot}: axis labels with {y_axis:?} and {x_axis:?}: {:?}",
+            chart.texts
+        );
+        let labels: Vec<&str> = series.iter().map(|s| s.0).collect();
+        let legend: Vec<&str> = chart.texts[chart.texts.len() - labels.len()..]
+            .iter()
+            .map(String::as_str)
+            .collect();
+        assert_eq!(legend, labels, "{plot}: legend");
+        let counts: Vec<usize> = series.iter().map(|s| s.1).collect();
+        assert_eq!(
+            chart.markers.iter().map(|m| m.1).collect::<Vec<_>>(),
+            counts,
+            "{plot}: markers per series colour {:?}",
+            chart.markers
+        );
+        let png = image::open(dir.join(format!("{plot}.png")))
+            .unwrap_or_else(|e| panic!("{plot}.png: {e}"))
+            .to_rgb8();
+        assert_eq!(png.dimensions(), chart.size, "{plot}: PNG and SVG sizes");
+        for (colour, _) in &chart.markers {
+            let drawn = png.pixels().filter(|p| p.0 == *colour).count();
+            assert!(drawn > 0, "{plot}.png: series colour {colour:?} not drawn");
         }
     }
-    let svg = std::fs::read_to_string(out.join("plots/residual_vs_iteration.svg")).unwrap();
-    assert!(
-        svg.contains("iteration") && svg.contains("jacobi") && svg.contains("sor ω=1.2"),
-        "axis label and legend entries in the SVG"
-    );
 }
 
 #[test]
@@ -701,7 +816,8 @@ y = "image_error"
     let reference = &summary["references"][0];
     assert!(reference["noise"].as_f64().unwrap() > 0.0, "{reference}");
     // Standard errors 1 % of each pixel: a 4 × 4 bin mean's is √(Σ σ²) / 16,
-    // 1 % / 4 of the mean on a uniform bin and more on others (Cauchy-Schwarz).
+    // 1 % / 4 of the mean on a uniform bin and more on others (Cauchy-Schwarz),
+    // and never more than 1 % of it (√(Σ σ²) ≤ Σ σ).
     let image_noise = reference["image_noise"].as_f64().unwrap();
     assert!(
         (0.0025 - 1e-9..0.01).contains(&image_noise),
@@ -737,4 +853,90 @@ y = "image_error"
     let implied = own.replace("[reference]\nkind = \"none\"\n", "");
     let spec = Spec::parse(&implied, &file, false).unwrap();
     assert!(spec.scenes[0].stored.as_ref().unwrap().image.is_some());
+}
+
+#[test]
+fn repeated_cells_report_the_median_and_the_range() {
+    let dir = tempfile::tempdir().unwrap();
+    let once = Spec::parse(SMALL, &dir.path().join("once.toml"), false).unwrap();
+    let thrice_text = format!("repeat = 3\n{SMALL}");
+    let thrice = Spec::parse(&thrice_text, &dir.path().join("thrice.toml"), false).unwrap();
+    assert_eq!((once.repeat, thrice.repeat), (1, 3));
+    // Repeating changes no cell id and no result, only how timings are taken.
+    let ids = |s: &Spec| s.cells().into_iter().map(|c| c.id).collect::<Vec<_>>();
+    assert_eq!(ids(&once), ids(&thrice));
+    let (a, b) = (dir.path().join("a"), dir.path().join("b"));
+    run_into(&once, &a, None, None, false);
+    run_into(&thrice, &b, None, None, false);
+    assert_same_tables(&a, &b);
+    let num = |s: &str| s.parse::<f64>().unwrap();
+    for r in rows(&a.join("runs.csv")) {
+        let (lo, t, hi) = (
+            num(&r["seconds_total_min"]),
+            num(&r["seconds_total"]),
+            num(&r["seconds_total_max"]),
+        );
+        assert!(lo == t && t == hi, "one run: {lo} {t} {hi}");
+    }
+    for r in rows(&b.join("runs.csv")) {
+        let cell: serde_json::Value = serde_json::from_slice(
+            &std::fs::read(b.join("cells").join(format!("{}.json", r["id"]))).unwrap(),
+        )
+        .unwrap();
+        let mut totals: Vec<f64> = cell["timings"]
+            .as_array()
+            .expect("three runs' timings")
+            .iter()
+            .map(|s| s["total"].as_f64().unwrap())
+            .collect();
+        assert_eq!(totals.len(), 3);
+        totals.sort_by(f64::total_cmp);
+        // The table's total is the median, beside the minimum and maximum.
+        assert_eq!(num(&r["seconds_total"]), totals[1]);
+        assert_eq!(num(&r["seconds_total_min"]), totals[0]);
+        assert_eq!(num(&r["seconds_total_max"]), totals[2]);
+    }
+    let (line, key, msg) = refused(
+        &format!("repeat = 0\n{SMALL}"),
+        &dir.path().join("bad.toml"),
+    );
+    assert_eq!((line, key.as_str()), (1, "repeat"), "{msg}");
+}
+
+#[test]
+fn progressive_history_counts_sweeps_as_shots_over_elements() {
+    // A sweep of n rows and n shots of one column each cost about the same:
+    // `sweeps` puts progressive refinement on the iterative methods' axis.
+    let dir = tempfile::tempdir().unwrap();
+    let text = r#"
+[[scene]]
+name = "furnace"
+preset = "furnace"
+[[method]]
+name = "prog"
+kind = "progressive"
+max_edge = 0.5
+tolerance = 1e-3
+[[method]]
+name = "gs"
+kind = "gauss-seidel"
+max_edge = 0.5
+"#;
+    let spec = Spec::parse(text, &dir.path().join("p.toml"), false).unwrap();
+    let out = dir.path().join("out");
+    run_into(&spec, &out, None, None, false);
+    let runs = rows(&out.join("runs.csv"));
+    for h in rows(&out.join("history.csv")) {
+        let run = runs.iter().find(|r| r["id"] == h["id"]).unwrap();
+        let (it, sweeps): (f64, f64) = (
+            h["iteration"].parse().unwrap(),
+            h["sweeps"].parse().unwrap(),
+        );
+        let expect = if run["kind"] == "progressive" {
+            it / run["elements"].parse::<f64>().unwrap()
+        } else {
+            it
+        };
+        assert_eq!(sweeps, expect, "{} iteration {it}", run["method"]);
+    }
 }

@@ -516,6 +516,18 @@ fn quadrature_is_reciprocal_on_random_pairs() {
     }
 }
 
+/// How far a hemicube row of a closed enclosure may fall short of 1. The
+/// deltas sum to 1 (`hemicube_deltas_sum_to_one`) and every pixel shows some
+/// front face, so only pixel centres that fall exactly on a projected edge
+/// between two polygons can be lost to both, which in these axis-aligned
+/// boxes happens along an edge that projects onto a line of pixel centres:
+/// the budget is one such line, res pixels of delta ≤ (2/res)²/π (the top
+/// face's centre), res · (2/res)²/π = 4/(π·res). (A furnace face loses about
+/// one pixel, 2e-5 at 256.)
+fn hemicube_closure_bound(res: usize) -> Real {
+    4.0 / (PI * res as Real)
+}
+
 /// Rows of an enclosure by quadrature with ray-cast visibility, and by hemicube.
 fn check_closure(
     name: &str,
@@ -561,7 +573,7 @@ fn check_closure(
         cube.polygon_row_into(polys, i, 2, &mut scratch, &mut out, &mut cost);
         let sum: Real = out.iter().sum();
         assert!(
-            (sum - 1.0).abs() < 5e-3,
+            (sum - 1.0).abs() < hemicube_closure_bound(res),
             "{name}: hemicube row {i} sums to {sum}"
         );
     }
@@ -570,7 +582,8 @@ fn check_closure(
 #[test]
 fn furnace_rows_close() {
     // Closure Σ_j F_ij = 1: 1e-6 for quadrature (order 16 is converged to 4e-9
-    // for each of the four shared edges), 0.5% for the hemicube at 256.
+    // for each of the four shared edges); the hemicube at 256 within
+    // `hemicube_closure_bound`.
     let scene = presets::furnace(FurnaceParams::default());
     let polys = scene.polygons();
     check_closure("furnace", &polys, 0..polys.len(), 16, 256);
@@ -649,7 +662,7 @@ fn closed_cornell_box_rows_close() {
         cube.polygon_row_into(&polys, i, 2, &mut scratch, &mut out, &mut cost);
         let sum: Real = out.iter().sum();
         assert!(
-            (sum - 1.0).abs() < 5e-3,
+            (sum - 1.0).abs() < hemicube_closure_bound(256),
             "hemicube row {} ({}) sums to {sum}",
             i,
             names[i]
@@ -921,13 +934,17 @@ fn cli_formfactor_pair_and_row() {
     let sum_q = results[0]["sum"].as_f64().unwrap();
     let sum_h = results[1]["sum"].as_f64().unwrap();
     assert!((sum_q - 1.0).abs() < 1e-6, "quadrature row sum {sum_q}");
-    assert!((sum_h - 1.0).abs() < 5e-3, "hemicube row sum {sum_h}");
+    // The CLI's hemicube is at its default resolution, 256.
+    assert!(
+        (sum_h - 1.0).abs() < hemicube_closure_bound(256),
+        "hemicube row sum {sum_h}"
+    );
     assert_eq!(results[0]["row"].as_array().unwrap().len(), 6);
     // Text output names every method; a bad surface is an error naming the choices.
     let out = cli(&["formfactor", "cornell", "--from", "light", "--to", "floor"]);
     assert!(out.status.success());
     let text = String::from_utf8_lossy(&out.stdout);
-    for m in ["exact", "quadrature:8", "disk", "hemicube:256"] {
+    for m in ["exact", "quadrature", "disk", "hemicube:256"] {
         assert!(text.contains(m), "{text}");
     }
     let out = cli(&["formfactor", "cornell", "--from", "lamp", "--to", "floor"]);
@@ -1036,4 +1053,75 @@ fn visibility_ignores_the_part_behind_the_receivers_plane() {
         );
         assert_eq!(v, 1.0, "seed {seed}");
     }
+}
+
+/// `experiments/data/view_factors_numerical.json`: pairs without a closed form
+/// in Howell's catalogue (hinges at 30°, 60° and 120°, a half-shared edge, a
+/// skewed pair), by an independent method (mpmath's tanh-sinh quadrature of
+/// the exact kernel, 20 digits, checked against Howell C-11 and C-14).
+fn numerical_cases() -> Vec<PairCase> {
+    #[derive(Deserialize)]
+    struct File {
+        polygon_to_polygon: Vec<PairCase>,
+    }
+    let path =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("experiments/data/view_factors_numerical.json");
+    let text = std::fs::read_to_string(&path)
+        .unwrap_or_else(|e| panic!("cannot read {}: {e}", path.display()));
+    let file: File =
+        serde_json::from_str(&text).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    file.polygon_to_polygon
+}
+
+#[test]
+fn adaptive_quadrature_meets_1e6_on_shared_edges_at_any_angle() {
+    // The adaptive rule stops when two estimates agree to 1e-9; at the graded
+    // rule's order⁻¹⁰ convergence the kept (finer) estimate is then far closer
+    // than 1e-6, which is the target for every pair sharing an edge.
+    let mut cases = numerical_cases();
+    assert!(cases.iter().any(|c| c.name.starts_with("hinge_60")));
+    cases.extend(catalog().polygon_to_polygon);
+    for case in &cases {
+        let (pi, pj) = (polygon(&case.poly_i), polygon(&case.poly_j));
+        for (from, to, expect, dir) in [(pi, pj, case.f_ij, "ij"), (pj, pi, case.f_ji, "ji")] {
+            let a = quadrature::adaptive(&from, &to, quadrature::DEFAULT_TOLERANCE);
+            assert!(
+                a.converged && (a.value - expect).abs() < 1e-6,
+                "{} F_{dir}: {} vs {expect} ({:.1e}, {} evaluations)",
+                case.name,
+                a.value,
+                (a.value - expect).abs(),
+                a.evals
+            );
+            // The front door: `quadrature` is the adaptive rule, counted.
+            let mut cost = Cost::default();
+            let k = radiosity::form_factor::estimate_counted(
+                &from,
+                &to,
+                &"quadrature".parse().unwrap(),
+                &mut cost,
+            );
+            assert_eq!((k, cost.form_factor_evals), (a.value, a.evals));
+        }
+    }
+}
+
+#[test]
+fn a_forced_order_is_what_misses_the_hinge() {
+    // `quadrature:8` still forces order 8, bit for bit, and that order misses
+    // the 60° hinge by more than 1e-6: why the default adapts.
+    let case = numerical_cases()
+        .into_iter()
+        .find(|c| c.name == "hinge_60deg_unit_squares")
+        .unwrap();
+    let (pi, pj) = (polygon(&case.poly_i), polygon(&case.poly_j));
+    let k: Kernel = "quadrature:8".parse().unwrap();
+    assert_eq!(k, Kernel::Quadrature { order: 8 });
+    let f8 = estimate(&pi, &pj, &k);
+    assert_eq!(f8, quadrature::polygon_to_polygon(&pi, &pj, 8));
+    assert!(
+        (f8 - case.f_ij).abs() > 1e-6,
+        "order 8: {f8} vs {}",
+        case.f_ij
+    );
 }

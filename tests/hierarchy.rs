@@ -1,7 +1,7 @@
 //! Hierarchical radiosity: closed forms (furnace), agreement with a dense direct
 //! solve of the same system, linear growth of links, invariants after every
-//! refinement pass, the closed furnace's power balance, the link budget and
-//! thread-count determinism.
+//! refinement pass, the link budget and thread-count determinism (the
+//! hierarchy's power balance in a closed box is in `tests/energy.rs`).
 
 use radiosity::form_factor::analytic;
 use radiosity::hierarchy::{
@@ -49,17 +49,32 @@ fn furnace_every_leaf_is_e_over_one_minus_rho_with_each_oracle() {
         };
         let run = hierarchy::run(&scene, &config).unwrap();
         run.hierarchy.assert_well_formed();
+        assert!(run.report.converged, "{oracle}: not converged");
         let leaves = run.solution.elements.len();
         // The refinement must have worked for the test to mean anything.
         assert!(leaves > 6, "{oracle}: only {leaves} leaves");
+        // Closure scales each leaf's gathered form factors to its own exact
+        // row sum, which in the closed cube is 1 (to rounding), so uniform
+        // B = E/(1 − ρ) solves the link system exactly, f32 coefficients and
+        // all; what is left is the iteration error. With row sums 1,
+        // ‖(I − ρF)⁻¹‖∞ ≤ 1/(1 − ρ), so |δB_i|/B ≤ ‖r‖∞/E; the stop rule bounds
+        // the area-weighted ‖r‖_A ≤ tol·‖E‖_A = tol·E·√(3·A), so one leaf's
+        // |r_i| ≤ ‖r‖_A/√A_i: relative error ≤ tol·√(3·A/A_min), A_min the
+        // smallest leaf (plus 1e-12 for rounding).
+        let total: Real = run.solution.elements.iter().map(|e| e.polygon.area()).sum();
+        let smallest = run
+            .solution
+            .elements
+            .iter()
+            .map(|e| e.polygon.area())
+            .fold(Real::INFINITY, Real::min);
+        let bound = config.stop.tolerance * (3.0 * total / smallest).sqrt() + 1e-12;
         for (i, e) in run.solution.elements.iter().enumerate() {
             for c in 0..3 {
-                // Closure makes the link system exact for uniform radiosity; what
-                // is left is the 1e-8 residual and f32 link coefficients (~1e-7).
                 let rel = (e.radiosity[c] - exact).abs() / exact;
                 assert!(
-                    rel < 1e-4,
-                    "{oracle}: leaf {i} of {leaves}: B = {} vs E/(1-ρ) = {exact} (rel {rel:e})",
+                    rel <= bound,
+                    "{oracle}: leaf {i} of {leaves}: B = {} vs E/(1-ρ) = {exact} (rel {rel:e} > {bound:e})",
                     e.radiosity[c]
                 );
             }
@@ -246,8 +261,9 @@ fn links_per_leaf_sweep(oracle: OracleKind) {
     );
     let per_leaf: Vec<f64> = curve.iter().map(|c| c.2 as f64 / c.1 as f64).collect();
     // A dense matrix would grow links/leaf as n (×30 or more over the sweep);
-    // HSA91's linear growth keeps it bounded (up to a logarithm). Generous
-    // bound: never above 3× the first ratio.
+    // HSA91's linear growth keeps it bounded (up to a logarithm). The bound,
+    // never above 3× the first ratio, is a tenth of the dense growth: it
+    // tells O(n) links from O(n²), not one constant from another.
     for (c, r) in curve.iter().zip(&per_leaf) {
         assert!(
             *r <= 3.0 * per_leaf[0],
@@ -286,24 +302,6 @@ fn well_formed_after_every_refinement_pass() {
         })
         .unwrap();
     }
-}
-
-#[test]
-fn closed_furnace_absorbs_what_it_emits() {
-    // Closed furnace: the power absorbed, Σ A (1 − ρ) H, equals the power emitted.
-    let scene = furnace();
-    let run = hierarchy::run(&scene, &quick(OracleKind::Ff)).unwrap();
-    let (mut emitted, mut absorbed) = (0.0, 0.0);
-    for e in run.hierarchy.leaves().map(|l| run.hierarchy.element(l)) {
-        let h = (e.radiosity - e.emission) / e.reflectance;
-        emitted += e.area * e.emission.sum();
-        absorbed += e.area * (h * (Rgb::ONE - e.reflectance)).sum();
-    }
-    // Exact closure; what is left is the residual tolerance 1e-6.
-    assert!(
-        (emitted - absorbed).abs() <= 1e-5 * emitted,
-        "emitted {emitted} absorbed {absorbed}"
-    );
 }
 
 #[test]
@@ -497,9 +495,13 @@ fn classic_reference(
 }
 
 #[test]
-fn adaptive_plates_within_two_percent_of_fine_classical() {
+fn adaptive_plates_meet_the_big_surface_target_against_fine_classical() {
     // Two opposed unit squares (no occluders): the classical solve on 1/32-unit
-    // elements (2048 elements, F to ~1e-3) is the reference.
+    // elements (2048 elements) is the reference. Each plate is half the
+    // scene's area, so the hierarchy's stated target for surfaces of ≥ 5 % of
+    // the area applies: 1 % (README, "Accuracy"). The reference's own error
+    // is the centre-point rule's on 1/32-unit elements, O(h²) ≈ 1e-3, which
+    // the bound adds.
     let scene = presets::plates(Default::default());
     let reference = classic_reference(&scene, 1.0 / 32.0, 1);
     let run = hierarchy::run(&scene, &HierarchyConfig::default()).unwrap();
@@ -509,7 +511,10 @@ fn adaptive_plates_within_two_percent_of_fine_classical() {
         "plates: {} leaves, {} links, max error {e:.2e}",
         run.report.stats.leaves, run.report.stats.links
     );
-    assert!(e < 0.02, "per-surface error {e}: {got:?} vs {reference:?}");
+    assert!(
+        e < 0.01 + 1e-3,
+        "per-surface error {e}: {got:?} vs {reference:?}"
+    );
 }
 
 #[test]
@@ -524,7 +529,10 @@ fn bf_delta_spread_is_tiny_far_away_and_large_at_a_shared_edge() {
     let h = Stages::new(&far, &config).unwrap().link(&far);
     assert!(!h.links().is_empty());
     for l in h.links() {
-        assert!(l.f_point > 0.0 && l.f_spread < 1e-2 * l.f_point, "{l:?}");
+        // The child centres sit (±¼, ±¼) off the centroid: r² = d² + ⅛, so the
+        // point factor (∝ cos²θ/r² ∝ d²/r⁴ for a small source) differs from
+        // the centroid's by 2·⅛/d² = 2.5e-3 relative; 1e-2 is 4× that.
+        assert!(l.f > 0.0 && l.f_spread < 1e-2 * l.f, "{l:?}");
     }
     // The Cornell box's back wall and floor meet at an edge: the back wall's
     // lower half sees the floor far better than its upper half.
@@ -544,7 +552,30 @@ fn bf_delta_spread_is_tiny_far_away_and_large_at_a_shared_edge() {
         .iter()
         .find(|l| l.receiver.0 == wall && l.source.0 == floor)
         .expect("back wall ← floor link");
-    assert!(l.f_spread > 0.2 * l.f_point, "{l:?}");
+    // The spread is the mean |F(c_k) − F(centroid)| over the four child
+    // centres c_k (exact point-to-polygon), computed here independently. The
+    // other two terms that may raise it do not apply: the floor is larger
+    // than the back wall (no reciprocal term) and the wall does not cross the
+    // floor's plane. So they agree to the link's f32 (6e-8 relative; 1e-6).
+    let (r, s) = (h.element(l.receiver), h.element(l.source));
+    assert!(s.area > r.area);
+    let at = |p| analytic::point_to_polygon(p, r.normal, &s.polygon);
+    let centre = at(r.centroid);
+    let want: Real = r
+        .polygon
+        .split4_centres()
+        .iter()
+        .map(|&c| (at(c) - centre).abs())
+        .sum::<Real>()
+        / 4.0;
+    assert!(
+        (l.f_spread as Real - want).abs() <= 1e-6 * want,
+        "f_spread {} vs mean deviation {want}: {l:?}",
+        l.f_spread
+    );
+    // And it is large: above the far pair's bound of 1e-2 of F (the lower
+    // children see the floor under wide angles, the upper ones under narrow).
+    assert!(l.f_spread > 1e-2 * l.f, "{l:?}");
 }
 
 #[test]
@@ -599,35 +630,127 @@ fn kept_links_get_rays_of_their_own_and_lazy_oracles_cast_only_kept_links() {
     );
 }
 
+/// A convex polygon's outline in the floor plane (x, z), counter-clockwise.
+fn outline_xz(p: &radiosity::geometry::Polygon) -> Vec<[Real; 2]> {
+    let mut v: Vec<[Real; 2]> = p.vertices().iter().map(|v| [v.x, v.z]).collect();
+    let twice_area: Real = (0..v.len())
+        .map(|i| {
+            let (a, b) = (v[i], v[(i + 1) % v.len()]);
+            a[0] * b[1] - b[0] * a[1]
+        })
+        .sum();
+    if twice_area < 0.0 {
+        v.reverse();
+    }
+    v
+}
+
+/// The signed distance of `p` from the convex counter-clockwise outline `o`:
+/// negative inside, positive outside (exact on the side of the nearest edge
+/// line, which is what the tests below need).
+fn outline_distance(o: &[[Real; 2]], p: [Real; 2]) -> Real {
+    (0..o.len())
+        .map(|i| {
+            let (a, b) = (o[i], o[(i + 1) % o.len()]);
+            let (ex, ez) = (b[0] - a[0], b[1] - a[1]);
+            // Outward normal of a counter-clockwise edge: (ez, −ex).
+            (ez * (p[0] - a[0]) - ex * (p[1] - a[1])) / ex.hypot(ez)
+        })
+        .fold(Real::NEG_INFINITY, Real::max)
+}
+
+/// Whether two convex outlines are apart (a separating axis among their edge normals).
+fn outlines_apart(a: &[[Real; 2]], b: &[[Real; 2]]) -> bool {
+    let apart_along = |o: &[[Real; 2]]| {
+        (0..o.len()).any(|i| {
+            let (p, q) = (o[i], o[(i + 1) % o.len()]);
+            let n = [q[1] - p[1], p[0] - q[0]];
+            let proj = |v: &[Real; 2]| n[0] * v[0] + n[1] * v[1];
+            let (amin, amax) = a
+                .iter()
+                .map(proj)
+                .fold((Real::INFINITY, Real::NEG_INFINITY), |m, x| {
+                    (m.0.min(x), m.1.max(x))
+                });
+            let (bmin, bmax) = b
+                .iter()
+                .map(proj)
+                .fold((Real::INFINITY, Real::NEG_INFINITY), |m, x| {
+                    (m.0.min(x), m.1.max(x))
+                });
+            amax < bmin || bmax < amin
+        })
+    };
+    apart_along(a) || apart_along(b)
+}
+
 #[test]
 fn covered_area_is_the_blocks_footprint_and_shows_only_emission() {
     // The Cornell blocks stand on the floor without a bottom face: the floor
     // under them is inside a closed solid, seen by nothing. Each leaf tests its
-    // four children's centres, so the covered area is exact up to the leaves
-    // that straddle the blocks' outline.
+    // four children's centres (every ray from a point under a block meets the
+    // back of the block's top or sides; from a point outside, the ray along
+    // the normal meets the ceiling's front), so a leaf's covered fraction is
+    // exactly the share of those centres inside a block's footprint, the
+    // blocks' tops projected onto the floor (their sides are vertical).
     let scene = presets::cornell();
     let run = hierarchy::run(&scene, &HierarchyConfig::default()).unwrap();
     let h = &run.hierarchy;
     let floor = scene.surface_index("floor").unwrap();
+    let footprints: Vec<Vec<[Real; 2]>> = ["short_block_top", "tall_block_top"]
+        .iter()
+        .map(|name| {
+            let s = scene.surface_index(name).unwrap();
+            let p = scene.patches.iter().find(|p| p.surface == s).unwrap();
+            outline_xz(&p.polygon)
+        })
+        .collect();
     let footprint: Real = ["short_block_top", "tall_block_top"]
         .iter()
         .map(|s| scene.surface_areas()[scene.surface_index(s).unwrap() as usize])
         .sum();
-    let (mut covered, mut floor_area) = (0.0, 0.0);
+    let inside = |p: [Real; 2]| footprints.iter().any(|o| outline_distance(o, p) < 0.0);
+    let (mut covered, mut floor_area, mut straddling, mut checked) = (0.0, 0.0, 0.0, 0);
     for e in h.leaves().map(|l| h.element(l)) {
         assert!((0.0..=1.0).contains(&e.covered), "{e:?}");
-        if scene.patches[e.patch as usize].surface == floor {
-            covered += e.area * e.covered;
-            floor_area += e.area;
-        } else {
+        if scene.patches[e.patch as usize].surface != floor {
             assert_eq!(e.covered, 0.0, "only the floor is covered: {e:?}");
+            continue;
+        }
+        covered += e.area * e.covered;
+        floor_area += e.area;
+        let centres = e.polygon.split4_centres().map(|c| [c.x, c.z]);
+        // A centre within 1e-6 mm of an outline could fall either way in the
+        // ray casts' rounding; leave those leaves out of the exact check.
+        if centres.iter().all(|&c| {
+            footprints
+                .iter()
+                .all(|o| outline_distance(o, c).abs() > 1e-6)
+        }) {
+            let want = centres.iter().filter(|&&c| inside(c)).count() as Real / 4.0;
+            assert_eq!(e.covered, want, "leaf at {:?}", e.centroid);
+            checked += 1;
+        }
+        // A leaf wholly inside or wholly outside every footprint is counted
+        // exactly; one across an outline may be off by at most its area.
+        let leaf = outline_xz(&e.polygon);
+        let wholly_inside = footprints
+            .iter()
+            .any(|o| leaf.iter().all(|&v| outline_distance(o, v) <= 0.0));
+        let wholly_outside = footprints.iter().all(|o| outlines_apart(o, &leaf));
+        if !wholly_inside && !wholly_outside {
+            straddling += e.area;
         }
     }
-    // Measured: 17.89 % of the floor against a footprint of 17.93 %.
-    let (got, want) = (covered / floor_area, footprint / floor_area);
+    eprintln!(
+        "covered {covered:.0} mm² vs footprint {footprint:.0} mm²; {straddling:.0} mm² of leaves across the outlines; {checked} leaves checked"
+    );
+    assert!(checked > 100, "only {checked} floor leaves checked");
+    // Summed over the floor, the covered area is the footprint up to the
+    // leaves across the blocks' outlines (each block lies wholly on the floor).
     assert!(
-        (got - want).abs() < 0.005,
-        "covered {got} vs footprint {want}"
+        (covered - footprint).abs() <= straddling,
+        "covered {covered} vs footprint {footprint}: more than the {straddling} mm² of leaves across the outlines (floor {floor_area})"
     );
     // A wholly covered leaf reports its emission (here none); a partly
     // covered one the open part's radiosity diluted by its covered fraction.
@@ -735,6 +858,8 @@ fn a_sliver_of_mutual_view_is_linked_with_every_seed() {
 /// face from their path and the closure fills it with the rest of the
 /// touching group (the walls, far brighter): before, the leaves within 15 mm
 /// of the short block's front face gathered with a touching scale of 1.8.
+/// Every such leaf must have the face on its path, with a positive form
+/// factor: a link from the face's patch on the leaf or an ancestor.
 #[test]
 fn leaves_beside_a_block_keep_the_face_in_their_path() {
     use radiosity::hierarchy::ClosureGroup;
@@ -749,6 +874,11 @@ fn leaves_beside_a_block_keep_the_face_in_their_path() {
         .position(|p| p.surface == front)
         .unwrap()]
     .polygon;
+    let face_patch = scene
+        .patches
+        .iter()
+        .position(|p| p.surface == front)
+        .unwrap() as u32;
     let touching = ClosureGroup::Touching as usize;
     let mut checked = 0;
     for id in h.leaves() {
@@ -761,26 +891,25 @@ fn leaves_beside_a_block_keep_the_face_in_their_path() {
         {
             continue;
         }
-        // The unoccluded form factors of the touching links along the path.
-        let mut path = 0.0;
+        // The unoccluded form factors along the path of the touching links
+        // from the face's patch (the face touches the floor: it is in the
+        // touching group, and the leaf's own exact closure counts it).
+        let mut from_face = 0.0;
         let mut e = id;
         while e.is_some() {
-            path += h
+            from_face += h
                 .links_of(e)
                 .iter()
-                .filter(|l| l.group as usize == touching)
-                .map(|l| l.f_point as Real)
+                .filter(|l| l.group as usize == touching && h.element(l.source).patch == face_patch)
+                .map(|l| l.f as Real)
                 .sum::<Real>();
             e = h.element(e).parent;
         }
-        let scale = leaf.closure[touching] / path;
-        // Measured 0.92–1.12 along the face and 1.22–1.23 at the block's
-        // corner, where a second face's plane crosses the same leaves (1.77
-        // before receivers crossing a source's plane were split): the point
-        // rule's error at a shared edge and the mixing of levels.
+        let exact = analytic::point_to_polygon(leaf.centroid, leaf.normal, face);
+        assert!(exact > 0.0, "the leaf is in front of the face");
         assert!(
-            (scale - 1.0).abs() < 0.3,
-            "leaf at {:?}, {d:.1} mm in front: touching closure scale {scale:.3}",
+            from_face > 0.0,
+            "leaf at {:?}, {d:.1} mm in front: the face (F = {exact:.3} at its centroid) is not on its path",
             leaf.centroid
         );
         checked += 1;
@@ -848,7 +977,7 @@ fn a_visibility_split_goes_to_the_shadowed_side() {
         source: ElementId(1),
         vis: 0.5,
         ff_estimate: 0.05,
-        f_point: 0.05,
+        f: 0.05,
         f_spread: 0.0,
         verdict: Verdict::Partial,
         vis_resampled: true,

@@ -322,20 +322,22 @@ fn smooth_mean_error(depth: u32, extrapolate: bool) -> Real {
 fn smooth_reconstruction_approximately_preserves_surface_means() {
     // With T-vertices, triangles and trapezoids the vertex values are not
     // exact, and a curved field is recovered only to second order: the mean
-    // of the interpolated field differs from the leaves' mean by O(h²).
-    // Measured (worst surface, any channel) with extrapolation: 2.2%, 0.8%,
-    // 0.2% at depths 2, 3, 4 (leaves of ≈ 140, 70, 35 mm); without: 0.09%,
-    // 0.01%, 0.001%. The bounds are 2.5× those at depth 3, and halving h must
-    // cut the error by more than 2.5 (second order gives 4).
-    let e3 = smooth_mean_error(3, true);
-    let e4 = smooth_mean_error(4, true);
-    assert!(e3 < 0.02, "extrapolated, depth 3: {e3}");
-    assert!(
-        e4 < e3 / 2.5,
-        "not second order: depth 3 {e3}, depth 4 {e4}"
-    );
-    let a3 = smooth_mean_error(3, false);
-    assert!(a3 < 3e-4, "averaged, depth 3: {a3}");
+    // of the interpolated field differs from the leaves' mean by O(h²), both
+    // with the boundary extrapolated and with plain vertex averages. Halving
+    // the leaves (depth 3 → 4, ≈ 70 → 35 mm, against the field's 200 mm
+    // scale) must then cut the error by about 4; a first-order error (a
+    // vertex value misplaced by O(h), which a wrong weight or a T-vertex
+    // read from the wrong side gives) only by 2. The bound, 2.5, tells the
+    // two apart and leaves room for the third-order terms.
+    for extrapolate in [true, false] {
+        let e3 = smooth_mean_error(3, extrapolate);
+        let e4 = smooth_mean_error(4, extrapolate);
+        eprintln!("extrapolate {extrapolate}: depth 3 {e3:e}, depth 4 {e4:e}");
+        assert!(
+            e4 < e3 / 2.5,
+            "extrapolate {extrapolate}: not second order: depth 3 {e3}, depth 4 {e4}"
+        );
+    }
 }
 
 /// Vertices of the ceiling's four quads at one position with different

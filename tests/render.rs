@@ -122,6 +122,8 @@ fn path_tracer_matches_the_furnace_within_three_sigma() {
             .sum::<Real>()
             .sqrt()
             / n;
+        // The test must have power: 3σ under 15 % of L, so that a tracer that
+        // stopped after the first bounce (L = 1 + ½ = 1.5, 25 % low) fails.
         assert!(sigma > 0.0 && sigma < 0.05 * FURNACE_L, "σ = {sigma}");
         assert!(
             (mean - FURNACE_L).abs() < 3.0 * sigma,
@@ -277,56 +279,6 @@ fn surface_comparison_matches_by_name() {
     assert_eq!(c.pairs[0].name, b[0].name);
 }
 
-/// The Cornell box by the classical solver and by the hierarchical one at their
-/// defaults, saved as PLY, with each mesh's per-surface means against the
-/// solution's (`cargo test --release -- --ignored cornell_solved`; writes
-/// target/cornell_{classic,hierarchical}.ply and _surfaces.json for the CLI).
-#[test]
-#[ignore]
-fn cornell_solved_saved_and_rendered() {
-    let scene = presets::cornell();
-    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
-    let t = std::time::Instant::now();
-    let classic = radiosity::classic::run(&scene, &Default::default()).unwrap();
-    let classic_s = t.elapsed().as_secs_f64();
-    let t = std::time::Instant::now();
-    let hier = radiosity::hierarchy::run(&scene, &Default::default()).unwrap();
-    let hier_s = t.elapsed().as_secs_f64();
-    for (name, sol, solve) in [
-        ("classic", &classic.solution, classic_s),
-        ("hierarchical", &hier.solution, hier_s),
-    ] {
-        let path = root.join(format!("target/cornell_{name}.ply"));
-        let t = std::time::Instant::now();
-        let m = mesh::save_solution_ply(
-            &scene,
-            sol,
-            &path,
-            &mesh::SaveOptions {
-                solve_seconds: Some(solve),
-                ..Default::default()
-            },
-        )
-        .unwrap();
-        println!(
-            "{name}: {} leaves solved in {solve:.2} s; mesh of {} triangles built and saved in {:.3} s",
-            sol.elements.len(),
-            m.triangles.len(),
-            t.elapsed().as_secs_f64()
-        );
-        let want = sol.surface_radiance(&scene);
-        let json = root.join(format!("target/cornell_{name}_surfaces.json"));
-        std::fs::write(&json, serde_json::to_vec_pretty(&want).unwrap()).unwrap();
-        let (_, got) = m.surface_mean_radiance(scene.surfaces.len());
-        for (w, g) in want.iter().zip(&got) {
-            let rel = (0..3)
-                .map(|c| (g[c] - w.radiance[c]).abs() / w.radiance[c])
-                .fold(0.0, Real::max);
-            println!("  {:<20} mesh mean vs solution {:.3}%", w.name, 100.0 * rel);
-        }
-    }
-}
-
 fn cli(args: &[&str]) -> (bool, String) {
     let out = std::process::Command::new(env!("CARGO_BIN_EXE_radiosity"))
         .args(args)
@@ -368,26 +320,99 @@ fn cli_renders_a_saved_mesh_path_traces_and_compares() {
         img.pixels.iter().all(|c| (c.r() - FURNACE_L).abs() < 1e-6),
         "{img:?}"
     );
-    // The reference: image and JSON; compare an image with itself and JSON with itself.
+    // The path-traced reference, image and JSON, compared with the exact
+    // answer: the render above (L = 2 in every pixel) and a list of the six
+    // faces at L = 2.
     let (ok, text) = cli(&[
         "reference",
         "furnace",
         "--spp",
-        "2",
+        "16",
         "--size",
         "8x6",
         "--surface-samples",
-        "16",
+        "256",
         "--out",
         &p("r.pfm"),
         "--json",
         &p("r.json"),
     ]);
     assert!(ok, "{text}");
+    let exact: Vec<_> = scene
+        .surfaces
+        .iter()
+        .map(|s| {
+            let l = [FURNACE_L; 3];
+            serde_json::json!({ "name": s.name, "area": 1.0, "radiance": l })
+        })
+        .collect();
+    std::fs::write(p("exact.json"), serde_json::to_vec(&exact).unwrap()).unwrap();
+    let record: radiosity::output::RunRecord =
+        serde_json::from_slice(&std::fs::read(p("r.json")).unwrap()).unwrap();
+    assert_eq!(record.surfaces.len(), 6);
+    let (ok, text) = cli(&["compare", &p("r.json"), &p("exact.json")]);
+    assert!(ok, "{text}");
+    let mut worst: Real = 0.0;
+    for s in &record.surfaces {
+        let sigma = s.stderr.expect("the path tracer's standard errors");
+        for c in 0..3 {
+            // The tracer is unbiased: within 4σ of the closed form on each of
+            // 18 values (two-sided Bonferroni at 1 % is 3.45σ).
+            assert!(
+                (s.radiance[c] - FURNACE_L).abs() <= 4.0 * sigma[c],
+                "{}: L = {} ± {} vs {FURNACE_L}",
+                s.name,
+                s.radiance[c],
+                sigma[c]
+            );
+        }
+        // The CLI's row: max over channels of |L − 2| / 2, printed to 0.01 %.
+        let rel = (0..3)
+            .map(|c| (s.radiance[c] - FURNACE_L).abs() / FURNACE_L)
+            .fold(0.0, Real::max);
+        worst = worst.max(rel);
+        let row = text
+            .lines()
+            .find(|l| l.split_whitespace().next() == Some(s.name.as_str()))
+            .unwrap_or_else(|| panic!("no row for {} in\n{text}", s.name));
+        let printed: Real = row
+            .split_whitespace()
+            .last()
+            .and_then(|w| w.strip_suffix('%'))
+            .and_then(|w| w.parse().ok())
+            .unwrap_or_else(|| panic!("no error in {row:?}"));
+        assert!(
+            (printed - 100.0 * rel).abs() <= 0.005 + 1e-9,
+            "{row:?} vs {rel}"
+        );
+    }
+    assert!(
+        text.contains(&format!("worst surface: {:.3}%", 100.0 * worst)),
+        "{text}"
+    );
+    // Images: the CLI's RMSE is √(mean over pixels and channels of (a − b)²)
+    // of the two files, printed to 5 decimals, against a reference mean of 2.
     let (ok, text) = cli(&["compare", &p("r.pfm"), &p("f.pfm")]);
-    assert!(ok && text.contains("RMSE"), "{text}");
-    let (ok, text) = cli(&["compare", &p("r.json"), &p("r.json")]);
-    assert!(ok && text.contains("worst surface: 0.000%"), "{text}");
+    assert!(ok, "{text}");
+    let traced = HdrImage::load(std::path::Path::new(&p("r.pfm"))).unwrap();
+    let values: Vec<Real> = traced.pixels.iter().flat_map(|p| p.0).collect();
+    let n = values.len() as Real;
+    let rmse = (values.iter().map(|v| (v - FURNACE_L).powi(2)).sum::<Real>() / n).sqrt();
+    assert!(
+        text.contains(&format!("RMSE {rmse:.5} (reference mean {FURNACE_L:.5})")),
+        "RMSE {rmse:.5} in {text}"
+    );
+    // And the traced image is the furnace's: its mean within 4 standard errors
+    // of L = 2, the standard error from the spread of its 48 pixels' channel
+    // sums (pixels are independent; a pixel's channels are not).
+    let sums: Vec<Real> = traced.pixels.iter().map(|p| p.sum() / 3.0).collect();
+    let m = sums.len() as Real;
+    let mean = sums.iter().sum::<Real>() / m;
+    let se = (sums.iter().map(|x| (x - mean).powi(2)).sum::<Real>() / (m - 1.0) / m).sqrt();
+    assert!(
+        (mean - FURNACE_L).abs() <= 4.0 * se,
+        "traced mean {mean} ± {se} vs {FURNACE_L}"
+    );
     // A bad camera and an unreadable file fail with their reason.
     let (ok, text) = cli(&["render", &p("f.ply"), "--fov", "0", "--out", &p("x.png")]);
     assert!(!ok && text.contains("field of view"), "{text}");

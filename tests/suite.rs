@@ -20,7 +20,7 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 /// A method's stated accuracy at its defaults (channel sums, relative).
-struct Target {
+pub(crate) struct Target {
     /// Area-weighted relative L2 error over the non-emitting surfaces.
     area_weighted: Real,
     /// Every non-emitting surface.
@@ -33,7 +33,7 @@ struct Target {
 const BIG_SURFACE: Real = 0.05;
 
 /// The hierarchy's defaults (issue 13's targets, README "Accuracy").
-const HIERARCHICAL: Target = Target {
+pub(crate) const HIERARCHICAL: Target = Target {
     area_weighted: 0.005,
     every_surface: 0.03,
     big_surface: 0.01,
@@ -41,7 +41,7 @@ const HIERARCHICAL: Target = Target {
 
 /// The classical defaults: piecewise-constant elements no longer than the
 /// scene's diagonal / 16 (README "Accuracy").
-const CLASSICAL: Target = Target {
+pub(crate) const CLASSICAL: Target = Target {
     area_weighted: 0.01,
     every_surface: 0.10,
     big_surface: 0.02,
@@ -176,7 +176,7 @@ fn check(name: &str, method: &str, scene: &Scene, got: &[SurfaceRadiance], targe
 }
 
 /// Checks `got` against `reference` and `target` + 3σ, printing the table.
-fn check_against(
+pub(crate) fn check_against(
     reference: &RunRecord,
     name: &str,
     method: &str,
@@ -245,7 +245,7 @@ fn classical_defaults(name: &str) {
 
 /// The Cornell box's Mitsuba 3 reference (`tests/data/cornell_mitsuba.json`,
 /// made by `mitsuba_reference.py` on `tests/data/cornell_box.obj`).
-fn cornell_mitsuba() -> RunRecord {
+pub(crate) fn cornell_mitsuba() -> RunRecord {
     read_record(&PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data/cornell_mitsuba.json"))
 }
 
@@ -407,6 +407,8 @@ per_scene!(path_tracer_agrees:
 /// scene's units and scale-free parameters, and the two files carry the same
 /// digits (the mm file is the m file × 1000 exactly), so the radiance may
 /// differ only by floating-point rounding: 10⁻⁹ relative is 10⁶ ulps.
+/// (Scaled coordinates may round differently, and a different bit could
+/// flip a refinement decision; none does: the two runs make the same leaves.)
 #[test]
 fn millimetres_and_metres_give_the_same_radiance() {
     let (mm, m) = (load_scene("units_mm"), load_scene("units_m"));
@@ -431,7 +433,7 @@ fn millimetres_and_metres_give_the_same_radiance() {
                 (x.radiance - y.radiance).norm_squared().sqrt() / y.radiance.norm_squared().sqrt();
             eprintln!("{method} {:<20} {:e}", x.name, rel);
             assert!(
-                rel < 1e-4,
+                rel < 1e-9,
                 "{method} {}: mm {:?} m {:?}",
                 x.name,
                 x.radiance,

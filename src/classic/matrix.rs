@@ -118,6 +118,12 @@ impl<'a> FormFactors<'a> {
                 cost.form_factor_evals += (rule.order() * rule.order()) as u64;
                 quadrature::polygon_to_polygon_with(&ei.polygon, &ej.polygon, rule)
             }
+            None if self.kernel == ClassicKernel::AdaptiveQuadrature => {
+                let a =
+                    quadrature::adaptive(&ei.polygon, &ej.polygon, quadrature::DEFAULT_TOLERANCE);
+                cost.form_factor_evals += a.evals;
+                a.value
+            }
             None => {
                 cost.form_factor_evals += 1;
                 analytic::point_to_polygon(ei.centroid, ei.normal, &ej.polygon)
@@ -245,6 +251,16 @@ pub fn assemble(
     form_factors: &FormFactors,
     max_matrix_mb: Real,
 ) -> Result<(DenseSystem, Cost), ClassicError> {
+    assemble_watched(scene, form_factors, max_matrix_mb, &crate::progress::Quiet)
+}
+
+/// [`assemble`], telling `progress` of each row.
+pub fn assemble_watched(
+    scene: &Scene,
+    form_factors: &FormFactors,
+    max_matrix_mb: Real,
+    progress: &dyn crate::progress::Progress,
+) -> Result<(DenseSystem, Cost), ClassicError> {
     let elements = form_factors.elements;
     let n = elements.len();
     let mb = matrix_megabytes(n);
@@ -263,7 +279,9 @@ pub fn assemble(
         .par_chunks_mut(n.max(1))
         .enumerate()
         .map_init(HemicubeScratch::default, |scratch, (i, row)| {
-            form_factors.row_with(i, row, scratch)
+            let cost = form_factors.row_with(i, row, scratch);
+            progress.advance(1);
+            cost
         })
         .reduce(Cost::default, |a, c| a + c);
     let (reflectance, emission) = element_materials(scene, elements);

@@ -23,8 +23,8 @@ use crate::params::{DEFAULT_MAX_ITERATIONS, MethodKind, MethodParams, ParamError
 use crate::scene::Scene;
 use crate::solution::{Solution, SolvedElement, SurfaceRadiance};
 use crate::solve::{
-    self, DenseSystem, ErrorFn, ProgressiveOptions, ProgressiveProblem, SolveError, SolveOptions,
-    SolveReport, StopRule, SurfaceErrorFn,
+    self, DenseSystem, ErrorFn, ProgressiveOptions, ProgressiveProblem, RunHooks, SolveError,
+    SolveOptions, SolveReport, StopRule, SurfaceErrorFn,
 };
 use elements::Elements;
 use matrix::FormFactors;
@@ -45,6 +45,11 @@ pub enum ClassicKernel {
         /// Points per parameter direction, 1 ..= [`MAX_QUADRATURE_ORDER`].
         order: usize,
     },
+    /// The exact inner kernel at an order chosen per pair: doubled until two
+    /// estimates agree to [`form_factor::quadrature::DEFAULT_TOLERANCE`]
+    /// ([`form_factor::quadrature::adaptive`]), times visibility. Name:
+    /// `quadrature`.
+    AdaptiveQuadrature,
     /// A hemicube at the element's centre over all elements, visibility
     /// included ([`form_factor::Hemicube`], Cohen & Greenberg 1985).
     Hemicube {
@@ -64,7 +69,7 @@ impl ClassicKernel {
     pub fn name(&self) -> &'static str {
         match self {
             ClassicKernel::Exact => "exact",
-            ClassicKernel::Quadrature { .. } => "quadrature",
+            ClassicKernel::Quadrature { .. } | ClassicKernel::AdaptiveQuadrature => "quadrature",
             ClassicKernel::Hemicube { .. } => "hemicube",
         }
     }
@@ -76,6 +81,7 @@ impl ClassicKernel {
         let kernel = match name.parse::<form_factor::Kernel>() {
             Ok(form_factor::Kernel::Exact) => ClassicKernel::Exact,
             Ok(form_factor::Kernel::Quadrature { order }) => ClassicKernel::Quadrature { order },
+            Ok(form_factor::Kernel::AdaptiveQuadrature) => ClassicKernel::AdaptiveQuadrature,
             Ok(form_factor::Kernel::Hemicube { resolution }) => {
                 ClassicKernel::Hemicube { resolution }
             }
@@ -106,6 +112,7 @@ impl std::fmt::Display for ClassicKernel {
         match self {
             ClassicKernel::Exact => f.write_str("exact"),
             ClassicKernel::Quadrature { order } => write!(f, "quadrature:{order}"),
+            ClassicKernel::AdaptiveQuadrature => f.write_str("quadrature"),
             ClassicKernel::Hemicube { resolution } => write!(f, "hemicube:{resolution}"),
         }
     }
@@ -193,7 +200,7 @@ pub struct ClassicConfig {
 }
 
 /// SOR's ω when a name alone is given (1.15: the fewest sweeps on the Cornell
-/// box at 548 elements, 12 against Gauss-Seidel's 19, to residual 1e-10).
+/// box at 548 elements to residual 1e-10).
 pub const DEFAULT_OMEGA: Real = 1.15;
 
 /// The default maximum element edge is the scene's bounding-box diagonal over this (16).
@@ -441,12 +448,31 @@ pub fn run(scene: &Scene, config: &ClassicConfig) -> Result<ClassicRun, ClassicE
 }
 
 /// [`run`], recording each iteration's `error` of the per-surface radiance
-/// (e.g. [`surface_error`] against a reference) when `error` is given.
+/// (e.g. [`surface_error`](crate::solution::surface_error) against a
+/// reference) when `error` is given.
 pub fn run_evaluated(
     scene: &Scene,
     config: &ClassicConfig,
     error: Option<SurfaceErrorFn>,
 ) -> Result<ClassicRun, ClassicError> {
+    run_with(
+        scene,
+        config,
+        RunHooks {
+            error,
+            progress: None,
+        },
+    )
+}
+
+/// [`run`] with the caller's error measure and progress watcher.
+pub fn run_with(
+    scene: &Scene,
+    config: &ClassicConfig,
+    hooks: RunHooks,
+) -> Result<ClassicRun, ClassicError> {
+    let error = hooks.error;
+    let progress = hooks.progress();
     let start = Instant::now();
     config.validate()?;
     if scene.patches.is_empty() {
@@ -487,6 +513,7 @@ pub fn run_evaluated(
     let opts = SolveOptions {
         stop: config.stop,
         error: error.map(|_| &error_fn as ErrorFn),
+        progress: Some(progress),
     };
 
     let n = elements.len() as u64;
@@ -500,6 +527,7 @@ pub fn run_evaluated(
                 area: &area,
             };
             let setup = start.elapsed().as_secs_f64();
+            progress.stage("shooting", config.stop.max_iterations as u64);
             let out = solve::progressive(&problem, &form_factors, &opts, &prog)?;
             let snapshots = out
                 .snapshots
@@ -509,8 +537,11 @@ pub fn run_evaluated(
             (out.radiosity, out.report, snapshots, setup)
         }
         method => {
-            let (system, cost) = matrix::assemble(scene, &form_factors, config.max_matrix_mb)?;
+            progress.stage("form factors", n);
+            let (system, cost) =
+                matrix::assemble_watched(scene, &form_factors, config.max_matrix_mb, progress)?;
             let setup = start.elapsed().as_secs_f64();
+            progress.stage("solving", config.stop.max_iterations as u64 + 1);
             let out = solve_dense(&system, method, &opts)?;
             let mut report = out.report;
             report.stats.form_factor_evals = cost.form_factor_evals;

@@ -29,6 +29,9 @@ pub struct ExperimentArgs {
     /// Stop after running this many cells (resume later with --resume).
     #[arg(long, value_name = "N")]
     pub max_cells: Option<usize>,
+    /// No progress bar (it is drawn only when stderr is a terminal).
+    #[arg(long)]
+    pub quiet: bool,
     /// Merge these shard folders into --out instead of running.
     #[arg(long, value_name = "DIR", num_args = 1.., conflicts_with_all = ["file", "quick", "resume", "shard", "max_cells"])]
     pub merge: Vec<PathBuf>,
@@ -63,7 +66,7 @@ pub fn run(args: ExperimentArgs) -> anyhow::Result<()> {
         shard: args.shard,
         max_cells: args.max_cells,
     };
-    let bar = if std::io::stderr().is_terminal() {
+    let bar = if !args.quiet && std::io::stderr().is_terminal() {
         let b = ProgressBar::new(0);
         b.set_style(
             ProgressStyle::with_template("{elapsed_precise} [{bar:30}] {pos}/{len} {msg}")

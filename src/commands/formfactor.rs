@@ -6,7 +6,7 @@ use super::scene_args::SceneArgs;
 use anyhow::{Context, bail};
 use clap::Args;
 use radiosity::form_factor::{
-    Cost, Hemicube, HemicubeScratch, Kernel, VisibilityOptions, estimate, visibility,
+    Cost, Hemicube, HemicubeScratch, Kernel, VisibilityOptions, estimate_counted, visibility,
 };
 use radiosity::geometry::{Bvh, Polygon};
 use radiosity::io::write_atomic;
@@ -42,9 +42,11 @@ pub struct FormfactorArgs {
     /// Visibility: k × k jittered segments per polygon pair, 0 for none (default: 4).
     #[arg(long, default_value_t = 4)]
     pub samples: usize,
-    /// Quadrature: Gauss–Legendre points per direction on each source polygon (default: 8).
-    #[arg(long, default_value_t = 8)]
-    pub order: usize,
+    /// Quadrature: force this many Gauss–Legendre points per direction on each
+    /// source polygon (default: adaptive, the order doubled until two estimates
+    /// agree to 1e-9).
+    #[arg(long)]
+    pub order: Option<usize>,
     /// Hemicube: one hemicube at each of N × N Gauss points of each source polygon;
     /// 1 is the classical hemicube at the polygon's centre (default: 4).
     #[arg(long, default_value_t = 4)]
@@ -116,7 +118,10 @@ fn kernels(args: &FormfactorArgs) -> anyhow::Result<Vec<Kernel>> {
         if name.eq_ignore_ascii_case("all") {
             out.extend([
                 Kernel::Exact,
-                Kernel::Quadrature { order: args.order },
+                args.order
+                    .map_or(Kernel::AdaptiveQuadrature, |order| Kernel::Quadrature {
+                        order,
+                    }),
                 Kernel::Disk,
                 Kernel::Hemicube {
                     resolution: args.resolution,
@@ -127,8 +132,11 @@ fn kernels(args: &FormfactorArgs) -> anyhow::Result<Vec<Kernel>> {
         let k: Kernel = name.parse()?;
         // A bare name takes its parameter from --order / --resolution.
         out.push(match k {
-            Kernel::Quadrature { .. } if !name.contains(':') => {
-                Kernel::Quadrature { order: args.order }
+            Kernel::AdaptiveQuadrature => {
+                args.order
+                    .map_or(Kernel::AdaptiveQuadrature, |order| Kernel::Quadrature {
+                        order,
+                    })
             }
             Kernel::Hemicube { .. } if !name.contains(':') => Kernel::Hemicube {
                 resolution: args.resolution,
@@ -266,8 +274,7 @@ fn sums(
                     if q == p || only.is_some_and(|o| o != s) {
                         continue;
                     }
-                    cost += kernel.cost();
-                    let f = estimate(&setup.polygons[p], poly, kernel);
+                    let f = estimate_counted(&setup.polygons[p], poly, kernel, &mut cost);
                     if f <= 0.0 {
                         continue;
                     }
@@ -322,7 +329,7 @@ pub fn run(args: &FormfactorArgs) -> anyhow::Result<()> {
     if args.resolution < 2 {
         bail!("--resolution must be at least 2 (got {})", args.resolution);
     }
-    if args.order == 0 || args.hemicube_points == 0 {
+    if args.order == Some(0) || args.hemicube_points == 0 {
         bail!("--order and --hemicube-points must be at least 1");
     }
     let kernels = kernels(args)?;

@@ -3,6 +3,7 @@
 mod experiment;
 mod formfactor;
 mod info;
+mod progress_bar;
 pub(crate) mod scene_args;
 pub mod solve;
 mod solve_outputs;

@@ -40,6 +40,9 @@ pub struct ReferenceArgs {
     /// Output JSON run record with the `surfaces` list.
     #[arg(long)]
     pub json: Option<PathBuf>,
+    /// No progress bar (it is drawn only when stderr is a terminal).
+    #[arg(long)]
+    pub quiet: bool,
 }
 
 /// Runs `radiosity reference`.
@@ -59,11 +62,13 @@ pub fn run(args: &ReferenceArgs) -> anyhow::Result<()> {
     }
     let t0 = Instant::now();
     let pt = PathTracer::new(&scene);
+    let bar = super::progress_bar::Bar::new(args.quiet);
     let mut rays = 0;
     if let Some(out) = &args.out {
         let cam = args.camera.camera(scene.camera, &scene.name)?;
         let t = Instant::now();
-        let img = pt.render(&cam, &opts);
+        let img = pt.render_watched(&cam, &opts, &bar);
+        bar.finish();
         let secs = t.elapsed().as_secs_f64();
         rays = img.rays;
         let paths = cam.width as Real * cam.height as Real * args.spp as Real;
@@ -84,7 +89,8 @@ pub fn run(args: &ReferenceArgs) -> anyhow::Result<()> {
         );
     }
     let t = Instant::now();
-    let surfaces = pt.surface_radiance(&opts);
+    let surfaces = pt.surface_radiance_watched(&opts, &bar);
+    bar.finish();
     println!(
         "per-surface means, {} samples each, in {:.2} s:",
         args.surface_samples,

@@ -104,6 +104,9 @@ pub struct RenderArgs {
     /// Output image: .png (tone-mapped sRGB), .exr or .pfm (linear radiance).
     #[arg(long)]
     pub out: PathBuf,
+    /// No progress bar (it is drawn only when stderr is a terminal).
+    #[arg(long)]
+    pub quiet: bool,
 }
 
 /// Runs `radiosity render`.
@@ -127,7 +130,9 @@ pub fn run(args: &RenderArgs) -> anyhow::Result<()> {
         seed: args.seed,
         ..Default::default()
     };
-    let r = renderer.render(&cam, &opts);
+    let bar = super::progress_bar::Bar::new(args.quiet);
+    let r = renderer.render_watched(&cam, &opts, &bar);
+    bar.finish();
     let render = t2.elapsed().as_secs_f64();
     r.image.save(
         &args.out,

@@ -16,7 +16,7 @@ use radiosity::params::{
 };
 use radiosity::scene::Scene;
 use radiosity::solution::{Solution, SurfaceRadiance, surface_error};
-use radiosity::solve::{SolveReport, SurfaceErrorFn};
+use radiosity::solve::{RunHooks, SolveReport, SurfaceErrorFn};
 use std::path::PathBuf;
 
 /// Options of `radiosity solve`. The method's options are the library's
@@ -53,6 +53,9 @@ pub struct SolveArgs {
     /// Write the run record (DESIGN.md's JSON schema) to this file.
     #[arg(long)]
     pub json: Option<PathBuf>,
+    /// No progress bar (it is drawn only when stderr is a terminal).
+    #[arg(long)]
+    pub quiet: bool,
     /// The mesh, image and plot to write.
     #[command(flatten)]
     pub outputs: super::solve_outputs::SolveOutputArgs,
@@ -132,6 +135,11 @@ fn solve_with(scene: &Scene, args: &SolveArgs) -> anyhow::Result<Outcome> {
         .map(|r| radiosity::solution::reference_surfaces(scene, &r));
     let error = |s: &[SurfaceRadiance]| surface_error(s, reference.as_deref().unwrap_or(&[]));
     let error = reference.is_some().then_some(&error as SurfaceErrorFn);
+    let bar = super::progress_bar::Bar::new(args.quiet);
+    let hooks = RunHooks {
+        error,
+        progress: Some(&bar),
+    };
     let mut record = params.to_json(kind);
     let resolved = |record: &mut serde_json::Map<_, _>, key: &str, v: serde_json::Value| {
         record.insert(key.to_string(), v);
@@ -149,11 +157,9 @@ fn solve_with(scene: &Scene, args: &SolveArgs) -> anyhow::Result<Outcome> {
                 "max_iterations",
                 config.stop.max_iterations.into(),
             );
-            let run = match error {
-                Some(error) => hierarchy::run_evaluated(scene, &config, error),
-                None => hierarchy::run(scene, &config),
-            }
-            .with_context(|| format!("hierarchical solve of `{}`", scene.name))?;
+            let run = hierarchy::run_with(scene, &config, hooks);
+            bar.finish();
+            let run = run.with_context(|| format!("hierarchical solve of `{}`", scene.name))?;
             Ok(Outcome {
                 method: kind.name().to_string(),
                 params: record,
@@ -167,7 +173,9 @@ fn solve_with(scene: &Scene, args: &SolveArgs) -> anyhow::Result<Outcome> {
         ),
         _ => {
             let config = ClassicConfig::from_params(kind, &params, scene)?;
-            let run = classic::run_evaluated(scene, &config, error)?;
+            let run = classic::run_with(scene, &config, hooks);
+            bar.finish();
+            let run = run?;
             resolved(&mut record, "max_edge", run.max_edge.into());
             resolved(
                 &mut record,

@@ -7,7 +7,9 @@ use super::ExperimentError;
 use super::spec::{Cell, MethodKind, ParamValue, ReferenceSpec, SceneEntry, Spec, StoredReference};
 use crate::classic::{self, ClassicConfig, ClassicError, DenseMethod};
 use crate::form_factor::hemicube::NO_SKIP;
-use crate::form_factor::{Cost, Hemicube, HemicubeScratch, Kernel, analytic, disk, estimate};
+use crate::form_factor::{
+    Cost, Hemicube, HemicubeScratch, Kernel, analytic, disk, estimate_counted,
+};
 use crate::geometry::Polygon;
 use crate::hierarchy::{self, HierarchyConfig};
 use crate::math::{Real, Rgb, Vec3};
@@ -86,6 +88,14 @@ pub struct CellResult {
     pub warnings: Vec<String>,
     /// Why the run failed (the solver's error), if it did; its other columns are empty.
     pub failure: Option<String>,
+    /// Each run's phase times when the spec repeats cells (`repeat` > 1; empty
+    /// otherwise, when `stats.seconds` is the one run's).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub timings: Vec<Seconds>,
+    /// Each run's `seconds_to_target`, when the spec repeats cells and every
+    /// run reached the target.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub target_timings: Vec<Real>,
 }
 
 impl CellResult {
@@ -115,6 +125,8 @@ impl CellResult {
             surfaces: Vec::new(),
             warnings: Vec::new(),
             failure: None,
+            timings: Vec::new(),
+            target_timings: Vec::new(),
         }
     }
 }
@@ -718,11 +730,13 @@ fn read_cases() -> Result<Vec<Case>, ExperimentError> {
 
 fn run_form_factor(cell: &Cell, result: &mut CellResult) -> Result<(), ExperimentError> {
     let p = method_params(cell, MethodKind::FormFactor)?.form_factor;
-    let (order, resolution) = (p.order as usize, p.resolution as usize);
+    let (order, resolution) = (p.order.map(|o| o as usize), p.resolution as usize);
     let samples = p.samples as usize;
     let kernel = match p.kernel {
         KernelKind::Exact => Kernel::Exact,
-        KernelKind::Quadrature => Kernel::Quadrature { order },
+        KernelKind::Quadrature => order.map_or(Kernel::AdaptiveQuadrature, |order| {
+            Kernel::Quadrature { order }
+        }),
         KernelKind::Disk => Kernel::Disk,
         KernelKind::Hemicube => Kernel::Hemicube { resolution },
     };
@@ -772,9 +786,8 @@ fn run_form_factor(cell: &Cell, result: &mut CellResult) -> Result<(), Experimen
     for case in &cases {
         let f = match (&case.receiver, &kernel) {
             (Receiver::Point(x, n), _) => at_point(*x, *n, &case.source, &mut cost),
-            (Receiver::Polygon(p), Kernel::Quadrature { .. }) => {
-                cost += kernel.cost();
-                estimate(p, &case.source, &kernel)
+            (Receiver::Polygon(p), Kernel::Quadrature { .. } | Kernel::AdaptiveQuadrature) => {
+                estimate_counted(p, &case.source, &kernel, &mut cost)
             }
             (Receiver::Polygon(p), _) => {
                 // Midpoint rule over a samples × samples grid of the receiver's

@@ -18,6 +18,9 @@ pub struct Series {
     pub label: String,
     /// The points, drawn in order.
     pub points: Vec<(f64, f64)>,
+    /// Error bars (x, low, middle, high): a vertical stroke from low to high
+    /// with caps, and a dot at the middle.
+    pub bars: Vec<(f64, f64, f64, f64)>,
 }
 
 /// A chart: title, axes and series.
@@ -60,7 +63,12 @@ impl Chart {
         }
     }
 
-    /// The drawable points of each series: finite, and positive on log axes.
+    /// Whether (x, y) can be drawn: finite, and positive on log axes.
+    fn drawable(&self, x: f64, y: f64) -> bool {
+        x.is_finite() && y.is_finite() && (!self.log_x || x > 0.0) && (!self.log_y || y > 0.0)
+    }
+
+    /// The drawable points of each series.
     fn clean(&self) -> Vec<(String, Vec<(f64, f64)>)> {
         self.series
             .iter()
@@ -69,14 +77,23 @@ impl Chart {
                     .points
                     .iter()
                     .copied()
-                    .filter(|&(x, y)| {
-                        x.is_finite()
-                            && y.is_finite()
-                            && (!self.log_x || x > 0.0)
-                            && (!self.log_y || y > 0.0)
-                    })
+                    .filter(|&(x, y)| self.drawable(x, y))
                     .collect();
                 (s.label.clone(), pts)
+            })
+            .collect()
+    }
+
+    /// The drawable error bars of each series, in series order.
+    fn clean_bars(&self) -> Vec<Vec<(f64, f64, f64, f64)>> {
+        self.series
+            .iter()
+            .map(|s| {
+                s.bars
+                    .iter()
+                    .copied()
+                    .filter(|&(x, lo, _, hi)| self.drawable(x, lo) && self.drawable(x, hi))
+                    .collect()
             })
             .collect()
     }
@@ -311,6 +328,14 @@ where
                 .map_err(e)?;
         }
     }
+    // Error bars: the range of repeated runs, in the series' colour.
+    for (i, bars) in chart.clean_bars().iter().enumerate() {
+        let color = PALETTE[i % PALETTE.len()];
+        ctx.draw_series(bars.iter().map(|&(x, lo, mid, hi)| {
+            ErrorBar::new_vertical(x, lo, mid, hi, color.filled().stroke_width(1), 8)
+        }))
+        .map_err(e)?;
+    }
     if !data.is_empty() {
         ctx.configure_series_labels()
             .background_style(WHITE.mix(0.85))
@@ -334,8 +359,11 @@ fn draw<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, chart: &Chart) -> Resu
     } else {
         (-0.5, chart.x_categories.len() as f64 - 0.5)
     };
+    let bars = chart.clean_bars();
     let (y0, y1) = axis_range(
-        data.iter().flat_map(|s| s.1.iter().map(|p| p.1)),
+        data.iter()
+            .flat_map(|s| s.1.iter().map(|p| p.1))
+            .chain(bars.iter().flatten().flat_map(|b| [b.1, b.3])),
         chart.log_y,
     );
     let (xs, ys) = ((x0, x1), (y0, y1));
@@ -434,6 +462,7 @@ pub fn convergence(
         .map(|(l, p)| Series {
             label: l.to_string(),
             points: p.clone(),
+            bars: Vec::new(),
         })
         .collect();
     match path.extension().and_then(|e| e.to_str()) {
@@ -453,6 +482,7 @@ pub fn convergence(
 pub fn column_label(column: &str) -> String {
     match column {
         "iteration" => "iteration".into(),
+        "sweeps" => "sweeps (progressive: shots ÷ elements)".into(),
         "seconds" => "time since the run started (s)".into(),
         "residual" => "relative residual ‖E + ρFB − B‖ / ‖E‖".into(),
         "error" => "relative L2 error vs reference".into(),
@@ -509,6 +539,7 @@ mod tests {
         c.series.push(Series {
             label: "a".into(),
             points: vec![(0.0, 1.0), (1.0, 0.1), (2.0, -1.0)],
+            bars: vec![(0.0, 0.5, 1.0, 2.0)],
         });
         let svg = render_svg(&c).unwrap();
         assert!(

@@ -14,7 +14,9 @@ use super::cell::{self, CellInput, CellResult, Reference, ReferenceImage};
 use super::spec::{Cell, Spec};
 use super::table;
 use crate::io::write_atomic;
+use crate::math::Real;
 use crate::scene::Scene;
+use crate::solve::Seconds;
 use std::path::{Path, PathBuf};
 use std::str::FromStr;
 
@@ -176,6 +178,51 @@ fn read_json<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T, Experimen
     })
 }
 
+/// Runs `c` again until it has run `spec.repeat` times, keeping each run's
+/// phase times in `result.timings` and `result.stats.seconds` at their
+/// median. A rerun whose per-surface radiance differs from the first run's
+/// (a determinism bug) is recorded as a warning.
+fn repeat_timings(spec: &Spec, c: &Cell, input: &CellInput, result: &mut CellResult) {
+    result.timings = vec![result.stats.seconds];
+    let mut targets: Vec<Option<Real>> = vec![result.seconds_to_target];
+    for _ in 1..spec.repeat {
+        match cell::run_cell(c, input) {
+            Ok(again) => {
+                if again.surfaces != result.surfaces {
+                    result
+                        .warnings
+                        .push("a repeated run gave other radiance than the first".into());
+                }
+                result.timings.push(again.stats.seconds);
+                targets.push(again.seconds_to_target);
+            }
+            Err(e) => result.warnings.push(format!("a repeated run failed: {e}")),
+        }
+    }
+    let phase = |f: fn(&Seconds) -> Real| median(result.timings.iter().map(f).collect());
+    result.stats.seconds = Seconds {
+        setup: phase(|s| s.setup),
+        refine: phase(|s| s.refine),
+        solve: phase(|s| s.solve),
+        total: phase(|s| s.total),
+    };
+    if let Some(t) = targets.into_iter().collect::<Option<Vec<Real>>>() {
+        result.seconds_to_target = Some(median(t.clone()));
+        result.target_timings = t;
+    }
+}
+
+/// The median of `v` (the mean of the middle two for an even count).
+fn median(mut v: Vec<Real>) -> Real {
+    v.sort_by(Real::total_cmp);
+    let n = v.len();
+    if n % 2 == 1 {
+        v[n / 2]
+    } else {
+        0.5 * (v[n / 2 - 1] + v[n / 2])
+    }
+}
+
 /// Runs `spec` into `opts.out`: the cells of the shard that have no result yet,
 /// then the tables and charts of every cell of the shard that has one.
 pub fn run(
@@ -276,6 +323,9 @@ pub fn run(
             failure: Some(f),
             ..CellResult::empty(spec, c)
         });
+        if spec.repeat > 1 && result.failure.is_none() {
+            repeat_timings(spec, c, &input, &mut result);
+        }
         if let Some(s) = c.scene {
             if let Some((_, w)) = &scenes[s] {
                 result.warnings.splice(0..0, w.iter().cloned());

@@ -10,9 +10,10 @@
 use super::ExperimentError;
 use super::cell::{CellResult, Reference};
 use super::plot::{self, Chart, Series};
-use super::spec::{MethodSpec, PlotSpec, PlotTable, Spec};
+use super::spec::{HISTORY_COLUMNS, MethodKind, MethodSpec, PlotSpec, PlotTable, Spec};
 use crate::io::write_atomic;
 use crate::math::Real;
+use crate::solve::{IterationRecord, Seconds};
 use serde_json::{Value, json};
 use std::path::{Path, PathBuf};
 
@@ -66,8 +67,41 @@ pub fn run_value(r: &CellResult, column: &str) -> Option<Real> {
         "seconds_refine" => s.seconds.refine,
         "seconds_solve" => s.seconds.solve,
         "seconds_total" => s.seconds.total,
+        "seconds_total_min" => {
+            return Some(timing_range(r, "seconds_total").map_or(s.seconds.total, |t| t.0));
+        }
+        "seconds_total_max" => {
+            return Some(timing_range(r, "seconds_total").map_or(s.seconds.total, |t| t.1));
+        }
         other => return r.params.get(other).and_then(|v| v.as_real()),
     })
+}
+
+/// The (minimum, maximum) of a timing column over a repeated cell's runs
+/// (`None` for other columns and cells run once).
+pub fn timing_range(r: &CellResult, column: &str) -> Option<(Real, Real)> {
+    let phase: fn(&Seconds) -> Real = match column {
+        "seconds_setup" => |s| s.setup,
+        "seconds_refine" => |s| s.refine,
+        "seconds_solve" => |s| s.solve,
+        "seconds_total" => |s| s.total,
+        "seconds_to_target" if r.target_timings.len() > 1 => {
+            let v = r.target_timings.iter().copied();
+            return Some((
+                v.clone().fold(Real::INFINITY, Real::min),
+                v.fold(Real::NEG_INFINITY, Real::max),
+            ));
+        }
+        _ => return None,
+    };
+    if r.timings.len() < 2 {
+        return None;
+    }
+    let v = r.timings.iter().map(phase);
+    Some((
+        v.clone().fold(Real::INFINITY, Real::min),
+        v.fold(Real::NEG_INFINITY, Real::max),
+    ))
 }
 
 /// `runs.csv` as bytes: header, then one row per result in the given order.
@@ -105,6 +139,8 @@ pub fn runs_csv(spec: &Spec, results: &[CellResult]) -> Result<Vec<u8>, Experime
             "seconds_refine",
             "seconds_solve",
             "seconds_total",
+            "seconds_total_min",
+            "seconds_total_max",
         ]
         .iter()
         .map(|s| s.to_string()),
@@ -154,6 +190,8 @@ pub fn runs_csv(spec: &Spec, results: &[CellResult]) -> Result<Vec<u8>, Experime
             num(Some(s.seconds.refine)),
             num(Some(s.seconds.solve)),
             num(Some(s.seconds.total)),
+            num(run_value(r, "seconds_total_min")),
+            num(run_value(r, "seconds_total_max")),
         ]);
         w.write_record(&row).map_err(csv_err)?;
     }
@@ -161,22 +199,37 @@ pub fn runs_csv(spec: &Spec, results: &[CellResult]) -> Result<Vec<u8>, Experime
         .map_err(|e| ExperimentError::Usage(format!("writing runs.csv: {e}")))
 }
 
+/// The work of `h` in sweep equivalents: its iteration, or for progressive
+/// refinement its shots ÷ elements (n shots cost about one sweep of n rows).
+pub fn sweeps(r: &CellResult, h: &IterationRecord) -> Real {
+    if r.kind == MethodKind::Progressive && r.stats.elements > 0 {
+        h.iteration as Real / r.stats.elements as Real
+    } else {
+        h.iteration as Real
+    }
+}
+
+/// A column of `history.csv` for `h`, a record of `r`.
+pub fn history_value(r: &CellResult, h: &IterationRecord, column: &str) -> Option<Real> {
+    match column {
+        "iteration" => Some(h.iteration as Real),
+        "sweeps" => Some(sweeps(r, h)),
+        "seconds" => Some(h.seconds),
+        "residual" => Some(h.residual),
+        "error" => h.error,
+        "unshot" => h.unshot,
+        _ => None,
+    }
+}
+
 /// `history.csv` as bytes: every iteration of every result.
 pub fn history_csv(results: &[CellResult]) -> Result<Vec<u8>, ExperimentError> {
     let mut w = csv::Writer::from_writer(Vec::new());
     let csv_err = |e: csv::Error| ExperimentError::Usage(format!("writing history.csv: {e}"));
-    w.write_record([
-        "index",
-        "id",
-        "scene",
-        "method",
-        "iteration",
-        "seconds",
-        "residual",
-        "error",
-        "unshot",
-    ])
-    .map_err(csv_err)?;
+    let header = ["index", "id", "scene", "method"]
+        .iter()
+        .chain(HISTORY_COLUMNS);
+    w.write_record(header).map_err(csv_err)?;
     for r in results {
         for h in &r.history {
             w.write_record([
@@ -185,6 +238,7 @@ pub fn history_csv(results: &[CellResult]) -> Result<Vec<u8>, ExperimentError> {
                 r.scene.clone(),
                 r.method.clone(),
                 h.iteration.to_string(),
+                num(Some(sweeps(r, h))),
                 num(Some(h.seconds)),
                 num(Some(h.residual)),
                 num(h.error),
@@ -259,13 +313,21 @@ pub fn chart_for(spec: &Spec, p: &PlotSpec, results: &[CellResult]) -> Chart {
                 let (Some(x), Some(y)) = (x, run_value(r, &p.y)) else {
                     continue;
                 };
-                match chart.series.iter_mut().find(|s| s.label == key) {
-                    Some(s) => s.points.push((x, y)),
-                    None => chart.series.push(Series {
-                        label: key,
-                        points: vec![(x, y)],
-                    }),
-                }
+                // Repeated runs: the range of a timing column.
+                let bar = timing_range(r, &p.y).map(|(lo, hi)| (x, lo, y, hi));
+                let at = match chart.series.iter().position(|s| s.label == key) {
+                    Some(i) => i,
+                    None => {
+                        chart.series.push(Series {
+                            label: key,
+                            points: Vec::new(),
+                            bars: Vec::new(),
+                        });
+                        chart.series.len() - 1
+                    }
+                };
+                chart.series[at].points.push((x, y));
+                chart.series[at].bars.extend(bar);
             }
             for s in &mut chart.series {
                 s.points.sort_by(|a, b| a.0.total_cmp(&b.0));
@@ -281,20 +343,8 @@ pub fn chart_for(spec: &Spec, p: &PlotSpec, results: &[CellResult]) -> Chart {
                     .history
                     .iter()
                     .filter_map(|h| {
-                        let x = match p.x.as_str() {
-                            "iteration" => Some(h.iteration as Real),
-                            "seconds" => Some(h.seconds),
-                            "residual" => Some(h.residual),
-                            "error" => h.error,
-                            _ => h.unshot,
-                        }?;
-                        let y = match p.y.as_str() {
-                            "iteration" => Some(h.iteration as Real),
-                            "seconds" => Some(h.seconds),
-                            "residual" => Some(h.residual),
-                            "error" => h.error,
-                            _ => h.unshot,
-                        }?;
+                        let x = history_value(r, h, &p.x)?;
+                        let y = history_value(r, h, &p.y)?;
                         Some((x, y))
                     })
                     .collect();
@@ -302,6 +352,7 @@ pub fn chart_for(spec: &Spec, p: &PlotSpec, results: &[CellResult]) -> Chart {
                     chart.series.push(Series {
                         label: cell_label(spec, r),
                         points,
+                        bars: Vec::new(),
                     });
                 }
             }
@@ -322,6 +373,9 @@ fn spread_series(series: &mut [Series]) {
         };
         for p in &mut s.points {
             p.0 += offset;
+        }
+        for b in &mut s.bars {
+            b.0 += offset;
         }
     }
 }

@@ -68,20 +68,26 @@ impl std::ops::Add for Cost {
 }
 
 /// Which kernel estimates an unoccluded polygon-to-polygon form factor
-/// (default: `Quadrature { order: 4 }`).
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+/// (default: [`Kernel::AdaptiveQuadrature`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum Kernel {
     /// The exact point-to-polygon contour integral from the source's centroid
     /// (and normal) to the receiver: exact for a differential source, the
     /// one-point rule for a finite one. Name: `exact`.
     Exact,
     /// The exact inner kernel at order × order Gauss–Legendre points on the
-    /// source ([`quadrature::polygon_to_polygon`]). Name: `quadrature` (order 4)
-    /// or `quadrature:N`.
+    /// source ([`quadrature::polygon_to_polygon`]), the order forced. Name:
+    /// `quadrature:N`.
     Quadrature {
         /// Gauss–Legendre points per parameter direction (0 is taken as 1).
         order: usize,
     },
+    /// The exact inner kernel at an order the rule chooses: doubled until two
+    /// estimates agree to [`quadrature::DEFAULT_TOLERANCE`], the source
+    /// subdivided where that is not enough ([`quadrature::adaptive`]). Name:
+    /// `quadrature`.
+    #[default]
+    AdaptiveQuadrature,
     /// The disk approximation from the source's centroid ([`disk::point_to_polygon`]).
     /// Name: `disk`.
     Disk,
@@ -94,13 +100,8 @@ pub enum Kernel {
     },
 }
 
-impl Default for Kernel {
-    fn default() -> Self {
-        Kernel::Quadrature { order: 4 }
-    }
-}
-
-/// The quadrature order `quadrature` without a number means.
+/// The quadrature order of the form-factor experiments' `order` key when none
+/// is given (4).
 pub const DEFAULT_QUADRATURE_ORDER: usize = 4;
 /// The hemicube resolution `hemicube` without a number means.
 pub const DEFAULT_HEMICUBE_RESOLUTION: usize = 256;
@@ -110,14 +111,16 @@ impl Kernel {
     pub fn name(&self) -> &'static str {
         match self {
             Kernel::Exact => "exact",
-            Kernel::Quadrature { .. } => "quadrature",
+            Kernel::Quadrature { .. } | Kernel::AdaptiveQuadrature => "quadrature",
             Kernel::Disk => "disk",
             Kernel::Hemicube { .. } => "hemicube",
         }
     }
 
     /// What one [`estimate`] with this kernel costs: 1 evaluation for `exact`,
-    /// `disk` and `hemicube` (one row), order² for `quadrature`; no rays.
+    /// `disk` and `hemicube` (one row), order² for `quadrature:N`; no rays.
+    /// The adaptive rule's cost depends on the pair: [`estimate_counted`]
+    /// counts it.
     pub fn cost(&self) -> Cost {
         let evals = match *self {
             Kernel::Quadrature { order } => (order.max(1) * order.max(1)) as u64,
@@ -166,9 +169,8 @@ impl FromStr for Kernel {
         match (name.to_ascii_lowercase().as_str(), param) {
             ("exact", None) => Ok(Kernel::Exact),
             ("disk", None) => Ok(Kernel::Disk),
-            ("quadrature", p) => Ok(Kernel::Quadrature {
-                order: p.unwrap_or(DEFAULT_QUADRATURE_ORDER),
-            }),
+            ("quadrature", None) => Ok(Kernel::AdaptiveQuadrature),
+            ("quadrature", Some(order)) => Ok(Kernel::Quadrature { order }),
             ("hemicube", p) => Ok(Kernel::Hemicube {
                 resolution: p.unwrap_or(DEFAULT_HEMICUBE_RESOLUTION),
             }),
@@ -191,6 +193,9 @@ pub fn estimate(from: &Polygon, to: &Polygon, kernel: &Kernel) -> Real {
     match *kernel {
         Kernel::Exact => analytic::point_to_polygon(from.centroid(), n, to),
         Kernel::Quadrature { order } => quadrature::polygon_to_polygon(from, to, order),
+        Kernel::AdaptiveQuadrature => {
+            quadrature::adaptive(from, to, quadrature::DEFAULT_TOLERANCE).value
+        }
         Kernel::Disk => disk::point_to_polygon(from.centroid(), n, to),
         Kernel::Hemicube { resolution } => {
             let cube = Hemicube::new(resolution);
@@ -213,6 +218,11 @@ pub fn estimate(from: &Polygon, to: &Polygon, kernel: &Kernel) -> Real {
 
 /// [`estimate`], adding its [`Kernel::cost`] to `cost`.
 pub fn estimate_counted(from: &Polygon, to: &Polygon, kernel: &Kernel, cost: &mut Cost) -> Real {
+    if *kernel == Kernel::AdaptiveQuadrature && from.normal() != crate::math::Vec3::ZERO {
+        let a = quadrature::adaptive(from, to, quadrature::DEFAULT_TOLERANCE);
+        cost.form_factor_evals += a.evals;
+        return a.value;
+    }
     *cost += kernel.cost();
     estimate(from, to, kernel)
 }
@@ -227,13 +237,14 @@ mod tests {
             Kernel::Exact,
             Kernel::Disk,
             Kernel::Quadrature { order: 7 },
+            Kernel::AdaptiveQuadrature,
             Kernel::Hemicube { resolution: 64 },
         ] {
             assert_eq!(k.to_string().parse::<Kernel>(), Ok(k));
         }
         assert_eq!(
             "quadrature".parse::<Kernel>(),
-            Ok(Kernel::Quadrature { order: 4 })
+            Ok(Kernel::AdaptiveQuadrature)
         );
         assert!("quadrature:0".parse::<Kernel>().is_err());
         assert!("exact:3".parse::<Kernel>().is_err());

@@ -16,6 +16,12 @@
 //! 1e-9 order 32.
 //! A receiver touching the source's interior along a line (a block standing on
 //! a floor, seen from the floor) converges only algebraically: subdivide.
+//!
+//! [`adaptive`] chooses the order itself: it doubles it until two estimates
+//! agree to a tolerance (default [`DEFAULT_TOLERANCE`]), and subdivides the
+//! source where that does not happen by [`ADAPTIVE_MAX_ORDER`]. Polygons that
+//! share an edge at any angle then meet 1e-6 (`tests/form_factor.rs`, against
+//! `experiments/data/view_factors_numerical.json`).
 
 use super::analytic;
 use crate::geometry::Polygon;
@@ -141,6 +147,80 @@ pub fn polygon_to_polygon_with(from: &Polygon, to: &Polygon, rule: &GaussLegendr
         sum += wv * inner;
     }
     (sum / area).max(0.0)
+}
+
+/// The adaptive rule's default tolerance: it stops when two successive
+/// estimates of F agree to 1e-9 (absolute; F ≤ 1).
+pub const DEFAULT_TOLERANCE: Real = 1e-9;
+
+/// The highest order the adaptive rule doubles to before it subdivides (256:
+/// the largest cached rule; 65 536 kernel evaluations).
+pub const ADAPTIVE_MAX_ORDER: usize = 256;
+
+/// How many times the adaptive rule may split the source in four (3: pieces
+/// of 1/64 of its area), where doubling the order alone does not converge.
+pub const ADAPTIVE_MAX_DEPTH: u32 = 3;
+
+/// An adaptive estimate of F and what it took.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Adaptive {
+    /// F_{from→to}.
+    pub value: Real,
+    /// Point-to-polygon kernel evaluations.
+    pub evals: u64,
+    /// Whether every piece met the tolerance (false: the last estimates,
+    /// at [`ADAPTIVE_MAX_ORDER`] and [`ADAPTIVE_MAX_DEPTH`], still differed).
+    pub converged: bool,
+}
+
+/// F_{from→to}, unoccluded, to within `tolerance` with no order chosen by
+/// hand: the order doubles from 2 ([`polygon_to_polygon`], graded from
+/// [`GRADED_FROM_ORDER`]) until two successive estimates agree to
+/// `tolerance`, and the finer one is kept. Where they still differ at
+/// [`ADAPTIVE_MAX_ORDER`], `from` is split in four ([`Polygon::split4`]) and F
+/// is the area-weighted mean of its pieces', each to the same tolerance (so
+/// the mean's error stays within it), down to [`ADAPTIVE_MAX_DEPTH`] splits.
+pub fn adaptive(from: &Polygon, to: &Polygon, tolerance: Real) -> Adaptive {
+    adaptive_at(from, to, tolerance, 0)
+}
+
+fn adaptive_at(from: &Polygon, to: &Polygon, tolerance: Real, depth: u32) -> Adaptive {
+    let mut order = 2;
+    let mut evals = (order * order) as u64;
+    let mut coarse = polygon_to_polygon(from, to, order);
+    while order < ADAPTIVE_MAX_ORDER {
+        order *= 2;
+        evals += (order * order) as u64;
+        let fine = polygon_to_polygon(from, to, order);
+        if (fine - coarse).abs() <= tolerance {
+            return Adaptive {
+                value: fine,
+                evals,
+                converged: true,
+            };
+        }
+        coarse = fine;
+    }
+    if depth >= ADAPTIVE_MAX_DEPTH || from.area() <= 0.0 {
+        return Adaptive {
+            value: coarse,
+            evals,
+            converged: false,
+        };
+    }
+    let area = from.area();
+    let mut out = Adaptive {
+        value: 0.0,
+        evals,
+        converged: true,
+    };
+    for piece in from.split4() {
+        let a = adaptive_at(&piece, to, tolerance, depth + 1);
+        out.value += a.value * piece.area() / area;
+        out.evals += a.evals;
+        out.converged &= a.converged;
+    }
+    out
 }
 
 /// Orders from which the points are graded towards touching corners. Below it,

@@ -129,12 +129,14 @@ pub struct Link {
     /// The visibility V ∈ [0, 1], the unoccluded fraction of k × k jittered rays.
     pub vis: f32,
     /// The oracle's estimate of the unoccluded form factor receiver → source
-    /// (the larger of the disk approximation and the point value).
+    /// (the larger of the disk approximation and the point value; with
+    /// [`Link::f_spread`] and a source smaller than the receiver, at least
+    /// the reciprocal value too).
     pub ff_estimate: f32,
     /// The unoccluded form factor receiver → source: exact point-to-polygon
     /// at the receiver's centroid, or (with [`Link::f_spread`]) the mean of
     /// the exact values at its four would-be children's centres.
-    pub f_point: f32,
+    pub f: f32,
     /// How much that form factor changes over the receiver: the mean of
     /// |F(child centre) − F(centroid)| over the receiver's four would-be
     /// children, or, for a source smaller than the receiver, how far F is
@@ -204,10 +206,10 @@ impl Verdict {
 }
 
 impl Link {
-    /// The transport coefficient F·V: [`Link::f_point`] times the visibility.
+    /// The transport coefficient F·V: [`Link::f`] times the visibility.
     #[inline]
-    pub fn ff(&self) -> f32 {
-        self.f_point * self.vis
+    pub fn fv(&self) -> f32 {
+        self.f * self.vis
     }
 }
 
@@ -452,7 +454,7 @@ impl Hierarchy {
                 source: ElementId::NONE,
                 vis: 0.0,
                 ff_estimate: 0.0,
-                f_point: 0.0,
+                f: 0.0,
                 f_spread: 0.0,
                 verdict: Verdict::Pending,
                 vis_resampled: false,
@@ -582,10 +584,10 @@ impl Hierarchy {
                     l.f_spread
                 );
                 assert!(
-                    l.ff().is_finite() && l.ff() >= 0.0 && (0.0..=1.0).contains(&l.vis),
+                    l.fv().is_finite() && l.fv() >= 0.0 && (0.0..=1.0).contains(&l.vis),
                     "link {}: ff {} vis {}",
                     a as usize + k,
-                    l.ff(),
+                    l.fv(),
                     l.vis
                 );
             }

@@ -3,13 +3,10 @@
 //!
 //! A link gathers at its receiver with the receiver's mean visibility V, and
 //! the push hands that mean to every leaf below. Where the receiver straddles
-//! a shadow boundary its leaves see the source very differently: behind a
-//! cabinet 5 cm from a wall, the wall's leaves cannot see the room, yet a
-//! coarse wall element reaching past the cabinet's edge gathers the room
-//! from dozens of sources with the V of its open part and pushes that to
-//! them. Each link's error is below ε, but every one errs with the same sign
-//! on the hidden leaves, and the gap's interreflection multiplies the excess
-//! (+74 % on the cabinet's back against Mitsuba).
+//! a shadow boundary (a coarse wall element reaching past the edge of a
+//! cabinet close to the wall), that pushes the V of its open part to its
+//! hidden leaves: each link's error is below ε, but all err with the same
+//! sign there, and a gap's interreflection multiplies the excess.
 //!
 //! So a link on an interior element whose visibility is uncertain (its
 //! deciding rays found it partial, or all-or-nothing from rays that might
@@ -138,16 +135,21 @@ pub(crate) fn leaf_links(
         return Ok(LeafLinks::default());
     }
     // The ray streams flip bits 60 and 61 of (element << 32 | source): the
-    // sets stay apart while element ids are below 2²⁸.
-    debug_assert!(n < 1 << 28, "{n} elements");
+    // sets stay apart while element ids are below 2²⁸, which refinement
+    // enforces (`refine::MAX_ELEMENTS`).
+    debug_assert!((n as u64) <= super::refine::MAX_ELEMENTS, "{n} elements");
     let open = open_fractions(h);
     cache.trees.resize_with(h.roots, HashMap::new);
+    kernel.progress.stage("leaf links", h.roots as u64);
     let (per_tree, delegated): (Vec<_>, Vec<_>) = cache
         .trees
         .par_iter_mut()
         .with_min_len(1)
         .enumerate()
-        .map(|(r, cache)| tree_leaf_links(h, kernel, cache, &open, ElementId(r as u32)))
+        .map(|(r, cache)| {
+            kernel.progress.advance(1);
+            tree_leaf_links(h, kernel, cache, &open, ElementId(r as u32))
+        })
         .unzip();
     let mut handed_down = vec![false; h.links.len()];
     for l in delegated.into_iter().flatten() {
@@ -219,12 +221,10 @@ fn decide<'c>(
 /// Element `c`'s estimate of its visibility to `source`: settled (with the
 /// value rays' V) when `c` is a leaf, or when its deciding rays are not
 /// partial and neither are those of its four children, which agree
-/// ([`confirmed`]). Four rays all blocked are weak evidence that an element
-/// sees nothing of a source: a wall element reaching 2.5 cm past a slab's
-/// edge into the slot behind it is 40 % visible to the room, and its rays
-/// all miss that part one time in eight; settled there, its V̂ put the
-/// room's light on leaves 10 cm inside the slot. The children's rays, cast
-/// anyway should the estimate descend, make it sixteen and stratified.
+/// ([`confirmed`]): one element's k × k rays all blocked are weak evidence
+/// that it sees nothing of a source, and the children's four sets of k × k
+/// rays, cast anyway should the estimate descend, stratify the decision
+/// over the element.
 fn estimate(
     h: &Hierarchy,
     kernel: &LinkKernel,

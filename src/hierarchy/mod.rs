@@ -48,6 +48,7 @@ pub use oracle::{
     BfDeltaOracle, BfOracle, BfVisOracle, FfOracle, Oracle, OracleKind, PATCH_EPS_RATIO,
     SHADOW_SIDE_AREA_RATIO, Split, UnknownOracle, relative_spread,
 };
+pub use refine::MAX_ELEMENTS;
 
 use crate::form_factor::Cost;
 use crate::geometry::Bvh;
@@ -56,10 +57,11 @@ use crate::params::{
     DEFAULT_MAX_ITERATIONS, DEFAULT_MIN_AREA_FRACTION, IterationKind, MethodKind, MethodParams,
     ParamError,
 };
+use crate::progress::Progress;
 use crate::scene::Scene;
 use crate::solution::Solution;
 use crate::solve::driver::{Run, drive};
-use crate::solve::{Seconds, SolveReport, Stats, StopRule, SurfaceErrorFn};
+use crate::solve::{RunHooks, Seconds, SolveReport, Stats, StopRule, SurfaceErrorFn};
 use refine::{Criterion, LinkKernel};
 use solve::SolveState;
 use std::sync::Mutex;
@@ -268,6 +270,17 @@ pub enum HierarchyError {
         /// The limit.
         max: u64,
     },
+    /// Refinement would exceed the element index's range.
+    #[error(
+        "refinement needs {needed} elements, more than the limit of {max} (element ids index \
+         the ray streams); refine less with a larger --eps or --min-area"
+    )]
+    TooManyElements {
+        /// Elements the next refinement pass would have made.
+        needed: u64,
+        /// The limit.
+        max: u64,
+    },
     /// An option is out of range.
     #[error("hierarchical option {field} = {value} is invalid: {fix}")]
     InvalidConfig {
@@ -307,9 +320,10 @@ const ROUND_TOLERANCE: Real = 1e-3;
 /// [`Stages::link`] makes the roots and their initial links, [`Stages::refine`]
 /// refines with the hierarchy's current radiosity, and [`Hierarchy::sweep`] is
 /// one gather + push-pull.
-pub struct Stages {
+pub struct Stages<'p> {
     config: HierarchyConfig,
     uniform: Option<Uniform>,
+    progress: &'p dyn Progress,
     occluders: visibility::Occluders,
     oracle: Box<dyn Oracle>,
     min_area: Real,
@@ -319,19 +333,20 @@ pub struct Stages {
     casts: Mutex<leaf_visibility::CastCache>,
 }
 
-impl Stages {
+impl<'p> Stages<'p> {
     /// Checks `config` and builds the visibility structures for `scene`.
-    pub fn new(scene: &Scene, config: &HierarchyConfig) -> Result<Stages, HierarchyError> {
-        Stages::with_uniform(scene, config, None)
+    pub fn new(scene: &Scene, config: &HierarchyConfig) -> Result<Stages<'p>, HierarchyError> {
+        Stages::with_uniform(scene, config, None, &crate::progress::Quiet)
     }
 
     /// [`Stages::new`], refining to a uniform mesh instead of asking the
-    /// oracle when `uniform` is given.
+    /// oracle when `uniform` is given, and telling `progress` of each stage.
     pub fn with_uniform(
         scene: &Scene,
         config: &HierarchyConfig,
         uniform: Option<Uniform>,
-    ) -> Result<Stages, HierarchyError> {
+        progress: &'p dyn Progress,
+    ) -> Result<Stages<'p>, HierarchyError> {
         config.validate()?;
         if scene.patches.is_empty() {
             return Err(HierarchyError::EmptyScene(scene.name.clone()));
@@ -343,6 +358,7 @@ impl Stages {
         Ok(Stages {
             config: config.clone(),
             uniform,
+            progress,
             occluders: visibility::Occluders::new(bvh, polygons, &normals, &centroids),
             oracle: config.oracle.build(scene, config.link_samples),
             min_area: config.min_area.resolve(scene),
@@ -366,6 +382,7 @@ impl Stages {
             rays: &self.rays,
             spread: self.config.oracle.uses_spread() && !self.uniform(),
             lazy_visibility: self.uniform() || !self.config.oracle.uses_visibility(),
+            progress: self.progress,
         }
     }
 
@@ -415,9 +432,15 @@ impl Stages {
             observed,
             observe,
         )
-        .map_err(|e| HierarchyError::TooManyLinks {
-            needed: e.needed,
-            max: self.config.max_links,
+        .map_err(|e| match e {
+            refine::OverBudget::Links(needed) => HierarchyError::TooManyLinks {
+                needed,
+                max: self.config.max_links,
+            },
+            refine::OverBudget::Elements(needed) => HierarchyError::TooManyElements {
+                needed,
+                max: refine::MAX_ELEMENTS,
+            },
         })?;
         // Splits change the leaves and their ancestors' links: the leaf links
         // are cast again before the next solve. With no split they still hold.
@@ -496,6 +519,23 @@ pub fn run_evaluated(
     )
 }
 
+/// [`run`] with the caller's error measure and progress watcher.
+pub fn run_with(
+    scene: &Scene,
+    config: &HierarchyConfig,
+    hooks: RunHooks,
+) -> Result<HierarchyRun, HierarchyError> {
+    solve_hierarchy(
+        scene,
+        config,
+        Hooks {
+            error: hooks.error,
+            progress: hooks.progress,
+            ..Hooks::default()
+        },
+    )
+}
+
 /// [`run`] on a uniform mesh linked leaf to leaf instead of the oracle's
 /// refinement: the dense system, for agreement with the classical solve.
 pub fn run_uniform(
@@ -534,6 +574,7 @@ pub fn run_observed(
 #[derive(Default)]
 struct Hooks<'a> {
     error: Option<SurfaceErrorFn<'a>>,
+    progress: Option<&'a dyn Progress>,
     uniform: Option<Uniform>,
     observer: Option<&'a mut dyn FnMut(&Hierarchy)>,
 }
@@ -573,15 +614,17 @@ fn solve_hierarchy(
 ) -> Result<HierarchyRun, HierarchyError> {
     let Hooks {
         error,
+        progress,
         uniform,
         mut observer,
     } = hooks;
+    let progress = progress.unwrap_or(&crate::progress::Quiet);
     let observed = observer.is_some();
     let start = Instant::now();
     let mut seconds = Seconds::default();
 
     // Setup: the BVH, candidate occluders and the initial links between input polygons.
-    let stages = Stages::with_uniform(scene, config, uniform)?;
+    let stages = Stages::with_uniform(scene, config, uniform, progress)?;
     let mut h = stages.link(scene);
     if h.links.len() as u64 > config.max_links {
         return Err(HierarchyError::TooManyLinks {
@@ -595,7 +638,7 @@ fn solve_hierarchy(
     }
     let uniform = stages.uniform();
 
-    let mut run = Run::new(start);
+    let mut run = Run::watched(start, progress);
     let mut converged = false;
     let rounds = if !uniform && config.oracle.uses_radiosity() {
         MAX_ROUNDS
@@ -623,6 +666,7 @@ fn solve_hierarchy(
             config.stop.tolerance.max(ROUND_TOLERANCE)
         };
         stages.update_leaf_terms(&mut h)?;
+        progress.stage("solving", 0);
         let mut system = HierarchySweep {
             state: SolveState::new(&h),
             h: &h,

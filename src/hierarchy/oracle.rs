@@ -35,10 +35,11 @@ pub enum OracleKind {
     /// uncertainty (0 when shaft culling proves the pair unblocked, two rays'
     /// worth for an all-or-nothing verdict of k × k rays, 8 for a partial one).
     /// ε shrinks on receivers dimmer than the scene's mean emitted radiosity
-    /// (down to a quarter). A link far away or evenly lit is left coarse however
-    /// much power it carries; the element whose term dominates is split. The
-    /// link's form factor is the mean over the receiver's four child centres.
-    /// The default.
+    /// (down to a quarter), and the same terms are also weighed against the
+    /// reflected power of the receiver's patch ([`PATCH_EPS_RATIO`]). A link
+    /// far away or evenly lit is left coarse however much power it carries;
+    /// the element whose term dominates is split. The link's form factor is
+    /// the mean over the receiver's four child centres. The default.
     #[default]
     BfDelta,
 }
@@ -216,12 +217,10 @@ pub const VERDICT_UNCERTAINTY_RAYS: Real = 2.0;
 /// the reflected power of the receiver's own patch: at the default ε
 /// (8·10⁻⁵) a link may move 10⁻³ of that. The power-relative error alone
 /// leaves a small or dim patch coarse however wrong it is, since all it
-/// reflects is a sliver of the scene's power (louvre's slat ends −12 %, a
-/// cabinet's face in a 5 cm gap); the suite's targets are per surface.
-/// Chosen on the suite's tuning half among ε_patch = 10⁻², 3·10⁻³ and
-/// 10⁻³ (worst surfaces of gap_cabinet, contact_stack, louvre, white_room
-/// and multi_emitter: 31, 2.3, 1.0, 1.0, 0.8 %; 28, 1.7, 0.7, 1.0, 0.8 %;
-/// 17, 1.6, 0.6, 1.1, 0.7 %, for 1.0×, 1.1× and 1.4× the links).
+/// reflects is a sliver of the scene's power; the suite's targets are per
+/// surface. Chosen on the suite's tuning half among ε_patch = 10⁻²,
+/// 3·10⁻³ and 10⁻³ by the worst surfaces of gap_cabinet, contact_stack,
+/// louvre, white_room and multi_emitter.
 pub const PATCH_EPS_RATIO: Real = 12.5;
 
 /// The smallest factor by which `bf-delta` scales ε on receivers dimmer than
@@ -234,10 +233,9 @@ pub const DIM_RECEIVER_FLOOR: Real = 0.25;
 /// penumbra on the floor beside a block) is only resolved by splitting the
 /// receiver, however small the light's pieces get, and a source partly
 /// hidden from the receiver only by splitting the source. Chosen among 2, 4
-/// and 8 on the Cornell box over seeds 0–3 (worst surface against the fine
-/// classical solve: 1.6–2.6 %, 1.5–2.1 % and 1.6–2.3 %; 2.1–2.3 % when
-/// always splitting the larger) and checked on two office scenes against the
-/// path tracer (`tests/accuracy.rs`).
+/// and 8 by the worst surface on the Cornell box over seeds 0–3 against the
+/// fine classical solve, and checked on two office scenes against the path
+/// tracer (`tests/accuracy.rs`).
 pub const SHADOW_SIDE_AREA_RATIO: Real = 4.0;
 
 /// The largest relative range of the leaves' radiosity below `e` over the

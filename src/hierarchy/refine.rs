@@ -1,8 +1,8 @@
 //! Initial linking and hierarchical refinement (Hanrahan, Salzman & Aupperle
 //! 1991, §4): every pair of input polygons that can see each other is linked;
 //! a link whose oracle error exceeds ε is replaced by four links to the
-//! children of its larger element, until the error is small or the elements
-//! reach the minimum area.
+//! children of the element the oracle names (by default the larger), until
+//! the error is small or the elements reach the minimum area.
 //!
 //! Refinement runs in level-synchronous passes: decide every link in parallel,
 //! subdivide the chosen elements in link order, then build the new links in
@@ -15,6 +15,7 @@ use super::visibility::{Occluders, Side};
 use crate::form_factor::analytic;
 use crate::geometry::Rng;
 use crate::math::{PI, Real};
+use crate::progress::Progress;
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicU64, Ordering};
 
@@ -51,6 +52,8 @@ pub(crate) struct LinkKernel<'a> {
     /// Whether refinement casts a link's rays only once the link is kept (the
     /// oracle does not read V); until then its verdict is [`Verdict::Pending`].
     pub lazy_visibility: bool,
+    /// Told of each row of root links and each refinement pass.
+    pub progress: &'a dyn Progress,
 }
 
 /// Flipped into the ray stream of a kept link's second, independent visibility.
@@ -122,7 +125,7 @@ impl LinkKernel<'_> {
         }
         // Point-to-polygon, exact and clipped at the receiver's horizon.
         let f_centroid = analytic::point_to_polygon(r.centroid, r.normal, &s.polygon);
-        let (f_point, f_spread) = if self.spread {
+        let (f, f_spread) = if self.spread {
             self.spread(r, s, f_centroid)
         } else {
             (f_centroid, 0.0)
@@ -143,7 +146,7 @@ impl LinkKernel<'_> {
         };
         let f_disk = s.area * cos_r * cos_s / (PI * r2 + s.area);
         self.evals.fetch_add(2, Ordering::Relaxed);
-        let mut estimate = f_point.max(f_disk);
+        let mut estimate = f.max(f_disk);
         let mut f_spread = f_spread;
         if self.spread && s.area < r.area {
             // A source smaller than the receiver is the better differential:
@@ -157,7 +160,7 @@ impl LinkKernel<'_> {
             let f_recip =
                 analytic::point_to_polygon(s.centroid, s.normal, &r.polygon) * s.area / r.area;
             estimate = estimate.max(f_recip);
-            f_spread = f_spread.max((f_recip - f_point).abs());
+            f_spread = f_spread.max((f_recip - f).abs());
         }
         // A receiver that crosses the source's plane has F = 0 on its part
         // behind it: the rule may find 0 at all four centres while its front
@@ -169,7 +172,7 @@ impl LinkKernel<'_> {
         } else {
             f_spread
         };
-        (f_point, estimate, f_spread, true)
+        (f, estimate, f_spread, true)
     }
 
     /// The link receiver ← source with its form factor, visibility and estimate.
@@ -184,7 +187,7 @@ impl LinkKernel<'_> {
     ) -> Link {
         let r = &elements[receiver.index()];
         let s = &elements[source.index()];
-        let (f_point, estimate, f_spread, face) = self.unoccluded(r, s);
+        let (f, estimate, f_spread, face) = self.unoccluded(r, s);
         let (v, verdict) = if !face || estimate <= 0.0 {
             (0.0, Verdict::Exact)
         } else if let Some(v) = vis {
@@ -204,7 +207,7 @@ impl LinkKernel<'_> {
             source,
             vis: v as f32,
             ff_estimate: estimate as f32,
-            f_point: f_point as f32,
+            f: f as f32,
             f_spread: f_spread as f32,
             verdict,
             // Lazy links are cast once, after the oracle is done with them.
@@ -318,9 +321,11 @@ pub(crate) fn link_roots(h: &mut Hierarchy, kernel: &LinkKernel, keep_occluded: 
     // (seeded by the pair). Emitted row by row, receiver i's links arrive
     // with their sources in ascending order (i ← j for j < i from the earlier
     // rows, then i ← j for j > i from row i), the order `set_links` keeps.
+    kernel.progress.stage("linking input polygons", n as u64);
     let links: Vec<Link> = (0..n)
         .into_par_iter()
         .flat_map_iter(|i| {
+            kernel.progress.advance(1);
             let mut row = Vec::new();
             for j in i + 1..n {
                 let lie = facing(&elements[i], &elements[j]);
@@ -549,11 +554,19 @@ impl Criterion<'_> {
     }
 }
 
-/// The refinement would exceed the link budget: (links it needs, budget).
+/// The refinement would exceed a budget.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub(crate) struct OverBudget {
-    pub needed: u64,
+pub(crate) enum OverBudget {
+    /// Links it needs, above the link budget.
+    Links(u64),
+    /// Elements it needs, above [`MAX_ELEMENTS`].
+    Elements(u64),
 }
+
+/// The most elements a hierarchy may hold (2²⁸): the ray streams of a pair of
+/// elements are `a << 32 | b` with bits 60–62 flipped for the leaf-link,
+/// value and resample sets, which stay apart only while ids are below 2²⁸.
+pub const MAX_ELEMENTS: u64 = 1 << 28;
 
 /// Refines until no link splits. Returns the number of links split. Each pass
 /// decides only the links the previous pass made (the others were kept and
@@ -572,6 +585,8 @@ pub(crate) fn refine(
     let mut total_split = 0u64;
     let mut settled: Vec<Link> = Vec::with_capacity(h.links.len());
     let mut fresh: Vec<Link> = std::mem::take(&mut h.links);
+    kernel.progress.stage("refining", 0);
+    let mut pass = 0;
     let result = loop {
         // Decide the fresh links against the current state.
         let decisions: Vec<Decision> = {
@@ -595,10 +610,21 @@ pub(crate) fn refine(
         if split.is_empty() {
             break Ok(total_split);
         }
+        pass += 1;
+        kernel.progress.advance(1);
+        kernel.progress.note(&format!(
+            "pass {pass}: {} links, {} to split",
+            settled.len() + fresh.len(),
+            split.len()
+        ));
         // Check the budget before anything changes.
         let needed = (settled.len() + fresh.len() + 3 * split.len()) as u64;
         if needed > max_links {
-            break Err(OverBudget { needed });
+            break Err(OverBudget::Links(needed));
+        }
+        let elements = (h.elements.len() + 4 * split.len()) as u64;
+        if elements > MAX_ELEMENTS {
+            break Err(OverBudget::Elements(elements));
         }
         total_split += split.len() as u64;
         // Subdivide the chosen elements, in link order (deterministic ids).

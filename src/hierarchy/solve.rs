@@ -62,7 +62,7 @@ fn gather_one(h: &Hierarchy, b: &[Rgb], e: usize) -> [Rgb; G] {
         if h.handed_down(lo + i) {
             continue;
         }
-        add(l.group as usize, l.ff() as Real, b[l.source.index()]);
+        add(l.group as usize, l.fv() as Real, b[l.source.index()]);
     }
     for ll in h.leaf_links.of(e) {
         let l = &h.links[ll.link as usize];
@@ -106,8 +106,7 @@ impl SolveState {
         // the link system exact for uniform radiosity. Apart, so that a deficit
         // is filled with the radiance of its own kind of source: one scale for
         // all links fills a leaf's deficit towards the dim patches along its
-        // edges with a mean incident radiance that the light dominates
-        // (Cornell: ceiling and back wall +1.1 %).
+        // edges with a mean incident radiance that the light dominates.
         let mut path = vec![[0.0; G]; n];
         let mut scale = vec![[1.0; G]; n];
         for &e in &order {
@@ -122,7 +121,7 @@ impl SolveState {
             let lo = h.link_start[e] as usize;
             for (i, l) in h.links[lo..h.link_start[e + 1] as usize].iter().enumerate() {
                 if !h.handed_down(lo + i) {
-                    p[l.group as usize] += l.f_point as Real;
+                    p[l.group as usize] += l.f as Real;
                 }
             }
             for ll in h.leaf_links.of(e) {

@@ -21,6 +21,7 @@ use super::camera::PinholeCamera;
 use super::image::HdrImage;
 use crate::geometry::{Bvh, NO_PRIMITIVE, Rng, cosine_direction, warp_to_polygon};
 use crate::math::{PI, Real, Rgb, Vec3};
+use crate::progress::{Progress, Quiet};
 use crate::scene::Scene;
 use crate::solution::SurfaceRadiance;
 use rayon::prelude::*;
@@ -260,12 +261,24 @@ impl<'a> PathTracer<'a> {
 
     /// The view of `camera`, `opts.spp` paths per pixel, pixels in parallel rows.
     pub fn render(&self, camera: &PinholeCamera, opts: &PathTracerOptions) -> PathTraced {
+        self.render_watched(camera, opts, &Quiet)
+    }
+
+    /// [`PathTracer::render`], telling `progress` of each row.
+    pub fn render_watched(
+        &self,
+        camera: &PinholeCamera,
+        opts: &PathTracerOptions,
+        progress: &dyn Progress,
+    ) -> PathTraced {
         let tracer = self;
         let (w, h) = (camera.width as usize, camera.height as usize);
         let spp = opts.spp.max(1);
+        progress.stage("path tracing rows", h as u64);
         let rows: Vec<Vec<(Moments, Real, u64)>> = (0..h)
             .into_par_iter()
             .map(|y| {
+                progress.advance(1);
                 (0..w)
                     .map(|x| {
                         let mut rng = Rng::with_stream(opts.seed, (y * w + x) as u64);
@@ -327,12 +340,23 @@ impl<'a> PathTracer<'a> {
     /// Le + one path's reflected radiance (ρ/π × irradiance by next-event
     /// estimation and continuation).
     pub fn surface_radiance(&self, opts: &PathTracerOptions) -> Vec<SurfaceRadiance> {
+        self.surface_radiance_watched(opts, &Quiet)
+    }
+
+    /// [`PathTracer::surface_radiance`], telling `progress` of each surface.
+    pub fn surface_radiance_watched(
+        &self,
+        opts: &PathTracerOptions,
+        progress: &dyn Progress,
+    ) -> Vec<SurfaceRadiance> {
         let tracer = self;
         let scene = self.scene;
         let m = opts.surface_samples.max(1) as u64;
         let areas = scene.surface_areas();
+        progress.stage("surfaces", scene.surfaces.len() as u64);
         (0..scene.surfaces.len())
             .map(|s| {
+                progress.advance(1);
                 let patches: Vec<usize> = (0..scene.patches.len())
                     .filter(|&p| scene.patches[p].surface as usize == s)
                     .collect();

@@ -8,6 +8,7 @@ use super::image::HdrImage;
 use crate::geometry::{Bvh, NO_PRIMITIVE, Rng};
 use crate::math::{Real, Rgb};
 use crate::mesh::Mesh;
+use crate::progress::{Progress, Quiet};
 use rayon::prelude::*;
 
 /// Options of [`MeshRenderer::render`].
@@ -67,12 +68,24 @@ impl<'a> MeshRenderer<'a> {
     /// Renders the view of `camera` (rows in parallel; the same bits on any
     /// thread count: each pixel draws from its own stream).
     pub fn render(&self, camera: &PinholeCamera, opts: &RenderOptions) -> Rendering {
+        self.render_watched(camera, opts, &Quiet)
+    }
+
+    /// [`MeshRenderer::render`], telling `progress` of each row.
+    pub fn render_watched(
+        &self,
+        camera: &PinholeCamera,
+        opts: &RenderOptions,
+        progress: &dyn Progress,
+    ) -> Rendering {
         let (w, h) = (camera.width as usize, camera.height as usize);
         let n = opts.aa.max(1);
         let inv = 1.0 / n as Real;
+        progress.stage("rendering rows", h as u64);
         let rows: Vec<Vec<(Rgb, Real)>> = (0..h)
             .into_par_iter()
             .map(|y| {
+                progress.advance(1);
                 (0..w)
                     .map(|x| {
                         let mut rng = Rng::with_stream(opts.seed, (y * w + x) as u64);

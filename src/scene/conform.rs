@@ -1,26 +1,24 @@
 //! Where does a nearby face's outline cross a patch? Patches split along the
-//! outlines of near, parallel faces, so that no element of either method spans
-//! both a narrow gap and the open part beside it.
+//! outlines of near, parallel faces and of faces that close a wedge over
+//! them, so that no element of either method spans both a narrow gap and
+//! the open part beside it.
 //!
 //! A cabinet's back 5 cm from a wall hides the part of the wall behind it from
 //! the room. Elements are parts of patches, so a wall element that reaches past
 //! the cabinet's edge averages the lit part with the gap, and the gap, which
 //! recycles its light between two faces that see little else, turns that
-//! average into a large error (the classical default's cabinet back +41 %
-//! against Mitsuba; +3 % with the wall cut along the cabinet's outline). So
-//! each patch P is cut along the projection onto its plane of every face Q
-//! that is parallel to it (within [`PARALLEL_COS`]) and lies in front of it
-//! closer than [`GAP_RATIO`] times Q's width, or that touches P's plane and
-//! looks at it ([`WEDGE_COS`]: the underside of a slab leaning on a floor,
-//! whose wedge is a gap too): P ∩ Q′ and the convex pieces
-//! of P \ Q′, each a triangle or a quad ([`super::polygonize`]). The pieces
-//! keep P's material and surface, so per-surface results are unchanged in
-//! meaning.
+//! average into a large error. So each patch P is cut along the projection
+//! onto its plane of every face Q that is parallel to it (within
+//! [`PARALLEL_COS`]) and lies in front of it closer than [`GAP_RATIO`] times
+//! Q's width, or that touches P's plane and looks at it ([`WEDGE_COS`]: the
+//! underside of a slab leaning on a floor, whose wedge is a gap too): P ∩ Q′
+//! and the convex pieces of P \ Q′, each a triangle or a quad
+//! ([`super::polygonize`]). The pieces keep P's material and surface, so
+//! per-surface results are unchanged in meaning.
 //!
 //! Candidate pairs come from a sweep over the scene's longest axis, so the
-//! cost is the number of pairs whose extents overlap along it, not n²
-//! (0.2 s for the 10⁴-polygon office on 2 cores); scenes of more than
-//! [`MAX_PATCHES`] are left as they are.
+//! cost is the number of pairs whose extents overlap along it, not n²;
+//! scenes of more than [`MAX_PATCHES`] are left as they are.
 
 use super::model::{Patch, Scene};
 use super::polygonize::{Polygonized, polygonize};
@@ -45,8 +43,7 @@ pub const PARALLEL_COS: Real = 0.999;
 pub const WEDGE_COS: Real = 0.26;
 
 /// Scenes with more patches are left as they are: the sweep's candidate
-/// pairs grow faster than n (the 10⁵-polygon office takes 13 s on 2 cores);
-/// a spatial index over the patches, which clustering brings, lifts it.
+/// pairs grow faster than n (the 10⁵-polygon office takes 13 s on 2 cores).
 pub const MAX_PATCHES: usize = 20_000;
 
 /// Pieces smaller than this fraction of the patch's area are not cut off (an
@@ -54,8 +51,8 @@ pub const MAX_PATCHES: usize = 20_000;
 const SLIVER_FRACTION: Real = 1e-6;
 
 /// Splits the patches of `scene` along the outlines of near parallel faces
-/// (module doc). Returns the number of input patches that were split (0
-/// for a scene of more than [`MAX_PATCHES`]).
+/// and of wedge faces (module doc). Returns the number of input patches
+/// that were split (0 for a scene of more than [`MAX_PATCHES`]).
 pub fn split_along_near_faces(scene: &mut Scene) -> usize {
     let n = scene.patches.len();
     if !(2..=MAX_PATCHES).contains(&n) {

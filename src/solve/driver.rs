@@ -6,6 +6,7 @@
 
 use super::{IterationRecord, StopRule};
 use crate::math::Real;
+use crate::progress::{Progress, Quiet};
 use std::time::Instant;
 
 /// A system an iterative solver sweeps.
@@ -21,9 +22,10 @@ pub trait Sweep {
 
 /// The clock, count and history of one run, across every [`drive`] it makes
 /// (the hierarchy drives once per refinement round).
-#[derive(Clone, Debug)]
-pub struct Run {
+#[derive(Clone)]
+pub struct Run<'a> {
     start: Instant,
+    progress: &'a dyn Progress,
     /// Sweeps made so far.
     pub iterations: usize,
     /// Seconds spent in [`drive`] so far: what the time budget counts.
@@ -33,11 +35,17 @@ pub struct Run {
     pub history: Vec<IterationRecord>,
 }
 
-impl Run {
+impl<'a> Run<'a> {
     /// A run whose history times count from `start`.
-    pub fn new(start: Instant) -> Run {
+    pub fn new(start: Instant) -> Run<'a> {
+        Run::watched(start, &Quiet)
+    }
+
+    /// [`Run::new`], telling `progress` each iteration's residual.
+    pub fn watched(start: Instant, progress: &'a dyn Progress) -> Run<'a> {
         Run {
             start,
+            progress,
             iterations: 0,
             solving: 0.0,
             history: Vec::new(),
@@ -60,6 +68,11 @@ impl Run {
             unshot: None,
         };
         self.history.push(record);
+        self.progress.advance(1);
+        self.progress.note(&format!(
+            "iteration {}: residual {residual:.2e}",
+            self.iterations
+        ));
         residual
     }
 }
@@ -70,7 +83,7 @@ impl Run {
 ///
 /// `tolerance` is `stop.tolerance` for a final solve; an intermediate one (the
 /// hierarchy's rounds before refinement ends) may stop earlier.
-pub fn drive(system: &mut impl Sweep, stop: &StopRule, tolerance: Real, run: &mut Run) -> Real {
+pub fn drive(system: &mut impl Sweep, stop: &StopRule, tolerance: Real, run: &mut Run<'_>) -> Real {
     let t = Instant::now();
     let before = run.solving;
     let mut residual = run.record(system);

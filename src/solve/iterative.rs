@@ -89,7 +89,7 @@ fn iterate<'a>(
     sweep: impl FnMut(&mut [Rgb]),
 ) -> DenseSolution {
     let start = Instant::now();
-    let mut run = Run::new(start);
+    let mut run = Run::watched(start, opts.progress.unwrap_or(&crate::progress::Quiet));
     let mut state = DenseSweep {
         system,
         b: system.emission.clone(),

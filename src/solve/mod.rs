@@ -24,6 +24,7 @@ pub use progressive::{
 pub use report::{IterationRecord, Seconds, SolveReport, Stats, StopRule};
 
 use crate::math::{Real, Rgb};
+use crate::progress::Progress;
 
 /// An error measure of a radiosity vector against a reference (e.g. per-surface
 /// radiance against a path tracer), recorded in [`IterationRecord::error`].
@@ -35,13 +36,34 @@ pub type ErrorFn<'a> = &'a (dyn Fn(&[Rgb]) -> Real + Sync);
 /// a path tracer's surfaces.
 pub type SurfaceErrorFn<'a> = &'a (dyn Fn(&[crate::solution::SurfaceRadiance]) -> Real + Sync);
 
-/// What every solver is told: when to stop, and how to measure the error.
+/// What every solver is told: when to stop, how to measure the error, and
+/// whom to tell how far it is.
 #[derive(Clone, Copy, Default)]
 pub struct SolveOptions<'a> {
-    /// The stopping rule (default: [`StopRule::default`], tolerance 1e-6, 1000 iterations, no time budget).
+    /// The stopping rule.
     pub stop: StopRule,
     /// The error measure recorded each iteration (default: none).
     pub error: Option<ErrorFn<'a>>,
+    /// Told each iteration or shot (default: nobody).
+    pub progress: Option<&'a dyn Progress>,
+}
+
+/// What a caller adds to a whole run (`classic::run_with`,
+/// `hierarchy::run_with`): an error measure recorded each iteration, and a
+/// watcher of its progress. Neither changes the result.
+#[derive(Clone, Copy, Default)]
+pub struct RunHooks<'a> {
+    /// The error of the per-surface radiance, recorded each iteration.
+    pub error: Option<SurfaceErrorFn<'a>>,
+    /// Told each stage, step and iteration.
+    pub progress: Option<&'a dyn Progress>,
+}
+
+impl RunHooks<'_> {
+    /// The watcher, or [`Quiet`](crate::progress::Quiet).
+    pub fn progress(&self) -> &dyn Progress {
+        self.progress.unwrap_or(&crate::progress::Quiet)
+    }
 }
 
 impl std::fmt::Debug for SolveOptions<'_> {

@@ -230,6 +230,10 @@ pub fn progressive(
         shots += 1;
         let (f, r) = measures(&unshot);
         fraction = f;
+        if let Some(p) = opts.progress {
+            p.advance(1);
+            p.note(&format!("unshot {f:.2e}"));
+        }
         history.push(record(shots, &b, f, r));
         if prog.snapshot_every > 0 && shots % prog.snapshot_every == 0 {
             let snap = if prog.ambient {

@@ -65,7 +65,9 @@ pub struct Stats {
     /// Bytes per link (or per matrix entry).
     pub link_bytes: u64,
     /// Hierarchical: links gathered at the leaves below their receiver, each
-    /// with the leaf's own visibility (8 B each; 0 for classical methods).
+    /// with the leaf's own visibility (12 B each,
+    /// [`Hierarchy::LEAF_LINK_BYTES`](crate::hierarchy::Hierarchy::LEAF_LINK_BYTES);
+    /// 0 for classical methods).
     #[serde(default)]
     pub leaf_links: u64,
     /// Form-factor kernel evaluations.

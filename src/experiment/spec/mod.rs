@@ -56,6 +56,11 @@ pub struct Spec {
     pub quick: bool,
     /// The error against the reference that the `*_to_target` columns time (default: 0.01).
     pub error_target: Real,
+    /// Runs of each cell (default: 1): the timing columns report the median,
+    /// with the minimum and maximum beside them and as error bars in charts;
+    /// every other column is the same in every run.
+    #[serde(default = "one")]
+    pub repeat: u32,
     /// The scenes, in file order.
     pub scenes: Vec<SceneEntry>,
     /// What errors are measured against (default: none).
@@ -64,6 +69,10 @@ pub struct Spec {
     pub methods: Vec<MethodSpec>,
     /// The charts to draw.
     pub plots: Vec<PlotSpec>,
+}
+
+fn one() -> u32 {
+    1
 }
 
 /// A named scene.
@@ -268,10 +277,19 @@ pub const RUN_COLUMNS: &[&str] = &[
     "seconds_refine",
     "seconds_solve",
     "seconds_total",
+    "seconds_total_min",
+    "seconds_total_max",
 ];
 
 /// The numeric columns of `history.csv` a chart may use.
-pub const HISTORY_COLUMNS: &[&str] = &["iteration", "seconds", "residual", "error", "unshot"];
+pub const HISTORY_COLUMNS: &[&str] = &[
+    "iteration",
+    "sweeps",
+    "seconds",
+    "residual",
+    "error",
+    "unshot",
+];
 
 /// A point of the grid: one run.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]

@@ -18,6 +18,7 @@ struct SpecFile {
     #[serde(default)]
     description: String,
     error_target: Option<Spanned<Real>>,
+    repeat: Option<Spanned<u32>>,
     #[serde(default)]
     scene: Vec<Spanned<SceneFile>>,
     reference: Option<Spanned<ReferenceFile>>,
@@ -125,6 +126,16 @@ pub(super) fn read_spec(
         None => 0.01,
     };
 
+    let repeat = match file.repeat {
+        Some(r) if !(1..=100).contains(r.get_ref()) => {
+            return Err(src.err(
+                &r.span(),
+                "repeat",
+                format!("repeat must lie in [1, 100], got {}", r.get_ref()),
+            ));
+        }
+        r => r.map_or(1, Spanned::into_inner),
+    };
     let mut scenes = Vec::new();
     for (i, s) in file.scene.into_iter().enumerate() {
         let s = read_scene(src, i, s.into_inner())?;
@@ -211,6 +222,7 @@ pub(super) fn read_spec(
         source: src.path.to_path_buf(),
         quick,
         error_target,
+        repeat,
         scenes: scenes.into_iter().map(|s| s.entry).collect(),
         reference,
         methods,
