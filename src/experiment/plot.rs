@@ -9,6 +9,7 @@ use crate::io::write_atomic;
 use plotters::coord::Shift;
 use plotters::coord::ranged1d::{AsRangedCoord, ValueFormatter};
 use plotters::prelude::*;
+use plotters::style::text_anchor::{HPos, Pos, VPos};
 use std::path::Path;
 
 /// One named line of points.
@@ -21,6 +22,18 @@ pub struct Series {
     /// Error bars (x, low, middle, high): a vertical stroke from low to high
     /// with caps, and a dot at the middle.
     pub bars: Vec<(f64, f64, f64, f64)>,
+    /// The palette entry (`None`: the series' position in the chart), so that
+    /// one method keeps its colour across the charts of a spec.
+    pub colour: Option<usize>,
+}
+
+/// A dashed level a chart marks: below it the data are the reference's noise.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Level {
+    /// The legend entry.
+    pub label: String,
+    /// (x from, x to, y) segments: one across the chart, or one per category.
+    pub segments: Vec<(f64, f64, f64)>,
 }
 
 /// A chart: title, axes and series.
@@ -45,6 +58,8 @@ pub struct Chart {
     /// Names of the integer x positions 0, 1, 2 … (default: none, a numeric
     /// axis); given, the x axis is labelled with them, turned upright.
     pub x_categories: Vec<String>,
+    /// A dashed level to mark (default: none).
+    pub level: Option<Level>,
 }
 
 impl Chart {
@@ -60,6 +75,7 @@ impl Chart {
             size: (800, 560),
             points_only: false,
             x_categories: Vec::new(),
+            level: None,
         }
     }
 
@@ -214,30 +230,13 @@ fn legend_corner(
     best.1
 }
 
-/// The category at integer position `v` (empty between categories).
-fn category_tick(categories: &[String], v: f64) -> String {
-    let i = v.round();
-    if (v - i).abs() > 1e-6 || i < 0.0 {
-        return String::new();
-    }
-    categories.get(i as usize).cloned().unwrap_or_default()
-}
-
 /// A log-axis tick label: only at 1, 2 and 5 × 10ᵏ, so labels never crowd
 /// the top of a decade.
 fn tick_log(v: f64) -> String {
     if v <= 0.0 {
         return String::new();
     }
-    let m = v / 10f64.powf(v.log10().floor());
-    if [1.0, 2.0, 5.0, 10.0]
-        .iter()
-        .any(|c| (m - c).abs() < 1e-6 * c)
-    {
-        tick(v)
-    } else {
-        String::new()
-    }
+    tick(v)
 }
 
 fn draw_on<DB, X, Y>(
@@ -276,7 +275,8 @@ where
         .map_err(e)?;
     let x_tick = |v: &f64| {
         if !categories.is_empty() {
-            category_tick(categories, *v)
+            // Category names are drawn below, hanging from their ticks.
+            String::new()
         } else if log_x {
             tick_log(*v)
         } else {
@@ -298,16 +298,22 @@ where
     .label_style(("sans-serif", 15))
     .axis_desc_style(("sans-serif", 17))
     .light_line_style(RGBColor(235, 235, 235));
-    if !categories.is_empty() {
-        mesh.x_label_style(
-            ("sans-serif", 13)
-                .into_font()
-                .transform(FontTransform::Rotate90),
-        );
-    }
     mesh.draw().map_err(e)?;
+    // Category names, turned upright and hanging from their ticks (plotters
+    // centres rotated labels on the tick, half inside the plot).
+    let hanging = ("sans-serif", 13)
+        .into_font()
+        .transform(FontTransform::Rotate90)
+        .into_text_style(root)
+        .pos(Pos::new(HPos::Left, VPos::Center));
+    for (i, name) in categories.iter().enumerate() {
+        let (px, py) = ctx.backend_coord(&(i as f64, y_span.0));
+        root.draw(&Text::new(name.clone(), (px, py + 8), hanging.clone()))
+            .map_err(e)?;
+    }
+    let colour_of = |i: usize| PALETTE[chart.series[i].colour.unwrap_or(i) % PALETTE.len()];
     for (i, (label, pts)) in data.iter().enumerate() {
-        let color = PALETTE[i % PALETTE.len()];
+        let color = colour_of(i);
         let legend = move |(x, y): (i32, i32)| {
             PathElement::new(vec![(x, y), (x + 22, y)], color.stroke_width(3))
         };
@@ -330,11 +336,39 @@ where
     }
     // Error bars: the range of repeated runs, in the series' colour.
     for (i, bars) in chart.clean_bars().iter().enumerate() {
-        let color = PALETTE[i % PALETTE.len()];
+        let color = colour_of(i);
         ctx.draw_series(bars.iter().map(|&(x, lo, mid, hi)| {
             ErrorBar::new_vertical(x, lo, mid, hi, color.filled().stroke_width(1), 8)
         }))
         .map_err(e)?;
+    }
+    if let Some(level) = &chart.level {
+        let grey = RGBColor(90, 90, 90);
+        let segments: Vec<_> = level
+            .segments
+            .iter()
+            .filter(|&&(x0, x1, y)| chart.drawable(x0, y) && chart.drawable(x1, y))
+            .collect();
+        for (k, &&(x0, x1, y)) in segments.iter().enumerate() {
+            // Dashes: ten strokes along the segment (in log x where the axis is).
+            let at = |t: f64| {
+                if log_x {
+                    (x0.ln() + t * (x1.ln() - x0.ln())).exp()
+                } else {
+                    x0 + t * (x1 - x0)
+                }
+            };
+            let dashes = (0..10).map(move |d| {
+                let t = d as f64 / 10.0;
+                PathElement::new(vec![(at(t), y), (at(t + 0.06), y)], grey.stroke_width(2))
+            });
+            let drawn = ctx.draw_series(dashes).map_err(e)?;
+            if k == 0 {
+                drawn.label(&level.label).legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 8, y)], grey.stroke_width(2))
+                });
+            }
+        }
     }
     if !data.is_empty() {
         ctx.configure_series_labels()
@@ -360,37 +394,78 @@ fn draw<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, chart: &Chart) -> Resu
         (-0.5, chart.x_categories.len() as f64 - 0.5)
     };
     let bars = chart.clean_bars();
+    let level = chart
+        .level
+        .iter()
+        .flat_map(|l| l.segments.iter().map(|s| s.2));
     let (y0, y1) = axis_range(
         data.iter()
             .flat_map(|s| s.1.iter().map(|p| p.1))
-            .chain(bars.iter().flatten().flat_map(|b| [b.1, b.3])),
+            .chain(bars.iter().flatten().flat_map(|b| [b.1, b.3]))
+            .chain(level.filter(|&y| !chart.log_y || y > 0.0)),
         chart.log_y,
     );
     let (xs, ys) = ((x0, x1), (y0, y1));
+    // Log axes get their own ticks (`log_ticks`): plotters' labels only the
+    // powers of ten, none below the first, and doubles the last.
+    let log = |lo: f64, hi: f64| {
+        let (bold, light) = log_ticks(lo, hi);
+        (lo..hi)
+            .log_scale()
+            .with_key_points(bold)
+            .with_light_points(light)
+    };
     match (chart.log_x, chart.log_y) {
         (false, false) => draw_on(&root, chart, &data, (x0..x1, xs), (y0..y1, ys)),
-        (true, false) => draw_on(
-            &root,
-            chart,
-            &data,
-            ((x0..x1).log_scale(), xs),
-            (y0..y1, ys),
-        ),
-        (false, true) => draw_on(
-            &root,
-            chart,
-            &data,
-            (x0..x1, xs),
-            ((y0..y1).log_scale(), ys),
-        ),
-        (true, true) => draw_on(
-            &root,
-            chart,
-            &data,
-            ((x0..x1).log_scale(), xs),
-            ((y0..y1).log_scale(), ys),
-        ),
+        (true, false) => draw_on(&root, chart, &data, (log(x0, x1), xs), (y0..y1, ys)),
+        (false, true) => draw_on(&root, chart, &data, (x0..x1, xs), (log(y0, y1), ys)),
+        (true, true) => draw_on(&root, chart, &data, (log(x0, x1), xs), (log(y0, y1), ys)),
     }
+}
+
+/// The labelled and the grid-only ticks of a log axis over [lo, hi]: 1, 2 and
+/// 5 × 10ᵏ (only 1 × 10ᵏ over more than four decades; 1 to 9 × 10ᵏ within
+/// one), every one inside the range, partial decades included; grid lines at
+/// 1 to 9 × 10ᵏ.
+fn log_ticks(lo: f64, hi: f64) -> (Vec<f64>, Vec<f64>) {
+    if !(lo > 0.0 && hi > lo && lo.is_finite() && hi.is_finite()) {
+        return (Vec::new(), Vec::new());
+    }
+    let (k0, k1) = (lo.log10().floor() as i32, hi.log10().ceil() as i32);
+    let decades = hi.log10() - lo.log10();
+    let marks: &[f64] = if decades > 4.0 {
+        &[1.0]
+    } else if decades > 1.0 {
+        &[1.0, 2.0, 5.0]
+    } else {
+        &[1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0]
+    };
+    let inside = |v: &f64| *v >= lo * (1.0 - 1e-9) && *v <= hi * (1.0 + 1e-9);
+    let at = |m: f64, k: i32| m * 10f64.powi(k);
+    let mut bold: Vec<f64> = (k0..=k1)
+        .flat_map(|k| marks.iter().map(move |&m| at(m, k)))
+        .filter(inside)
+        .collect();
+    if bold.len() < 4 {
+        // A narrow range: even steps of 1, 2 or 5 × 10ᵏ, four to eight of them.
+        let raw = (hi - lo) / 8.0;
+        let k = raw.log10().floor() as i32;
+        let step = [1.0, 2.0, 5.0, 10.0]
+            .iter()
+            .map(|&m| at(m, k))
+            .find(|&s| s >= raw)
+            .unwrap_or(at(10.0, k));
+        let first = (lo / step).ceil() as i64;
+        bold = (first..)
+            .map(|i| i as f64 * step)
+            .take_while(|v| *v <= hi * (1.0 + 1e-9))
+            .collect();
+    }
+    let light = (k0..=k1)
+        .flat_map(|k| (1..10).map(move |m| at(m as f64, k)))
+        .filter(inside)
+        .collect();
+    (bold, light)
 }
 
 /// The chart as an SVG document.
@@ -463,6 +538,7 @@ pub fn convergence(
             label: l.to_string(),
             points: p.clone(),
             bars: Vec::new(),
+            colour: None,
         })
         .collect();
     match path.extension().and_then(|e| e.to_str()) {
@@ -540,6 +616,7 @@ mod tests {
             label: "a".into(),
             points: vec![(0.0, 1.0), (1.0, 0.1), (2.0, -1.0)],
             bars: vec![(0.0, 0.5, 1.0, 2.0)],
+            colour: None,
         });
         let svg = render_svg(&c).unwrap();
         assert!(

@@ -273,7 +273,12 @@ pub fn cell_label(spec: &Spec, r: &CellResult) -> String {
 }
 
 /// The chart `p` asks for, drawn from `results`.
-pub fn chart_for(spec: &Spec, p: &PlotSpec, results: &[CellResult]) -> Chart {
+pub fn chart_for(
+    spec: &Spec,
+    p: &PlotSpec,
+    results: &[CellResult],
+    references: &[Reference],
+) -> Chart {
     let mut chart = Chart::new(
         &p.title,
         &p.x_label
@@ -318,10 +323,15 @@ pub fn chart_for(spec: &Spec, p: &PlotSpec, results: &[CellResult]) -> Chart {
                 let at = match chart.series.iter().position(|s| s.label == key) {
                     Some(i) => i,
                     None => {
+                        // One method keeps its colour in every chart of the spec.
+                        let colour = (p.series == "method")
+                            .then(|| spec.methods.iter().position(|m| m.name == r.method))
+                            .flatten();
                         chart.series.push(Series {
                             label: key,
                             points: Vec::new(),
                             bars: Vec::new(),
+                            colour,
                         });
                         chart.series.len() - 1
                     }
@@ -338,6 +348,15 @@ pub fn chart_for(spec: &Spec, p: &PlotSpec, results: &[CellResult]) -> Chart {
             }
         }
         PlotTable::History => {
+            // A method with one cell here keeps its spec colour.
+            let single = |m: &str| {
+                results
+                    .iter()
+                    .filter(wanted)
+                    .filter(|r| r.method == m)
+                    .count()
+                    == 1
+            };
             for r in results.iter().filter(wanted) {
                 let points: Vec<(f64, f64)> = r
                     .history
@@ -349,16 +368,70 @@ pub fn chart_for(spec: &Spec, p: &PlotSpec, results: &[CellResult]) -> Chart {
                     })
                     .collect();
                 if !points.is_empty() {
+                    let colour = single(&r.method)
+                        .then(|| spec.methods.iter().position(|m| m.name == r.method))
+                        .flatten();
                     chart.series.push(Series {
                         label: cell_label(spec, r),
                         points,
                         bars: Vec::new(),
+                        colour,
                     });
                 }
             }
         }
     }
+    chart.level = noise_level(spec, p, &chart, references);
     chart
+}
+
+/// The reference's own noise under an error chart: errors below it are noise.
+/// Per scene on a chart with one category per scene; otherwise the largest
+/// over the spec's scenes, across the chart.
+fn noise_level(
+    spec: &Spec,
+    p: &PlotSpec,
+    chart: &Chart,
+    references: &[Reference],
+) -> Option<plot::Level> {
+    let noise_of = |r: &Reference| match p.y.as_str() {
+        "error" => r.noise,
+        "image_error" => r.image_noise,
+        _ => None,
+    };
+    let label = "reference noise".to_string();
+    if p.x == "scene" && p.table == PlotTable::Runs {
+        let segments: Vec<(f64, f64, f64)> = spec
+            .scenes
+            .iter()
+            .enumerate()
+            .filter_map(|(i, s)| {
+                let n = references
+                    .iter()
+                    .find(|r| r.scene == s.name)
+                    .and_then(noise_of)?;
+                Some((i as Real - 0.4, i as Real + 0.4, n))
+            })
+            .collect();
+        return (!segments.is_empty()).then_some(plot::Level { label, segments });
+    }
+    let n = references
+        .iter()
+        .filter_map(noise_of)
+        .fold(None, |m: Option<Real>, n| Some(m.map_or(n, |m| m.max(n))))?;
+    let xs = chart
+        .series
+        .iter()
+        .flat_map(|s| s.points.iter().map(|q| q.0));
+    let xs: Vec<Real> = xs
+        .filter(|x| x.is_finite() && (!p.log_x || *x > 0.0))
+        .collect();
+    let lo = xs.iter().copied().fold(Real::INFINITY, Real::min);
+    let hi = xs.iter().copied().fold(Real::NEG_INFINITY, Real::max);
+    (lo < hi).then(|| plot::Level {
+        label,
+        segments: vec![(lo, hi, n)],
+    })
 }
 
 /// Shifts the series of a categorical chart apart within each category (by up
@@ -399,7 +472,7 @@ pub fn write_all(
     put("history.csv", &history_csv(results)?)?;
     let mut plots = Vec::new();
     for p in &spec.plots {
-        let chart = chart_for(spec, p, results);
+        let chart = chart_for(spec, p, results, references);
         let files = plot::write(&chart, &dir.join("plots").join(&p.name))?;
         plots.extend(files);
     }

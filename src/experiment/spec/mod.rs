@@ -245,7 +245,9 @@ pub struct PlotSpec {
     /// Logarithmic y axis (default: false).
     pub log_y: bool,
     /// Points only, no lines joining them (default: true when `x = "scene"`,
-    /// which puts one category per scene on the x axis; false otherwise).
+    /// which puts one category per scene on the x axis, and for a runs chart
+    /// whose x is a timing column, whose order jumps around the sweep; false
+    /// otherwise).
     #[serde(default)]
     pub points: bool,
     /// x axis label (default: the column's name with its unit).

@@ -4,6 +4,7 @@
 use super::document::{Src, Table};
 use super::method::{read_defaults, read_method};
 use super::*;
+use crate::experiment::table::TIMING_PREFIX;
 use serde::de::IgnoredAny;
 use std::ops::Range;
 use toml::Spanned;
@@ -669,7 +670,11 @@ fn read_plot(
         title: f.title.unwrap_or_else(|| name.replace('_', " ")),
         name,
         table,
-        points: f.points.unwrap_or(x == "scene"),
+        // Categories, and single-run timings (whose order jumps around the
+        // sweep), are points without joining lines unless asked.
+        points: f
+            .points
+            .unwrap_or(x == "scene" || (table == PlotTable::Runs && x.starts_with(TIMING_PREFIX))),
         x,
         y,
         series,
