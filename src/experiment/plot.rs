@@ -263,7 +263,10 @@ where
         .max()
         .unwrap_or(0);
     let mut ctx = ChartBuilder::on(root)
-        .caption(&chart.title, ("sans-serif", 24))
+        .caption(
+            &chart.title,
+            ("sans-serif", caption_size(&chart.title, chart.size.0)),
+        )
         .margin(14)
         .x_label_area_size(if categories.is_empty() {
             52
@@ -421,6 +424,13 @@ fn draw<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, chart: &Chart) -> Resu
         (false, true) => draw_on(&root, chart, &data, (x0..x1, xs), (log(y0, y1), ys)),
         (true, true) => draw_on(&root, chart, &data, (log(x0, x1), xs), (log(y0, y1), ys)),
     }
+}
+
+/// The caption's font size: 24 px, smaller for a title too long to fit
+/// the chart's width (about 0.55 em per character), but not below 12 px.
+fn caption_size(title: &str, width: u32) -> f64 {
+    let chars = title.chars().count().max(1) as f64;
+    (0.92 * width as f64 / (0.55 * chars)).clamp(12.0, 24.0)
 }
 
 /// The labelled and the grid-only ticks of a log axis over [lo, hi]: 1, 2 and
@@ -623,7 +633,42 @@ mod tests {
             svg.starts_with("<svg") && svg.contains("x (s)"),
             "{svg:.200}"
         );
+        // The log axis labels 1, 2 and 5 × 10ᵏ (0.1 … 2 here), in order, none
+        // twice (the y axis's labels come first in plotters' SVG).
+        let labels: Vec<&str> = svg
+            .split("</text>")
+            .filter_map(|t| t.rsplit('>').next())
+            .map(str::trim)
+            .collect();
+        let y = ["0.1", "0.2", "0.5", "1", "2"];
+        assert!(labels.windows(5).any(|w| w == y), "{labels:?}");
+        assert_eq!(
+            labels.iter().filter(|l| **l == "0.1").count(),
+            1,
+            "{labels:?}"
+        );
         let png = render_png(&c).unwrap();
-        assert_eq!(&png[1..4], b"PNG");
+        let img = image::load_from_memory(&png).unwrap().to_rgb8();
+        assert_eq!(img.dimensions(), c.size);
+        // The series is drawn in its palette colour on a white chart.
+        let first = PALETTE[0];
+        let blue = image::Rgb([first.0, first.1, first.2]);
+        assert!(img.pixels().any(|p| *p == blue), "no series pixels");
+        assert!(img.pixels().any(|p| *p == image::Rgb([255, 255, 255])));
+    }
+
+    #[test]
+    fn log_ticks_cover_partial_decades() {
+        let (bold, light) = log_ticks(0.003, 0.2);
+        let want = [0.005, 0.01, 0.02, 0.05, 0.1, 0.2];
+        assert_eq!(bold.len(), want.len(), "{bold:?}");
+        for (b, w) in bold.iter().zip(want) {
+            assert!((b - w).abs() < 1e-12 * w, "{bold:?}");
+        }
+        // Grid lines at every 1 … 9 × 10ᵏ inside, from 0.003 to 0.2.
+        assert_eq!(light.len(), 7 + 9 + 2);
+        // Within one decade: even steps, four or more of them.
+        let (bold, _) = log_ticks(7.0, 17.0);
+        assert!(bold.len() >= 4, "{bold:?}");
     }
 }

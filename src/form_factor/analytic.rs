@@ -175,8 +175,13 @@ mod tests {
                 point_to_polygon(Vec3::ZERO, Vec3::Z, &t)
             })
             .sum();
-        let exact = radius * radius / (h * h + radius * radius);
-        assert!((f - exact).abs() / exact < 1e-3, "{f} vs {exact}");
+        // The disk of the polygon's own area: an inscribed 256-gon lacks 1e-4 of
+        // the circle's area, which the closed form at radius R would count as
+        // error; what is left is the shape, second order in 2π/n.
+        let n = sides as Real;
+        let r2 = radius * radius * (n / (2.0 * PI)) * (2.0 * PI / n).sin();
+        let exact = r2 / (h * h + r2);
+        assert!((f - exact).abs() / exact < 1e-5, "{f} vs {exact}");
     }
 
     #[test]

@@ -22,8 +22,11 @@ pub enum CameraError {
         /// The view direction.
         dir: Vec3,
     },
-    /// A zero width or height.
-    #[error("image size {0}×{1} has no pixels: pass e.g. --size 512x512")]
+    /// A zero width or height, or 2⁴⁸ pixels or more (each pixel's random
+    /// stream is its index, and the path tracer's surface streams start at 2⁴⁸).
+    #[error(
+        "image size {0}×{1} has no pixels or too many (fewer than 2^48): pass e.g. --size 512x512"
+    )]
     Resolution(u32, u32),
     /// A non-finite coordinate.
     #[error("camera has a non-finite coordinate")]
@@ -57,7 +60,7 @@ impl PinholeCamera {
         if !(fov > 0.0 && fov < 180.0) {
             return Err(CameraError::Fov(fov));
         }
-        if width == 0 || height == 0 {
+        if width == 0 || height == 0 || u64::from(width) * u64::from(height) >= 1 << 48 {
             return Err(CameraError::Resolution(width, height));
         }
         let dir = camera.look_at - camera.eye;
