@@ -321,10 +321,11 @@ where
             PathElement::new(vec![(x, y), (x + 22, y)], color.stroke_width(3))
         };
         if chart.points_only {
+            // Points only: the legend shows a point too.
             ctx.draw_series(pts.iter().map(|&p| Circle::new(p, 4, color.filled())))
                 .map_err(e)?
                 .label(label)
-                .legend(legend);
+                .legend(move |(x, y)| Circle::new((x + 11, y), 4, color.filled()));
             continue;
         }
         ctx.draw_series(LineSeries::new(pts.iter().copied(), color.stroke_width(2)))
