@@ -141,22 +141,16 @@ fn solve_with(scene: &Scene, args: &SolveArgs) -> anyhow::Result<Outcome> {
         progress: Some(&bar),
     };
     let mut record = params.to_json(kind);
-    let resolved = |record: &mut serde_json::Map<_, _>, key: &str, v: serde_json::Value| {
-        record.insert(key.to_string(), v);
-    };
     match kind {
         MethodKind::Hierarchical => {
             let config = HierarchyConfig::from_params(&params)?;
-            resolved(&mut record, "eps", config.eps.into());
-            match config.min_area {
-                MinArea::Absolute(a) => resolved(&mut record, "min_area", a.into()),
-                MinArea::Fraction(f) => resolved(&mut record, "min_area_fraction", f.into()),
-            }
-            resolved(
-                &mut record,
-                "max_iterations",
-                config.stop.max_iterations.into(),
-            );
+            record.insert("eps".into(), config.eps.into());
+            let (key, value) = match config.min_area {
+                MinArea::Absolute(a) => ("min_area", a),
+                MinArea::Fraction(f) => ("min_area_fraction", f),
+            };
+            record.insert(key.into(), value.into());
+            record.insert("max_iterations".into(), config.stop.max_iterations.into());
             let run = hierarchy::run_with(scene, &config, hooks);
             bar.finish();
             let run = run.with_context(|| format!("hierarchical solve of `{}`", scene.name))?;
@@ -176,14 +170,10 @@ fn solve_with(scene: &Scene, args: &SolveArgs) -> anyhow::Result<Outcome> {
             let run = classic::run_with(scene, &config, hooks);
             bar.finish();
             let run = run?;
-            resolved(&mut record, "max_edge", run.max_edge.into());
-            resolved(
-                &mut record,
-                "max_iterations",
-                config.stop.max_iterations.into(),
-            );
+            record.insert("max_edge".into(), run.max_edge.into());
+            record.insert("max_iterations".into(), config.stop.max_iterations.into());
             if kind == MethodKind::Sor {
-                resolved(&mut record, "omega", params.relaxation.omega().into());
+                record.insert("omega".into(), params.relaxation.omega().into());
             }
             Ok(Outcome {
                 method: kind.name().to_string(),

@@ -86,22 +86,18 @@ pub fn timing_range(r: &CellResult, column: &str) -> Option<(Real, Real)> {
         "seconds_solve" => |s| s.solve,
         "seconds_total" => |s| s.total,
         "seconds_to_target" if r.target_timings.len() > 1 => {
-            let v = r.target_timings.iter().copied();
-            return Some((
-                v.clone().fold(Real::INFINITY, Real::min),
-                v.fold(Real::NEG_INFINITY, Real::max),
-            ));
+            return Some(span(r.target_timings.iter().copied()));
         }
         _ => return None,
     };
-    if r.timings.len() < 2 {
-        return None;
-    }
-    let v = r.timings.iter().map(phase);
-    Some((
-        v.clone().fold(Real::INFINITY, Real::min),
-        v.fold(Real::NEG_INFINITY, Real::max),
-    ))
+    (r.timings.len() > 1).then(|| span(r.timings.iter().map(phase)))
+}
+
+/// The (minimum, maximum) of `values` ((∞, −∞) when there are none).
+fn span(values: impl Iterator<Item = Real>) -> (Real, Real) {
+    values.fold((Real::INFINITY, Real::NEG_INFINITY), |(lo, hi), v| {
+        (lo.min(v), hi.max(v))
+    })
 }
 
 /// `runs.csv` as bytes: header, then one row per result in the given order.
@@ -419,15 +415,13 @@ fn noise_level(
         .iter()
         .filter_map(noise_of)
         .fold(None, |m: Option<Real>, n| Some(m.map_or(n, |m| m.max(n))))?;
-    let xs = chart
-        .series
-        .iter()
-        .flat_map(|s| s.points.iter().map(|q| q.0));
-    let xs: Vec<Real> = xs
-        .filter(|x| x.is_finite() && (!p.log_x || *x > 0.0))
-        .collect();
-    let lo = xs.iter().copied().fold(Real::INFINITY, Real::min);
-    let hi = xs.iter().copied().fold(Real::NEG_INFINITY, Real::max);
+    let (lo, hi) = span(
+        chart
+            .series
+            .iter()
+            .flat_map(|s| s.points.iter().map(|q| q.0))
+            .filter(|x| x.is_finite() && (!p.log_x || *x > 0.0)),
+    );
     (lo < hi).then(|| plot::Level {
         label,
         segments: vec![(lo, hi, n)],

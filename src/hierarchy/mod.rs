@@ -509,12 +509,12 @@ pub fn run_evaluated(
     config: &HierarchyConfig,
     error: SurfaceErrorFn,
 ) -> Result<HierarchyRun, HierarchyError> {
-    solve_hierarchy(
+    run_with(
         scene,
         config,
-        Hooks {
+        RunHooks {
             error: Some(error),
-            ..Hooks::default()
+            progress: None,
         },
     )
 }

@@ -232,7 +232,10 @@ pub fn progressive(
         fraction = f;
         if let Some(p) = opts.progress {
             p.advance(1);
-            p.note(&format!("unshot {f:.2e}"));
+            // The status line every 64 shots: no formatting on every shot.
+            if shots % 64 == 0 {
+                p.note(&format!("unshot {f:.2e}"));
+            }
         }
         history.push(record(shots, &b, f, r));
         if prog.snapshot_every > 0 && shots % prog.snapshot_every == 0 {
