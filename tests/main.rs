@@ -1,6 +1,7 @@
 //! Integration tests, one binary (one link); a module per stage.
 
 mod accuracy;
+mod charts;
 mod classic;
 mod energy;
 mod experiment;

@@ -200,7 +200,8 @@ fn grid_lines(file: &str) -> Vec<String> {
 fn every_shipped_spec_parses_to_the_same_grid() {
     // `tests/data/spec_grids.txt` was written by the hand-built spec reader
     // that `radiosity::params` replaced (kinds and choices respelt in
-    // kebab-case, nothing else); when a shipped spec changes on purpose,
+    // kebab-case, nothing else; since then hier_sor gained ω = 1.0); when a
+    // shipped spec changes on purpose,
     // regenerate the file from `grid_lines`.
     let expected = include_str!("data/spec_grids.txt");
     let mut got = Vec::new();

@@ -12,8 +12,23 @@ use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 use std::path::Path;
 
+/// How a series is coloured.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub enum Colour {
+    /// The palette entry at the series' position in the chart.
+    #[default]
+    Auto,
+    /// A fixed palette entry, so that one method keeps its colour across the
+    /// charts of a spec.
+    Palette(usize),
+    /// A point in [0, 1] on a sequential scale (viridis, dark to light), for
+    /// the values of one swept parameter: neighbouring values get
+    /// neighbouring shades.
+    Ramp(f64),
+}
+
 /// One named line of points.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, Default, PartialEq)]
 pub struct Series {
     /// The legend entry.
     pub label: String,
@@ -22,9 +37,11 @@ pub struct Series {
     /// Error bars (x, low, middle, high): a vertical stroke from low to high
     /// with caps, and a dot at the middle.
     pub bars: Vec<(f64, f64, f64, f64)>,
-    /// The palette entry (`None`: the series' position in the chart), so that
-    /// one method keeps its colour across the charts of a spec.
-    pub colour: Option<usize>,
+    /// Its colour.
+    pub colour: Colour,
+    /// The panel it is drawn in (an index into [`Chart::facets`]; 0 when the
+    /// chart has one panel).
+    pub facet: usize,
 }
 
 /// A dashed level a chart marks: below it the data are the reference's noise.
@@ -34,6 +51,9 @@ pub struct Level {
     pub label: String,
     /// (x from, x to, y) segments: one across the chart, or one per category.
     pub segments: Vec<(f64, f64, f64)>,
+    /// The panel each segment is drawn in (empty: every segment in every
+    /// panel).
+    pub segment_facets: Vec<usize>,
 }
 
 /// A chart: title, axes and series.
@@ -60,6 +80,13 @@ pub struct Chart {
     pub x_categories: Vec<String>,
     /// A dashed level to mark (default: none).
     pub level: Option<Level>,
+    /// Panel titles (default: none, one panel): given, the chart is a grid of
+    /// small panels with shared axes, one per title, each drawing the series
+    /// whose `facet` is its index, and one legend beside them.
+    pub facets: Vec<String>,
+    /// Lines printed under the chart, e.g. the cells that failed and are not
+    /// drawn (default: none).
+    pub notes: Vec<String>,
 }
 
 impl Chart {
@@ -76,6 +103,8 @@ impl Chart {
             points_only: false,
             x_categories: Vec::new(),
             level: None,
+            facets: Vec::new(),
+            notes: Vec::new(),
         }
     }
 
@@ -189,13 +218,73 @@ fn tick(v: f64) -> String {
     }
 }
 
-/// The corner of the plot with the fewest data points near it, for the legend.
-fn legend_corner(
-    data: &[(String, Vec<(f64, f64)>)],
+/// The colour series `i` of `chart` is drawn in.
+fn colour_of(chart: &Chart, i: usize) -> RGBColor {
+    match chart.series[i].colour {
+        Colour::Auto => PALETTE[i % PALETTE.len()],
+        Colour::Palette(k) => PALETTE[k % PALETTE.len()],
+        // Viridis up to 0.85: its last stretch is too light on white.
+        Colour::Ramp(t) => ViridisRGB.get_color((0.85 * t.clamp(0.0, 1.0)) as f32),
+    }
+}
+
+/// What a legend entry shows beside its label.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Swatch {
+    Line,
+    Point,
+    Dash,
+}
+
+/// One legend entry per distinct series label (facets repeat them), then the
+/// level's.
+fn legend_entries(chart: &Chart) -> Vec<(String, RGBColor, Swatch)> {
+    let swatch = if chart.points_only {
+        Swatch::Point
+    } else {
+        Swatch::Line
+    };
+    let mut entries: Vec<(String, RGBColor, Swatch)> = Vec::new();
+    for (i, s) in chart.series.iter().enumerate() {
+        if !entries.iter().any(|e| e.0 == s.label) {
+            entries.push((s.label.clone(), colour_of(chart, i), swatch));
+        }
+    }
+    if let Some(level) = &chart.level {
+        entries.push((level.label.clone(), LEVEL_GREY, Swatch::Dash));
+    }
+    entries
+}
+
+/// The dashed level's colour.
+const LEVEL_GREY: RGBColor = RGBColor(90, 90, 90);
+
+/// Legend text size in pixels, and the height of one entry.
+const LEGEND_FONT: u32 = 14;
+const LEGEND_ROW: u32 = 20;
+
+/// The legend box's size in pixels (about 0.55 em per character).
+fn legend_size(entries: &[(String, RGBColor, Swatch)]) -> (u32, u32) {
+    let chars = entries
+        .iter()
+        .map(|e| e.0.chars().count())
+        .max()
+        .unwrap_or(0);
+    let w = 46 + (0.55 * LEGEND_FONT as f64 * chars as f64).ceil() as u32;
+    (w, LEGEND_ROW * entries.len() as u32 + 12)
+}
+
+/// The corner of the plot area where a legend box of `box_px` (in a plot
+/// area of `plot_px`) covers no data: no point, bar end, line midpoint or
+/// level dash. `None` when every corner has data, and the legend goes
+/// beside the chart.
+fn free_corner(
     chart: &Chart,
-    x_span: (f64, f64),
-    y_span: (f64, f64),
-) -> SeriesLabelPosition {
+    data: &[(String, Vec<(f64, f64)>)],
+    (x_span, y_span): ((f64, f64), (f64, f64)),
+    box_px: (u32, u32),
+    plot_px: (f64, f64),
+) -> Option<SeriesLabelPosition> {
     let unit = |v: f64, (a, b): (f64, f64), log: bool| {
         if log {
             (v.ln() - a.ln()) / (b.ln() - a.ln())
@@ -203,31 +292,47 @@ fn legend_corner(
             (v - a) / (b - a)
         }
     };
-    // Corners in order of preference, with their region in unit coordinates.
+    // The box in unit coordinates, with a margin for the markers' radius.
+    let fw = (box_px.0 as f64 + 20.0) / plot_px.0.max(1.0);
+    let fh = (box_px.1 as f64 + 20.0) / plot_px.1.max(1.0);
+    if fw > 0.6 || fh > 0.6 {
+        return None;
+    }
+    let mut marks: Vec<(f64, f64)> = Vec::new();
+    for (_, pts) in data {
+        marks.extend(pts.iter().copied());
+        marks.extend(
+            pts.windows(2)
+                .map(|w| (0.5 * (w[0].0 + w[1].0), 0.5 * (w[0].1 + w[1].1))),
+        );
+    }
+    for bars in chart.clean_bars() {
+        marks.extend(bars.iter().flat_map(|b| [(b.0, b.1), (b.0, b.3)]));
+    }
+    if let Some(level) = &chart.level {
+        for &(x0, x1, y) in &level.segments {
+            marks.extend((0..=10).map(|k| (x0 + (x1 - x0) * k as f64 / 10.0, y)));
+        }
+    }
+    let units: Vec<(f64, f64)> = marks
+        .iter()
+        .filter(|&&(x, y)| chart.drawable(x, y))
+        .map(|&(x, y)| (unit(x, x_span, chart.log_x), unit(y, y_span, chart.log_y)))
+        .collect();
+    // Corners in order of preference.
     let corners = [
         (SeriesLabelPosition::UpperRight, true, true),
         (SeriesLabelPosition::UpperLeft, false, true),
         (SeriesLabelPosition::LowerLeft, false, false),
         (SeriesLabelPosition::LowerRight, true, false),
     ];
-    let count = |right: bool, upper: bool| {
-        data.iter()
-            .flat_map(|s| s.1.iter())
-            .filter(|&&(x, y)| {
-                let (u, v) = (unit(x, x_span, chart.log_x), unit(y, y_span, chart.log_y));
-                (if right { u > 0.55 } else { u < 0.45 })
-                    && (if upper { v > 0.55 } else { v < 0.45 })
-            })
-            .count()
-    };
-    let mut best = (usize::MAX, SeriesLabelPosition::UpperRight);
-    for (pos, right, upper) in corners {
-        let n = count(right, upper);
-        if n < best.0 {
-            best = (n, pos);
-        }
-    }
-    best.1
+    corners.into_iter().find_map(|(pos, right, upper)| {
+        let covered = units.iter().any(|&(u, v)| {
+            (if right { u > 1.0 - fw } else { u < fw })
+                && (if upper { v > 1.0 - fh } else { v < fh })
+        });
+        (!covered).then_some(pos)
+    })
 }
 
 /// A log-axis tick label: only at 1, 2 and 5 × 10ᵏ, so labels never crowd
@@ -239,12 +344,36 @@ fn tick_log(v: f64) -> String {
     tick(v)
 }
 
+/// How one panel is drawn.
+struct PanelStyle<'a> {
+    /// Its caption, and the caption's size in pixels.
+    caption: (&'a str, f64),
+    /// Small fonts and label areas, for a grid of panels.
+    small: bool,
+    /// Where plotters draws the legend inside the panel (none: no legend).
+    legend: Option<SeriesLabelPosition>,
+    /// Whether the axes carry their descriptions.
+    x_desc: bool,
+    y_desc: bool,
+    /// The panel's index in a grid (`None`: the chart's only panel).
+    facet: Option<usize>,
+}
+
+/// The data of one panel: the series indices it draws, with their drawable
+/// points and bars.
+struct PanelData<'a> {
+    series: &'a [usize],
+    points: &'a [(String, Vec<(f64, f64)>)],
+    bars: &'a [Vec<(f64, f64, f64, f64)>],
+}
+
 fn draw_on<DB, X, Y>(
     root: &DrawingArea<DB, Shift>,
     chart: &Chart,
-    data: &[(String, Vec<(f64, f64)>)],
-    (x, x_span): (X, (f64, f64)),
-    (y, y_span): (Y, (f64, f64)),
+    data: &PanelData,
+    (x, y_span): (X, (f64, f64)),
+    y: Y,
+    style: &PanelStyle,
 ) -> Result<(), String>
 where
     DB: DrawingBackend,
@@ -256,24 +385,24 @@ where
     let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
     let (log_x, log_y) = (chart.log_x, chart.log_y);
     let categories = &chart.x_categories;
-    root.fill(&WHITE).map_err(e)?;
     let longest = categories
         .iter()
         .map(|c| c.chars().count())
         .max()
         .unwrap_or(0);
+    let (label_px, desc_px) = if style.small { (11, 12) } else { (15, 17) };
+    let x_area = if !categories.is_empty() {
+        34 + 7 * longest as u32
+    } else if style.small {
+        40
+    } else {
+        52
+    };
     let mut ctx = ChartBuilder::on(root)
-        .caption(
-            &chart.title,
-            ("sans-serif", caption_size(&chart.title, chart.size.0)),
-        )
-        .margin(14)
-        .x_label_area_size(if categories.is_empty() {
-            52
-        } else {
-            40 + 8 * longest as u32
-        })
-        .y_label_area_size(78)
+        .caption(style.caption.0, ("sans-serif", style.caption.1))
+        .margin(if style.small { 8 } else { 14 })
+        .x_label_area_size(x_area)
+        .y_label_area_size(if style.small { 58 } else { 78 })
         .build_cartesian_2d(x, y)
         .map_err(e)?;
     let x_tick = |v: &f64| {
@@ -289,18 +418,22 @@ where
     let y_tick = |v: &f64| if log_y { tick_log(*v) } else { tick(*v) };
     let mut mesh = ctx.configure_mesh();
     mesh.x_labels(if categories.is_empty() {
-        10
+        if style.small { 5 } else { 10 }
     } else {
         categories.len()
     })
-    .y_labels(10)
+    .y_labels(if style.small { 6 } else { 10 })
     .x_label_formatter(&x_tick)
     .y_label_formatter(&y_tick)
-    .x_desc(&chart.x_label)
-    .y_desc(&chart.y_label)
-    .label_style(("sans-serif", 15))
-    .axis_desc_style(("sans-serif", 17))
+    .label_style(("sans-serif", label_px))
+    .axis_desc_style(("sans-serif", desc_px))
     .light_line_style(RGBColor(235, 235, 235));
+    if style.x_desc {
+        mesh.x_desc(&chart.x_label);
+    }
+    if style.y_desc {
+        mesh.y_desc(&chart.y_label);
+    }
     mesh.draw().map_err(e)?;
     // Category names, turned upright and hanging from their ticks (plotters
     // centres rotated labels on the tick, half inside the plot).
@@ -314,12 +447,9 @@ where
         root.draw(&Text::new(name.clone(), (px, py + 8), hanging.clone()))
             .map_err(e)?;
     }
-    let colour_of = |i: usize| PALETTE[chart.series[i].colour.unwrap_or(i) % PALETTE.len()];
-    for (i, (label, pts)) in data.iter().enumerate() {
-        let color = colour_of(i);
-        let legend = move |(x, y): (i32, i32)| {
-            PathElement::new(vec![(x, y), (x + 22, y)], color.stroke_width(3))
-        };
+    for &i in data.series {
+        let (label, pts) = &data.points[i];
+        let color = colour_of(chart, i);
         if chart.points_only {
             // Points only: the legend shows a point too.
             ctx.draw_series(pts.iter().map(|&p| Circle::new(p, 4, color.filled())))
@@ -331,7 +461,9 @@ where
         ctx.draw_series(LineSeries::new(pts.iter().copied(), color.stroke_width(2)))
             .map_err(e)?
             .label(label)
-            .legend(legend);
+            .legend(move |(x, y)| {
+                PathElement::new(vec![(x, y), (x + 22, y)], color.stroke_width(3))
+            });
         // Mark the points of short series, where a line alone hides them.
         if pts.len() <= 40 {
             ctx.draw_series(pts.iter().map(|&p| Circle::new(p, 3, color.filled())))
@@ -339,18 +471,22 @@ where
         }
     }
     // Error bars: the range of repeated runs, in the series' colour.
-    for (i, bars) in chart.clean_bars().iter().enumerate() {
-        let color = colour_of(i);
-        ctx.draw_series(bars.iter().map(|&(x, lo, mid, hi)| {
+    for &i in data.series {
+        let color = colour_of(chart, i);
+        ctx.draw_series(data.bars[i].iter().map(|&(x, lo, mid, hi)| {
             ErrorBar::new_vertical(x, lo, mid, hi, color.filled().stroke_width(1), 8)
         }))
         .map_err(e)?;
     }
     if let Some(level) = &chart.level {
-        let grey = RGBColor(90, 90, 90);
         let segments: Vec<_> = level
             .segments
             .iter()
+            .enumerate()
+            .filter(|&(k, _)| {
+                level.segment_facets.is_empty() || Some(level.segment_facets[k]) == style.facet
+            })
+            .map(|(_, s)| s)
             .filter(|&&(x0, x1, y)| chart.drawable(x0, y) && chart.drawable(x1, y))
             .collect();
         for (k, &&(x0, x1, y)) in segments.iter().enumerate() {
@@ -364,31 +500,126 @@ where
             };
             let dashes = (0..10).map(move |d| {
                 let t = d as f64 / 10.0;
-                PathElement::new(vec![(at(t), y), (at(t + 0.06), y)], grey.stroke_width(2))
+                PathElement::new(
+                    vec![(at(t), y), (at(t + 0.06), y)],
+                    LEVEL_GREY.stroke_width(2),
+                )
             });
             let drawn = ctx.draw_series(dashes).map_err(e)?;
             if k == 0 {
                 drawn.label(&level.label).legend(move |(x, y)| {
-                    PathElement::new(vec![(x, y), (x + 8, y)], grey.stroke_width(2))
+                    PathElement::new(vec![(x, y), (x + 8, y)], LEVEL_GREY.stroke_width(2))
                 });
             }
         }
     }
-    if !data.is_empty() {
+    if let Some(position) = style.legend.clone() {
         ctx.configure_series_labels()
             .background_style(WHITE.mix(0.85))
             .border_style(BLACK)
-            .label_font(("sans-serif", 14))
-            .position(legend_corner(data, chart, x_span, y_span))
+            .label_font(("sans-serif", LEGEND_FONT))
+            .position(position)
             .draw()
             .map_err(e)?;
     }
-    root.present().map_err(e)?;
     Ok(())
 }
 
+/// Draws one panel on `area`, with the axes' scales the chart asks for.
+fn panel<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    chart: &Chart,
+    data: &PanelData,
+    (xs, ys): ((f64, f64), (f64, f64)),
+    style: &PanelStyle,
+) -> Result<(), String> {
+    let ((x0, x1), (y0, y1)) = (xs, ys);
+    // Log axes get their own ticks (`log_ticks`): plotters' labels only the
+    // powers of ten, none below the first, and doubles the last.
+    let log = |lo: f64, hi: f64| {
+        let (bold, light) = log_ticks(lo, hi);
+        (lo..hi)
+            .log_scale()
+            .with_key_points(bold)
+            .with_light_points(light)
+    };
+    match (chart.log_x, chart.log_y) {
+        (false, false) => draw_on(area, chart, data, (x0..x1, ys), y0..y1, style),
+        (true, false) => draw_on(area, chart, data, (log(x0, x1), ys), y0..y1, style),
+        (false, true) => draw_on(area, chart, data, (x0..x1, ys), log(y0, y1), style),
+        (true, true) => draw_on(area, chart, data, (log(x0, x1), ys), log(y0, y1), style),
+    }
+}
+
+/// The legend drawn by hand in a strip beside the chart.
+fn draw_legend_strip<DB: DrawingBackend>(
+    strip: &DrawingArea<DB, Shift>,
+    entries: &[(String, RGBColor, Swatch)],
+    top: i32,
+) -> Result<(), String> {
+    let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+    let (w, _) = strip.dim_in_pixel();
+    let h = LEGEND_ROW as i32 * entries.len() as i32 + 12;
+    strip
+        .draw(&Rectangle::new(
+            [(0, top), (w as i32 - 8, top + h)],
+            BLACK.stroke_width(1),
+        ))
+        .map_err(e)?;
+    let font = ("sans-serif", LEGEND_FONT)
+        .into_font()
+        .into_text_style(strip)
+        .pos(Pos::new(HPos::Left, VPos::Center));
+    for (k, (label, colour, swatch)) in entries.iter().enumerate() {
+        let y = top + 16 + LEGEND_ROW as i32 * k as i32;
+        let (x, c) = (8, *colour);
+        match swatch {
+            Swatch::Line => strip.draw(&PathElement::new(
+                vec![(x, y), (x + 22, y)],
+                c.stroke_width(3),
+            )),
+            Swatch::Point => strip.draw(&Circle::new((x + 11, y), 4, c.filled())),
+            Swatch::Dash => strip.draw(&PathElement::new(
+                vec![(x, y), (x + 8, y)],
+                c.stroke_width(2),
+            )),
+        }
+        .map_err(e)?;
+        strip
+            .draw(&Text::new(label.clone(), (x + 30, y), font.clone()))
+            .map_err(e)?;
+    }
+    Ok(())
+}
+
+/// `text` broken at spaces into lines of at most `width` characters (a
+/// longer word stands alone); continuation lines are indented.
+fn wrap(text: &str, width: usize) -> Vec<String> {
+    let mut lines: Vec<String> = Vec::new();
+    let mut line = String::new();
+    for word in text.split(' ') {
+        if !line.is_empty() && line.chars().count() + 1 + word.chars().count() > width {
+            lines.push(std::mem::replace(&mut line, "    ".to_string()));
+        }
+        if !line.is_empty() && !line.ends_with("    ") {
+            line.push(' ');
+        }
+        line.push_str(word);
+    }
+    if !line.trim().is_empty() {
+        lines.push(line);
+    }
+    lines
+}
+
+/// Height in pixels of one note line under the chart.
+const NOTE_ROW: u32 = 18;
+
 fn draw<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, chart: &Chart) -> Result<(), String> {
+    let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+    root.fill(&WHITE).map_err(e)?;
     let data = chart.clean();
+    let bars = chart.clean_bars();
     let (x0, x1) = if chart.x_categories.is_empty() {
         axis_range(
             data.iter().flat_map(|s| s.1.iter().map(|p| p.0)),
@@ -397,7 +628,6 @@ fn draw<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, chart: &Chart) -> Resu
     } else {
         (-0.5, chart.x_categories.len() as f64 - 0.5)
     };
-    let bars = chart.clean_bars();
     let level = chart
         .level
         .iter()
@@ -409,22 +639,112 @@ fn draw<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, chart: &Chart) -> Resu
             .chain(level.filter(|&y| !chart.log_y || y > 0.0)),
         chart.log_y,
     );
-    let (xs, ys) = ((x0, x1), (y0, y1));
-    // Log axes get their own ticks (`log_ticks`): plotters' labels only the
-    // powers of ten, none below the first, and doubles the last.
-    let log = |lo: f64, hi: f64| {
-        let (bold, light) = log_ticks(lo, hi);
-        (lo..hi)
-            .log_scale()
-            .with_key_points(bold)
-            .with_light_points(light)
+    let spans = ((x0, x1), (y0, y1));
+    let (w, h) = root.dim_in_pixel();
+    // Notes wrapped to the chart's width (13 px text, about 0.55 em a character).
+    let per_line = ((w as f64 - 28.0) / (0.55 * 13.0)).max(20.0) as usize;
+    let notes: Vec<String> = chart.notes.iter().flat_map(|n| wrap(n, per_line)).collect();
+    let notes_h = if notes.is_empty() {
+        0
+    } else {
+        NOTE_ROW * notes.len() as u32 + 10
     };
-    match (chart.log_x, chart.log_y) {
-        (false, false) => draw_on(&root, chart, &data, (x0..x1, xs), (y0..y1, ys)),
-        (true, false) => draw_on(&root, chart, &data, (log(x0, x1), xs), (y0..y1, ys)),
-        (false, true) => draw_on(&root, chart, &data, (x0..x1, xs), (log(y0, y1), ys)),
-        (true, true) => draw_on(&root, chart, &data, (log(x0, x1), xs), (log(y0, y1), ys)),
+    let (body, footer) = root.split_vertically(h.saturating_sub(notes_h));
+    let entries = legend_entries(chart);
+    let box_px = legend_size(&entries);
+    let title_px = caption_size(&chart.title, w);
+    let corner = if chart.facets.is_empty() && !entries.is_empty() {
+        // The plot area inside the axes' label areas and the caption.
+        let x_area = if chart.x_categories.is_empty() {
+            52.0
+        } else {
+            34.0 + 7.0
+                * chart
+                    .x_categories
+                    .iter()
+                    .map(|c| c.len())
+                    .max()
+                    .unwrap_or(0) as f64
+        };
+        let plot_px = (
+            w as f64 - 78.0 - 28.0,
+            (h - notes_h) as f64 - x_area - title_px - 38.0,
+        );
+        free_corner(chart, &data, spans, box_px, plot_px)
+    } else {
+        None
+    };
+    let outside = !entries.is_empty() && corner.is_none();
+    let strip_w = if outside { box_px.0 + 16 } else { 0 };
+    let (plot_area, strip) = body.split_horizontally(w.saturating_sub(strip_w));
+    let all: Vec<usize> = (0..chart.series.len()).collect();
+    if chart.facets.is_empty() {
+        let data = PanelData {
+            series: &all,
+            points: &data,
+            bars: &bars,
+        };
+        let style = PanelStyle {
+            caption: (&chart.title, title_px),
+            small: false,
+            legend: corner,
+            x_desc: true,
+            y_desc: true,
+            facet: None,
+        };
+        panel(&plot_area, chart, &data, spans, &style)?;
+    } else {
+        let (head, grid) = plot_area.split_vertically(title_px as u32 + 16);
+        let title = ("sans-serif", title_px)
+            .into_font()
+            .into_text_style(&head)
+            .pos(Pos::new(HPos::Center, VPos::Top));
+        head.draw(&Text::new(
+            chart.title.clone(),
+            (head.dim_in_pixel().0 as i32 / 2, 6),
+            title,
+        ))
+        .map_err(e)?;
+        let n = chart.facets.len();
+        let cols = (n as f64).sqrt().ceil() as usize;
+        let rows = n.div_ceil(cols);
+        for (k, area) in grid.split_evenly((rows, cols)).iter().enumerate().take(n) {
+            let members: Vec<usize> = all
+                .iter()
+                .copied()
+                .filter(|&i| chart.series[i].facet == k)
+                .collect();
+            let data = PanelData {
+                series: &members,
+                points: &data,
+                bars: &bars,
+            };
+            let style = PanelStyle {
+                caption: (&chart.facets[k], 14.0),
+                small: true,
+                legend: None,
+                x_desc: k + cols >= n,
+                y_desc: k % cols == 0,
+                facet: Some(k),
+            };
+            panel(area, chart, &data, spans, &style)?;
+        }
     }
+    let note_font = ("sans-serif", 13).into_font().into_text_style(&footer);
+    for (k, note) in notes.iter().enumerate() {
+        footer
+            .draw(&Text::new(
+                note.clone(),
+                (14, 2 + (NOTE_ROW * k as u32) as i32),
+                note_font.clone(),
+            ))
+            .map_err(e)?;
+    }
+    if outside {
+        draw_legend_strip(&strip, &entries, 16 + title_px as i32)?;
+    }
+    root.present().map_err(e)?;
+    Ok(())
 }
 
 /// The caption's font size: 24 px, smaller for a title too long to fit
@@ -548,8 +868,7 @@ pub fn convergence(
         .map(|(l, p)| Series {
             label: l.to_string(),
             points: p.clone(),
-            bars: Vec::new(),
-            colour: None,
+            ..Series::default()
         })
         .collect();
     match path.extension().and_then(|e| e.to_str()) {
@@ -627,7 +946,7 @@ mod tests {
             label: "a".into(),
             points: vec![(0.0, 1.0), (1.0, 0.1), (2.0, -1.0)],
             bars: vec![(0.0, 0.5, 1.0, 2.0)],
-            colour: None,
+            ..Series::default()
         });
         let svg = render_svg(&c).unwrap();
         assert!(

@@ -9,7 +9,7 @@
 
 use super::ExperimentError;
 use super::cell::{CellResult, Reference};
-use super::plot::{self, Chart, Series};
+use super::plot::{self, Chart, Colour, Series};
 use super::spec::{HISTORY_COLUMNS, MethodKind, MethodSpec, PlotSpec, PlotTable, Spec};
 use crate::io::write_atomic;
 use crate::math::Real;
@@ -268,6 +268,36 @@ pub fn cell_label(spec: &Spec, r: &CellResult) -> String {
     label
 }
 
+/// Whether `r` is among the cells `p` draws (its failure aside).
+fn selected(p: &PlotSpec, r: &CellResult) -> bool {
+    (p.methods.is_empty() || p.methods.contains(&r.method))
+        && (p.scenes.is_empty() || p.scenes.contains(&r.scene))
+        && p.filter.iter().all(|(k, values)| {
+            r.params
+                .get(k)
+                .is_some_and(|v| values.iter().any(|w| v.same(w)))
+        })
+}
+
+/// The value of a result's parameter as a legend, panel or series key.
+fn param_key(r: &CellResult, param: &str) -> String {
+    format!(
+        "{param}={}",
+        r.params
+            .get(param)
+            .map_or("-".to_string(), |v| v.canonical())
+    )
+}
+
+/// Whether values call for a log axis: all positive, spanning 100× or more.
+fn wide(values: &[Real]) -> bool {
+    let (lo, hi) = span(values.iter().copied());
+    !values.is_empty() && values.iter().all(|v| v.is_finite() && *v > 0.0) && hi >= 100.0 * lo
+}
+
+/// Most notes a chart lists under it; the rest are counted.
+const MAX_NOTES: usize = 6;
+
 /// The chart `p` asks for, drawn from `results`.
 pub fn chart_for(
     spec: &Spec,
@@ -283,25 +313,50 @@ pub fn chart_for(
         &p.y_label
             .clone()
             .unwrap_or_else(|| plot::column_label(&p.y)),
-        p.log_x,
-        p.log_y,
+        false,
+        false,
     );
     chart.points_only = p.points;
-    let wanted = |r: &&CellResult| {
-        r.failure.is_none() && (p.methods.is_empty() || p.methods.contains(&r.method))
+    let drawn: Vec<&CellResult> = results
+        .iter()
+        .filter(|r| r.failure.is_none() && selected(p, r))
+        .collect();
+    // Panels: scenes in spec order, parameter values in grid order.
+    let facet_key = |r: &CellResult| {
+        p.facet.as_deref().map(|f| match f {
+            "scene" => r.scene.clone(),
+            param => param_key(r, param),
+        })
+    };
+    let mut facets: Vec<String> = Vec::new();
+    if p.facet.as_deref() == Some("scene") {
+        facets = spec
+            .scenes
+            .iter()
+            .filter(|s| drawn.iter().any(|r| r.scene == s.name))
+            .map(|s| s.name.clone())
+            .collect();
+    } else {
+        for key in drawn.iter().filter_map(|r| facet_key(r)) {
+            if !facets.contains(&key) {
+                facets.push(key);
+            }
+        }
+    }
+    let facet_of = |r: &CellResult| {
+        facet_key(r)
+            .and_then(|k| facets.iter().position(|f| *f == k))
+            .unwrap_or(0)
     };
     match p.table {
         PlotTable::Runs => {
-            for r in results.iter().filter(wanted) {
+            // The swept value behind each series, when series are a parameter's values.
+            let mut values: Vec<Option<Real>> = Vec::new();
+            for r in &drawn {
                 let key = match p.series.as_str() {
                     "method" => r.method.clone(),
                     "scene" => r.scene.clone(),
-                    param => format!(
-                        "{param}={}",
-                        r.params
-                            .get(param)
-                            .map_or("-".to_string(), |v| v.canonical())
-                    ),
+                    param => param_key(r, param),
                 };
                 let x = match p.x.as_str() {
                     "scene" => spec
@@ -316,18 +371,25 @@ pub fn chart_for(
                 };
                 // Repeated runs: the range of a timing column.
                 let bar = timing_range(r, &p.y).map(|(lo, hi)| (x, lo, y, hi));
-                let at = match chart.series.iter().position(|s| s.label == key) {
+                let facet = facet_of(r);
+                let at = match chart
+                    .series
+                    .iter()
+                    .position(|s| s.label == key && s.facet == facet)
+                {
                     Some(i) => i,
                     None => {
                         // One method keeps its colour in every chart of the spec.
-                        let colour = (p.series == "method")
-                            .then(|| spec.methods.iter().position(|m| m.name == r.method))
-                            .flatten();
+                        let colour = match spec.methods.iter().position(|m| m.name == r.method) {
+                            Some(k) if p.series == "method" => Colour::Palette(k),
+                            _ => Colour::Auto,
+                        };
+                        values.push(r.params.get(&p.series).and_then(|v| v.as_real()));
                         chart.series.push(Series {
                             label: key,
-                            points: Vec::new(),
-                            bars: Vec::new(),
                             colour,
+                            facet,
+                            ..Series::default()
                         });
                         chart.series.len() - 1
                     }
@@ -338,22 +400,25 @@ pub fn chart_for(
             for s in &mut chart.series {
                 s.points.sort_by(|a, b| a.0.total_cmp(&b.0));
             }
+            // Series that are the values of one numeric parameter: a sequential scale.
+            if values.iter().all(Option::is_some) {
+                let mut order: Vec<Real> = values.iter().flatten().copied().collect();
+                order.sort_by(Real::total_cmp);
+                order.dedup();
+                for (s, v) in chart.series.iter_mut().zip(&values) {
+                    let rank = order.iter().position(|o| Some(*o) == *v).unwrap_or(0);
+                    s.colour = ramp(rank, order.len());
+                }
+            }
             if p.x == "scene" {
                 chart.x_categories = spec.scenes.iter().map(|s| s.name.clone()).collect();
                 spread_series(&mut chart.series);
             }
         }
         PlotTable::History => {
-            // A method with one cell here keeps its spec colour.
-            let single = |m: &str| {
-                results
-                    .iter()
-                    .filter(wanted)
-                    .filter(|r| r.method == m)
-                    .count()
-                    == 1
-            };
-            for r in results.iter().filter(wanted) {
+            let cells_of = |m: &str| drawn.iter().filter(|r| r.method == m).count();
+            let one_method = drawn.iter().all(|r| r.method == drawn[0].method);
+            for r in &drawn {
                 let points: Vec<(f64, f64)> = r
                     .history
                     .iter()
@@ -363,22 +428,86 @@ pub fn chart_for(
                         Some((x, y))
                     })
                     .collect();
-                if !points.is_empty() {
-                    let colour = single(&r.method)
-                        .then(|| spec.methods.iter().position(|m| m.name == r.method))
-                        .flatten();
-                    chart.series.push(Series {
-                        label: cell_label(spec, r),
-                        points,
-                        bars: Vec::new(),
-                        colour,
-                    });
+                if points.is_empty() {
+                    continue;
                 }
+                // A method with one cell keeps its spec colour; the cells of
+                // one swept method get a sequential scale, in grid order.
+                let n = cells_of(&r.method);
+                let colour = if n == 1 {
+                    spec.methods
+                        .iter()
+                        .position(|m| m.name == r.method)
+                        .map_or(Colour::Auto, Colour::Palette)
+                } else if one_method {
+                    let rank = drawn.iter().take_while(|o| o.id != r.id).count();
+                    ramp(rank, n)
+                } else {
+                    Colour::Auto
+                };
+                chart.series.push(Series {
+                    label: cell_label(spec, r),
+                    points,
+                    colour,
+                    facet: facet_of(r),
+                    ..Series::default()
+                });
             }
         }
     }
-    chart.level = noise_level(spec, p, &chart, references);
+    if !facets.is_empty() {
+        let cols = (facets.len() as f64).sqrt().ceil() as u32;
+        let rows = (facets.len() as u32).div_ceil(cols);
+        chart.size = (1500, 90 + 300 * rows);
+    }
+    chart.facets = facets;
+    let xs: Vec<Real> = chart
+        .series
+        .iter()
+        .flat_map(|s| s.points.iter().map(|q| q.0))
+        .collect();
+    let ys: Vec<Real> = chart
+        .series
+        .iter()
+        .flat_map(|s| s.points.iter().map(|q| q.1))
+        .collect();
+    chart.log_x = p.x != "scene" && p.log_x.unwrap_or_else(|| wide(&xs));
+    chart.log_y = p.log_y.unwrap_or_else(|| wide(&ys));
+    // The cells that failed are said under the chart, not silently left out.
+    let failed: Vec<&CellResult> = results
+        .iter()
+        .filter(|r| r.failure.is_some() && selected(p, r))
+        .collect();
+    for r in failed.iter().take(MAX_NOTES) {
+        let why = r.failure.as_deref().unwrap_or_default();
+        // "cell <id>: …": the id is in runs.csv; the label says which cell.
+        let why = why.strip_prefix(&format!("cell {}: ", r.id)).unwrap_or(why);
+        chart
+            .notes
+            .push(format!("not drawn, failed: {}: {why}", cell_label(spec, r)));
+    }
+    if failed.len() > MAX_NOTES {
+        chart.notes.push(format!(
+            "… and {} more failed cells (runs.csv)",
+            failed.len() - MAX_NOTES
+        ));
+    }
+    let references: Vec<Reference> = references
+        .iter()
+        .filter(|r| p.scenes.is_empty() || p.scenes.contains(&r.scene))
+        .cloned()
+        .collect();
+    chart.level = noise_level(spec, p, &chart, &references);
     chart
+}
+
+/// A sequential colour for the `rank`-th of `n` values.
+fn ramp(rank: usize, n: usize) -> Colour {
+    Colour::Ramp(if n > 1 {
+        rank as Real / (n - 1) as Real
+    } else {
+        0.0
+    })
 }
 
 /// The reference's own noise under an error chart: errors below it are noise.
@@ -409,22 +538,53 @@ fn noise_level(
                 Some((i as Real - 0.4, i as Real + 0.4, n))
             })
             .collect();
-        return (!segments.is_empty()).then_some(plot::Level { label, segments });
+        return (!segments.is_empty()).then_some(plot::Level {
+            label,
+            segments,
+            segment_facets: Vec::new(),
+        });
     }
-    let n = references
-        .iter()
-        .filter_map(noise_of)
-        .fold(None, |m: Option<Real>, n| Some(m.map_or(n, |m| m.max(n))))?;
-    let (lo, hi) = span(
-        chart
-            .series
-            .iter()
-            .flat_map(|s| s.points.iter().map(|q| q.0))
-            .filter(|x| x.is_finite() && (!p.log_x || *x > 0.0)),
-    );
+    let x_span = |facet: Option<usize>| {
+        span(
+            chart
+                .series
+                .iter()
+                .filter(|s| facet.is_none_or(|f| s.facet == f))
+                .flat_map(|s| s.points.iter().map(|q| q.0))
+                .filter(|x| x.is_finite() && (!chart.log_x || *x > 0.0)),
+        )
+    };
+    if p.facet.as_deref() == Some("scene") {
+        // One panel per scene: each its own reference's noise.
+        let mut level = plot::Level {
+            label,
+            segments: Vec::new(),
+            segment_facets: Vec::new(),
+        };
+        for (k, scene) in chart.facets.iter().enumerate() {
+            let n = references
+                .iter()
+                .find(|r| r.scene == *scene)
+                .and_then(noise_of);
+            let (lo, hi) = x_span(Some(k));
+            if let Some(n) = n.filter(|_| lo < hi) {
+                level.segments.push((lo, hi, n));
+                level.segment_facets.push(k);
+            }
+        }
+        return (!level.segments.is_empty()).then_some(level);
+    }
+    let noises: Vec<Real> = references.iter().filter_map(noise_of).collect();
+    let n = noises.iter().copied().reduce(Real::max)?;
+    let (lo, hi) = x_span(None);
     (lo < hi).then(|| plot::Level {
-        label,
+        label: if noises.len() > 1 {
+            format!("reference noise (largest of {} scenes)", noises.len())
+        } else {
+            label
+        },
         segments: vec![(lo, hi, n)],
+        segment_facets: Vec::new(),
     })
 }
 

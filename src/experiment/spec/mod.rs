@@ -169,6 +169,15 @@ impl ParamValue {
         }
     }
 
+    /// Whether two values are equal, numbers by value (so that a plot
+    /// filter's `1` matches a swept `1.0`).
+    pub fn same(&self, other: &ParamValue) -> bool {
+        match (self.as_real(), other.as_real()) {
+            (Some(x), Some(y)) => x == y,
+            _ => self == other,
+        }
+    }
+
     /// The value as text.
     pub fn as_text(&self) -> Option<&str> {
         match self {
@@ -240,10 +249,22 @@ pub struct PlotSpec {
     pub series: String,
     /// Only these methods (default: all).
     pub methods: Vec<String>,
-    /// Logarithmic x axis (default: false).
-    pub log_x: bool,
-    /// Logarithmic y axis (default: false).
-    pub log_y: bool,
+    /// Only these scenes (default: all).
+    #[serde(default)]
+    pub scenes: Vec<String>,
+    /// Only the cells whose parameter takes one of these values, per
+    /// parameter (default: no filter).
+    #[serde(default)]
+    pub filter: BTreeMap<String, Vec<ParamValue>>,
+    /// One small panel per value of this column (`scene` or a parameter),
+    /// with shared axes (default: one panel).
+    #[serde(default)]
+    pub facet: Option<String>,
+    /// Logarithmic x axis (`None`: logarithmic when every x is positive and
+    /// the largest is at least 100 × the smallest).
+    pub log_x: Option<bool>,
+    /// Logarithmic y axis (`None`: as for x).
+    pub log_y: Option<bool>,
     /// Points only, no lines joining them (default: true when `x = "scene"`,
     /// which puts one category per scene on the x axis, and for a runs chart
     /// whose x is a timing column, whose order jumps around the sweep; false

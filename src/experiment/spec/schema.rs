@@ -93,13 +93,29 @@ struct PlotFile {
     y: Spanned<String>,
     series: Option<Spanned<String>>,
     methods: Option<Vec<Spanned<String>>>,
-    #[serde(default)]
-    log_x: bool,
-    #[serde(default)]
-    log_y: bool,
+    scenes: Option<Vec<Spanned<String>>>,
+    filter: Option<Spanned<BTreeMap<String, toml::Value>>>,
+    facet: Option<Spanned<String>>,
+    log_x: Option<bool>,
+    log_y: Option<bool>,
     points: Option<bool>,
     x_label: Option<String>,
     y_label: Option<String>,
+}
+
+/// A filter's values as TOML: one, or an array.
+fn filter_values(v: &toml::Value) -> Option<Vec<ParamValue>> {
+    let one = |v: &toml::Value| match v {
+        toml::Value::Boolean(b) => Some(ParamValue::Bool(*b)),
+        toml::Value::Integer(i) => Some(ParamValue::Int(*i)),
+        toml::Value::Float(r) => Some(ParamValue::Real(*r)),
+        toml::Value::String(t) => Some(ParamValue::Text(t.clone())),
+        _ => None,
+    };
+    match v {
+        toml::Value::Array(vs) => vs.iter().map(one).collect(),
+        v => one(v).map(|p| vec![p]),
+    }
 }
 
 pub(super) fn read_spec(
@@ -211,7 +227,8 @@ pub(super) fn read_spec(
     let mut plots: Vec<PlotSpec> = Vec::new();
     for (i, p) in file.plot.into_iter().enumerate() {
         let span = p.span();
-        let p = read_plot(src, i, p.into_inner(), &methods)?;
+        let scene_names: Vec<&str> = scenes.iter().map(|s| s.entry.name.as_str()).collect();
+        let p = read_plot(src, i, p.into_inner(), &methods, &scene_names)?;
         if plots.iter().any(|o| o.name == p.name) {
             return Err(src.err(&span, &format!("plot[{i}].name"), "duplicate plot name"));
         }
@@ -582,6 +599,7 @@ fn read_plot(
     i: usize,
     f: PlotFile,
     methods: &[MethodSpec],
+    scenes: &[&str],
 ) -> Result<PlotSpec, ExperimentError> {
     let key = |k: &str| format!("plot[{i}].{k}");
     let table = f.table;
@@ -665,6 +683,87 @@ fn read_plot(
         }
         plot_methods.push(m.into_inner());
     }
+    let mut plot_scenes = Vec::new();
+    for (j, s) in f.scenes.into_iter().flatten().enumerate() {
+        if !scenes.contains(&s.get_ref().as_str()) {
+            return Err(src.err(
+                &s.span(),
+                &format!("plot[{i}].scenes[{j}]"),
+                format!("no scene is named `{}`", s.get_ref()),
+            ));
+        }
+        plot_scenes.push(s.into_inner());
+    }
+    let mut filter = BTreeMap::new();
+    if let Some(table) = f.filter {
+        let span = table.span();
+        for (name, value) in table.into_inner() {
+            let at = format!("plot[{i}].filter.{name}");
+            if !series_params.contains(&name.as_str()) {
+                return Err(src.err(
+                    &span,
+                    &at,
+                    format!(
+                        "unknown parameter `{name}`; expected one of: {}",
+                        series_params.join(", ")
+                    ),
+                ));
+            }
+            let Some(values) = filter_values(&value) else {
+                return Err(src.err(
+                    &span,
+                    &at,
+                    "expected a value or an array of values (numbers, names or booleans)",
+                ));
+            };
+            for v in &values {
+                // A value no method takes would leave the chart empty.
+                let taken = methods.iter().any(|m| {
+                    m.fixed
+                        .get(&name)
+                        .into_iter()
+                        .chain(
+                            m.sweep
+                                .iter()
+                                .filter(|s| s.0 == name)
+                                .flat_map(|s| s.1.iter()),
+                        )
+                        .any(|w| w.same(v))
+                });
+                if !taken {
+                    return Err(src.err(
+                        &span,
+                        &at,
+                        format!("no method takes {name} = {}", v.canonical()),
+                    ));
+                }
+            }
+            filter.insert(name, values);
+        }
+    }
+    let facet = match f.facet {
+        Some(c) if c.get_ref() == "scene" && x == "scene" => {
+            return Err(src.err(
+                &c.span(),
+                &key("facet"),
+                "x is already one category per scene; facet by a parameter, or remove facet",
+            ));
+        }
+        Some(c) if c.get_ref() == "scene" || series_params.contains(&c.get_ref().as_str()) => {
+            Some(c.into_inner())
+        }
+        Some(c) => {
+            return Err(src.err(
+                &c.span(),
+                &key("facet"),
+                format!(
+                    "unknown facet column `{}`; expected scene or a parameter",
+                    c.get_ref()
+                ),
+            ));
+        }
+        None => None,
+    };
     let name = f.name.into_inner();
     Ok(PlotSpec {
         title: f.title.unwrap_or_else(|| name.replace('_', " ")),
@@ -679,6 +778,9 @@ fn read_plot(
         y,
         series,
         methods: plot_methods,
+        scenes: plot_scenes,
+        filter,
+        facet,
         log_x: f.log_x,
         log_y: f.log_y,
         x_label: f.x_label,
