@@ -362,7 +362,7 @@ fn bvh_matches_brute_force_on_cornell() {
         "cornell: {blocked} of 10⁴ blocked"
     );
     let hits = check_closest("cornell", &polys, &bvh, 10_000, 2);
-    assert!(hits > 7_000, "cornell: only {hits} rays hit a closed box");
+    assert!(hits > 7_000, "cornell: only {hits} rays hit the open box");
 }
 
 #[test]

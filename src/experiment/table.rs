@@ -42,39 +42,159 @@ fn num(v: Option<Real>) -> String {
     }
 }
 
+/// What a column of `runs.csv` holds, with the function that reads it from a
+/// result.
+#[derive(Clone, Copy)]
+pub enum ColumnKind {
+    /// A count, written as an integer (empty when `None`).
+    Count(fn(&CellResult) -> Option<u64>),
+    /// A real, written in shortest round-trip form (empty when `None`).
+    Real(fn(&CellResult) -> Option<Real>),
+    /// Text, written as is; charts cannot use it.
+    Text(fn(&CellResult) -> String),
+}
+
+impl ColumnKind {
+    /// Whether the column holds numbers (a chart may use it).
+    pub const fn is_numeric(self) -> bool {
+        !matches!(self, ColumnKind::Text(_))
+    }
+}
+
+/// A column of `runs.csv`: its header and what it holds.
+#[derive(Clone, Copy)]
+pub struct RunColumn {
+    /// The name in the header.
+    pub name: &'static str,
+    /// What it holds.
+    pub kind: ColumnKind,
+}
+
+const fn count(name: &'static str, read: fn(&CellResult) -> Option<u64>) -> RunColumn {
+    RunColumn {
+        name,
+        kind: ColumnKind::Count(read),
+    }
+}
+
+const fn real(name: &'static str, read: fn(&CellResult) -> Option<Real>) -> RunColumn {
+    RunColumn {
+        name,
+        kind: ColumnKind::Real(read),
+    }
+}
+
+const fn text(name: &'static str, read: fn(&CellResult) -> String) -> RunColumn {
+    RunColumn {
+        name,
+        kind: ColumnKind::Text(read),
+    }
+}
+
+/// The columns of `runs.csv` before the parameter columns, in order.
+pub const RUN_KEY_COLUMNS: &[RunColumn] = &[
+    text("index", |r| r.index.to_string()),
+    text("id", |r| r.id.clone()),
+    text("scene", |r| r.scene.clone()),
+    text("method", |r| r.method.clone()),
+    text("kind", |r| r.kind.name().to_string()),
+];
+
+/// The columns of `runs.csv` after the parameter columns, in order: the one
+/// list that the header, the rows, [`run_value`] and the chart columns
+/// ([`RUN_COLUMNS`](super::spec::RUN_COLUMNS), its numeric ones) all read.
+pub const RUN_RESULT_COLUMNS: &[RunColumn] = &[
+    text("status", |r| match &r.failure {
+        Some(f) => format!("failed: {f}"),
+        None => "ok".to_string(),
+    }),
+    count("elements", |r| Some(r.stats.elements)),
+    count("leaves", |r| Some(r.stats.leaves)),
+    count("links", |r| Some(r.stats.links)),
+    count("leaf_links", |r| Some(r.stats.leaf_links)),
+    count("link_bytes", |r| Some(r.stats.link_bytes)),
+    count("memory_bytes", |r| Some(r.memory_bytes)),
+    count("form_factor_evals", |r| Some(r.stats.form_factor_evals)),
+    count("rays", |r| Some(r.stats.rays)),
+    count("iterations", |r| Some(r.stats.iterations)),
+    text("converged", |r| r.converged.to_string()),
+    real("final_residual", |r| r.final_residual),
+    real("error", |r| r.error),
+    real("max_relative_error", |r| r.max_relative_error),
+    real("worst_surface_error", |r| r.worst_surface_error),
+    text("worst_surface", |r| {
+        r.worst_surface.clone().unwrap_or_default()
+    }),
+    real("big_surface_error", |r| r.big_surface_error),
+    real("image_error", |r| r.image_error),
+    count("iterations_to_target", |r| r.iterations_to_target),
+    real("seconds_to_target", |r| r.seconds_to_target),
+    real("seconds_setup", |r| Some(r.stats.seconds.setup)),
+    real("seconds_refine", |r| Some(r.stats.seconds.refine)),
+    real("seconds_solve", |r| Some(r.stats.seconds.solve)),
+    real("seconds_total", |r| Some(r.stats.seconds.total)),
+    real("seconds_total_min", |r| {
+        Some(timing_range(r, "seconds_total").map_or(r.stats.seconds.total, |t| t.0))
+    }),
+    real("seconds_total_max", |r| {
+        Some(timing_range(r, "seconds_total").map_or(r.stats.seconds.total, |t| t.1))
+    }),
+];
+
+/// How many of [`RUN_RESULT_COLUMNS`] are numeric.
+pub(super) const fn numeric_run_column_count() -> usize {
+    let mut n = 0;
+    let mut i = 0;
+    while i < RUN_RESULT_COLUMNS.len() {
+        if RUN_RESULT_COLUMNS[i].kind.is_numeric() {
+            n += 1;
+        }
+        i += 1;
+    }
+    n
+}
+
+/// The names of the numeric columns of [`RUN_RESULT_COLUMNS`], in order (`N`:
+/// [`numeric_run_column_count`]).
+pub(super) const fn numeric_run_columns<const N: usize>() -> [&'static str; N] {
+    let mut names = [""; N];
+    let mut n = 0;
+    let mut i = 0;
+    while i < RUN_RESULT_COLUMNS.len() {
+        if RUN_RESULT_COLUMNS[i].kind.is_numeric() {
+            names[n] = RUN_RESULT_COLUMNS[i].name;
+            n += 1;
+        }
+        i += 1;
+    }
+    assert!(n == N, "N must be numeric_run_column_count()");
+    names
+}
+
+impl RunColumn {
+    /// The column's value for `r` as `runs.csv` writes it.
+    fn cell(&self, r: &CellResult) -> String {
+        match self.kind {
+            ColumnKind::Count(read) => read(r).map_or(String::new(), |n| n.to_string()),
+            ColumnKind::Real(read) => num(read(r)),
+            ColumnKind::Text(read) => read(r),
+        }
+    }
+}
+
 /// The value of a numeric column of `runs.csv` for `r` (parameters included).
 pub fn run_value(r: &CellResult, column: &str) -> Option<Real> {
-    let s = &r.stats;
-    Some(match column {
-        "elements" => s.elements as Real,
-        "leaves" => s.leaves as Real,
-        "links" => s.links as Real,
-        "leaf_links" => s.leaf_links as Real,
-        "link_bytes" => s.link_bytes as Real,
-        "memory_bytes" => r.memory_bytes as Real,
-        "form_factor_evals" => s.form_factor_evals as Real,
-        "rays" => s.rays as Real,
-        "iterations" => s.iterations as Real,
-        "final_residual" => return r.final_residual,
-        "error" => return r.error,
-        "max_relative_error" => return r.max_relative_error,
-        "worst_surface_error" => return r.worst_surface_error,
-        "big_surface_error" => return r.big_surface_error,
-        "image_error" => return r.image_error,
-        "iterations_to_target" => return r.iterations_to_target.map(|i| i as Real),
-        "seconds_to_target" => return r.seconds_to_target,
-        "seconds_setup" => s.seconds.setup,
-        "seconds_refine" => s.seconds.refine,
-        "seconds_solve" => s.seconds.solve,
-        "seconds_total" => s.seconds.total,
-        "seconds_total_min" => {
-            return Some(timing_range(r, "seconds_total").map_or(s.seconds.total, |t| t.0));
-        }
-        "seconds_total_max" => {
-            return Some(timing_range(r, "seconds_total").map_or(s.seconds.total, |t| t.1));
-        }
-        other => return r.params.get(other).and_then(|v| v.as_real()),
-    })
+    match RUN_RESULT_COLUMNS.iter().find(|c| c.name == column) {
+        Some(RunColumn {
+            kind: ColumnKind::Count(read),
+            ..
+        }) => read(r).map(|n| n as Real),
+        Some(RunColumn {
+            kind: ColumnKind::Real(read),
+            ..
+        }) => read(r),
+        _ => r.params.get(column).and_then(|v| v.as_real()),
+    }
 }
 
 /// The (minimum, maximum) of a timing column over a repeated cell's runs
@@ -104,92 +224,24 @@ fn span(values: impl Iterator<Item = Real>) -> (Real, Real) {
 pub fn runs_csv(spec: &Spec, results: &[CellResult]) -> Result<Vec<u8>, ExperimentError> {
     let params = param_columns(&spec.methods);
     let mut w = csv::Writer::from_writer(Vec::new());
-    let mut header: Vec<String> = ["index", "id", "scene", "method", "kind"]
+    let header = RUN_KEY_COLUMNS
         .iter()
-        .map(|s| s.to_string())
-        .collect();
-    header.extend(params.iter().cloned());
-    header.extend(
-        [
-            "status",
-            "elements",
-            "leaves",
-            "links",
-            "leaf_links",
-            "link_bytes",
-            "memory_bytes",
-            "form_factor_evals",
-            "rays",
-            "iterations",
-            "converged",
-            "final_residual",
-            "error",
-            "max_relative_error",
-            "worst_surface_error",
-            "worst_surface",
-            "big_surface_error",
-            "image_error",
-            "iterations_to_target",
-            "seconds_to_target",
-            "seconds_setup",
-            "seconds_refine",
-            "seconds_solve",
-            "seconds_total",
-            "seconds_total_min",
-            "seconds_total_max",
-        ]
-        .iter()
-        .map(|s| s.to_string()),
-    );
+        .map(|c| c.name)
+        .chain(params.iter().map(String::as_str))
+        .chain(RUN_RESULT_COLUMNS.iter().map(|c| c.name));
     let csv_err = |e: csv::Error| ExperimentError::Usage(format!("writing runs.csv: {e}"));
-    w.write_record(&header).map_err(csv_err)?;
+    w.write_record(header).map_err(csv_err)?;
     for r in results {
-        let s = &r.stats;
-        let mut row = vec![
-            r.index.to_string(),
-            r.id.clone(),
-            r.scene.clone(),
-            r.method.clone(),
-            r.kind.name().to_string(),
-        ];
-        row.extend(
-            params
-                .iter()
-                .map(|p| r.params.get(p).map_or(String::new(), |v| v.canonical())),
-        );
-        row.push(match &r.failure {
-            Some(f) => format!("failed: {f}"),
-            None => "ok".to_string(),
-        });
-        row.extend([
-            s.elements.to_string(),
-            s.leaves.to_string(),
-            s.links.to_string(),
-            s.leaf_links.to_string(),
-            s.link_bytes.to_string(),
-            r.memory_bytes.to_string(),
-            s.form_factor_evals.to_string(),
-            s.rays.to_string(),
-            s.iterations.to_string(),
-            r.converged.to_string(),
-            num(r.final_residual),
-            num(r.error),
-            num(r.max_relative_error),
-            num(r.worst_surface_error),
-            r.worst_surface.clone().unwrap_or_default(),
-            num(r.big_surface_error),
-            num(r.image_error),
-            r.iterations_to_target
-                .map_or(String::new(), |i| i.to_string()),
-            num(r.seconds_to_target),
-            num(Some(s.seconds.setup)),
-            num(Some(s.seconds.refine)),
-            num(Some(s.seconds.solve)),
-            num(Some(s.seconds.total)),
-            num(run_value(r, "seconds_total_min")),
-            num(run_value(r, "seconds_total_max")),
-        ]);
-        w.write_record(&row).map_err(csv_err)?;
+        let row = RUN_KEY_COLUMNS
+            .iter()
+            .map(|c| c.cell(r))
+            .chain(
+                params
+                    .iter()
+                    .map(|p| r.params.get(p).map_or(String::new(), |v| v.canonical())),
+            )
+            .chain(RUN_RESULT_COLUMNS.iter().map(|c| c.cell(r)));
+        w.write_record(row).map_err(csv_err)?;
     }
     w.into_inner()
         .map_err(|e| ExperimentError::Usage(format!("writing runs.csv: {e}")))

@@ -277,32 +277,12 @@ pub struct PlotSpec {
     pub y_label: Option<String>,
 }
 
-/// The numeric columns of `runs.csv` a chart may use besides the parameters.
-pub const RUN_COLUMNS: &[&str] = &[
-    "elements",
-    "leaves",
-    "links",
-    "leaf_links",
-    "link_bytes",
-    "memory_bytes",
-    "form_factor_evals",
-    "rays",
-    "iterations",
-    "final_residual",
-    "error",
-    "max_relative_error",
-    "worst_surface_error",
-    "big_surface_error",
-    "image_error",
-    "iterations_to_target",
-    "seconds_to_target",
-    "seconds_setup",
-    "seconds_refine",
-    "seconds_solve",
-    "seconds_total",
-    "seconds_total_min",
-    "seconds_total_max",
-];
+/// The numeric columns of `runs.csv` a chart may use besides the parameters:
+/// those of [`RUN_RESULT_COLUMNS`](super::table::RUN_RESULT_COLUMNS), in order.
+pub const RUN_COLUMNS: &[&str] = &NUMERIC_RUN_COLUMNS;
+
+const NUMERIC_RUN_COLUMNS: [&str; super::table::numeric_run_column_count()] =
+    super::table::numeric_run_columns();
 
 /// The numeric columns of `history.csv` a chart may use.
 pub const HISTORY_COLUMNS: &[&str] = &[

@@ -45,7 +45,7 @@ struct SceneFile {
     reference_image: Option<Spanned<String>>,
 }
 
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 enum ReferenceKind {
     None,
@@ -57,14 +57,11 @@ enum ReferenceKind {
 }
 
 impl ReferenceKind {
-    fn name(self) -> &'static str {
-        match self {
-            ReferenceKind::None => "none",
-            ReferenceKind::Direct => "direct",
-            ReferenceKind::Classic => "classic",
-            ReferenceKind::PathTracer => "path-tracer",
-            ReferenceKind::ClosedForm => "closed-form",
-            ReferenceKind::Stored => "stored",
+    /// The name in specs: serde's (kebab-case).
+    fn name(self) -> String {
+        match serde_json::to_value(self) {
+            Ok(serde_json::Value::String(s)) => s,
+            _ => unreachable!("a unit variant serializes as its name"),
         }
     }
 }
@@ -521,7 +518,7 @@ fn read_reference(src: &Src, r: ReferenceFile) -> Result<ReferenceRead, Experime
     ];
     for (key, at, kinds) in given {
         if let (Some(at), false) = (at, kinds.contains(&kind)) {
-            let takes: Vec<&str> = kinds.iter().map(|k| k.name()).collect();
+            let takes: Vec<String> = kinds.iter().map(|k| k.name()).collect();
             return Err(src.err(
                 &at,
                 &format!("reference.{key}"),
