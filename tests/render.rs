@@ -1,13 +1,15 @@
-//! Rendering: the furnace seen from inside, the path tracer against the closed
-//! form, determinism, cameras, image files and comparison metrics.
+//! Rendering: the furnace seen from inside, the final gather, the path tracer
+//! against the closed form, determinism, cameras, image files and comparison metrics.
 
 use radiosity::geometry::Polygon;
 use radiosity::math::{PI, Real, Rgb, Vec3};
 use radiosity::mesh::{self, MeshOptions, Reconstruction};
+use radiosity::progress::Quiet;
 use radiosity::render::compare::{CompareOptions, compare_images, compare_surfaces};
 use radiosity::render::path_tracer::{PathTracer, PathTracerOptions};
 use radiosity::render::{
-    CameraError, HdrImage, MeshRenderer, PinholeCamera, RenderOptions, ToneMap,
+    CameraError, GatherOptions, Gatherer, HdrImage, MeshRenderer, PinholeCamera, RenderOptions,
+    ToneMap,
 };
 use radiosity::scene::{Camera, Scene, presets};
 use radiosity::solution::{Solution, SolvedElement};
@@ -320,6 +322,35 @@ fn cli_renders_a_saved_mesh_path_traces_and_compares() {
         img.pixels.iter().all(|c| (c.r() - FURNACE_L).abs() < 1e-6),
         "{img:?}"
     );
+    // The final gather reloads the scene the header names: exact too.
+    let (ok, text) = cli(&[
+        "render",
+        &p("f.ply"),
+        "--gather",
+        "--size",
+        "8x6",
+        "--aa",
+        "1",
+        "--out",
+        &p("g.pfm"),
+    ]);
+    assert!(ok, "{text}");
+    let img = HdrImage::load(std::path::Path::new(&p("g.pfm"))).unwrap();
+    assert!(
+        img.pixels.iter().all(|c| (c.r() - FURNACE_L).abs() < 1e-9),
+        "{img:?}"
+    );
+    // A mesh of another scene is refused, naming the fix.
+    let (ok, text) = cli(&[
+        "render",
+        &p("f.ply"),
+        "--gather",
+        "--scene",
+        "cornell",
+        "--out",
+        &p("x.pfm"),
+    ]);
+    assert!(!ok && text.contains("pass the scene"), "{text}");
     // The path-traced reference, image and JSON, compared with the exact
     // answer: the render above (L = 2 in every pixel) and a list of the six
     // faces at L = 2.
@@ -418,4 +449,95 @@ fn cli_renders_a_saved_mesh_path_traces_and_compares() {
     assert!(!ok && text.contains("field of view"), "{text}");
     let (ok, text) = cli(&["render", &p("missing.ply"), "--out", &p("x.png")]);
     assert!(!ok && text.contains("missing.ply"), "{text}");
+}
+
+#[test]
+fn final_gather_of_the_furnace_is_exact_at_every_pixel() {
+    // Every face emits Le = 1 with ρ = 0.5. The direct term is Le·ΣF over the
+    // other five faces, 1 at every point of a closed cube (exact form
+    // factors, nothing occludes); the gather rays read the reflected
+    // L − Le = 1 wherever they land. So L = Le + ρ(1 + 1) = 2 with no noise:
+    // only rounding remains.
+    let scene = presets::furnace(Default::default());
+    let sol = uniform_solution(&scene, 2, Rgb::splat(PI * FURNACE_L));
+    let m = mesh::build(&scene, &sol, &MeshOptions::default()).unwrap();
+    let gatherer = Gatherer::new(&m, &scene).unwrap();
+    let corner = Camera {
+        eye: Vec3::splat(0.5),
+        look_at: Vec3::splat(1.0),
+        up: Vec3::Y,
+        fov_y_degrees: 120.0,
+    };
+    for view in [scene.camera.unwrap(), corner] {
+        let cam = PinholeCamera::new(&view, 24, 16).unwrap();
+        let opts = RenderOptions {
+            aa: 2,
+            ..Default::default()
+        };
+        let r = gatherer.render(&cam, &opts, &GatherOptions::default(), &Quiet);
+        assert_eq!(r.background_pixels(), 0);
+        for (i, p) in r.image.pixels.iter().enumerate() {
+            for c in p.0 {
+                assert!((c - FURNACE_L).abs() < 1e-9, "pixel {i}: {p:?}");
+            }
+        }
+    }
+}
+
+#[test]
+fn final_gather_refuses_a_mesh_of_another_scene() {
+    let cornell = presets::cornell();
+    let sol = uniform_solution(&cornell, 0, Rgb::splat(1.0));
+    let m = mesh::build(&cornell, &sol, &MeshOptions::default()).unwrap();
+    let furnace = presets::furnace(Default::default());
+    let err = Gatherer::new(&m, &furnace).err().expect("a mismatch");
+    let text = err.to_string();
+    assert!(
+        text.contains("does not belong to scene") && text.contains("pass the scene"),
+        "{text}"
+    );
+}
+
+#[test]
+fn final_gather_of_the_cornell_box_beats_the_mesh_image_against_mitsuba() {
+    // The gather computes the direct light exactly at each pixel (sharp
+    // shadows, no reconstruction error), so what it adds to the reference's
+    // error beyond its own Monte Carlo noise is the indirect term's, a part
+    // of the mesh image's. Its noise is measured, from two seeds: the
+    // difference of two independent renders has √2 times one's noise.
+    use radiosity::experiment::cell::ReferenceImage;
+    use radiosity::render::compare::{IMAGE_BIN, binned_relative_rmse};
+    let scene = presets::cornell();
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data");
+    let reference = ReferenceImage::load(&scene, &dir.join("cornell_mitsuba.exr")).unwrap();
+    let run = radiosity::hierarchy::run(&scene, &Default::default()).unwrap();
+    let m = mesh::build(&scene, &run.solution, &MeshOptions::default()).unwrap();
+    let cam = &reference.camera;
+    let err = |img: &HdrImage, against: &HdrImage| {
+        binned_relative_rmse(img, against, IMAGE_BIN, Some(&reference.excluded)).unwrap()
+    };
+    let mesh_image = MeshRenderer::new(&m).render(cam, &RenderOptions::default());
+    let mesh_err = err(&mesh_image.image, &reference.image);
+    let gatherer = Gatherer::new(&m, &scene).unwrap();
+    let gather = |seed| {
+        let opts = RenderOptions {
+            aa: 2,
+            seed,
+            ..Default::default()
+        };
+        gatherer
+            .render(cam, &opts, &GatherOptions::default(), &Quiet)
+            .image
+    };
+    let (a, b) = (gather(0), gather(1));
+    let noise = err(&a, &b) / 2f64.sqrt();
+    let gather_err = err(&a, &reference.image);
+    let beyond_noise = (gather_err * gather_err - noise * noise).max(0.0).sqrt();
+    assert!(
+        beyond_noise < mesh_err,
+        "gather {gather_err:.4} (noise {noise:.4}, beyond it {beyond_noise:.4}) against the mesh image's {mesh_err:.4}"
+    );
+    eprintln!(
+        "gather {gather_err:.4} (noise {noise:.4}, beyond {beyond_noise:.4}); mesh {mesh_err:.4}"
+    );
 }

@@ -1,11 +1,13 @@
 //! `radiosity render FILE.ply`: any view of a solved mesh, without solving again.
 
-use anyhow::bail;
+use anyhow::{Context, bail};
 use clap::Args;
 use radiosity::math::{Real, Vec3};
 use radiosity::mesh::ply;
-use radiosity::render::{HdrImage, MeshRenderer, PinholeCamera, RenderOptions, ToneMap};
-use radiosity::scene::Camera;
+use radiosity::render::{
+    GatherOptions, Gatherer, HdrImage, MeshRenderer, PinholeCamera, RenderOptions, ToneMap,
+};
+use radiosity::scene::{self, Camera, LoadOptions, SceneSpec};
 use std::path::PathBuf;
 use std::time::Instant;
 
@@ -107,6 +109,47 @@ pub struct RenderArgs {
     /// No progress bar (it is drawn only when stderr is a terminal).
     #[arg(long)]
     pub quiet: bool,
+    /// A final gather: direct light computed exactly at each pixel's visible
+    /// point, one bounce of indirect light read from the mesh (needs the scene).
+    #[command(flatten)]
+    pub gather: GatherArgs,
+    /// The scene the mesh was solved from, for --gather: a preset or an .obj
+    /// path (default: the scene named in the file's header).
+    #[arg(long, value_name = "SCENE")]
+    pub scene: Option<String>,
+    /// With --scene: the solve kept the input patches (`solve --keep-patches`).
+    #[arg(long)]
+    pub keep_patches: bool,
+}
+
+/// The final-gather options shared by `render` and `solve`.
+#[derive(Debug, Clone, Args)]
+pub struct GatherArgs {
+    /// Render by final gather instead of reading the mesh's radiance.
+    #[arg(long)]
+    pub gather: bool,
+    /// With --gather: cosine-distributed rays per camera sample for the indirect light.
+    #[arg(long, value_name = "N", default_value_t = GatherOptions::default().rays)]
+    pub gather_rays: u32,
+    /// With --gather: K × K shadow rays per emitter per camera sample.
+    #[arg(long, value_name = "K", default_value_t = GatherOptions::default().shadow_side)]
+    pub shadow_rays: u32,
+}
+
+impl GatherArgs {
+    /// The gather's options, `None` without --gather.
+    pub fn options(&self) -> anyhow::Result<Option<GatherOptions>> {
+        if !self.gather {
+            return Ok(None);
+        }
+        if self.shadow_rays == 0 {
+            bail!("--shadow-rays 0 casts no shadow rays: pass 1 or more");
+        }
+        Ok(Some(GatherOptions {
+            rays: self.gather_rays,
+            shadow_side: self.shadow_rays,
+        }))
+    }
 }
 
 /// Runs `radiosity render`.
@@ -131,7 +174,36 @@ pub fn run(args: &RenderArgs) -> anyhow::Result<()> {
         ..Default::default()
     };
     let bar = super::progress_bar::Bar::new(args.quiet);
-    let r = renderer.render_watched(&cam, &opts, &bar);
+    let r = match args.gather.options()? {
+        None => renderer.render_watched(&cam, &opts, &bar),
+        Some(g) => {
+            let named = file
+                .comments
+                .iter()
+                .find_map(|c| c.strip_prefix("scene "))
+                .map(|s| s.trim().to_string());
+            let Some(source) = args.scene.clone().or(named) else {
+                bail!(
+                    "--gather needs the scene {} was solved from: pass --scene SCENE",
+                    args.file.display()
+                );
+            };
+            let spec: SceneSpec = source.parse()?;
+            let options = LoadOptions {
+                split_near_faces: !args.keep_patches,
+            };
+            let scene = scene::load_with(&spec, &options)
+                .with_context(|| {
+                    format!(
+                        "loading scene `{source}` for --gather (pass --scene SCENE, the one {} was solved from)",
+                        args.file.display()
+                    )
+                })?
+                .scene;
+            let gatherer = Gatherer::new(&file.mesh, &scene)?;
+            gatherer.render(&cam, &opts, &g, &bar)
+        }
+    };
     bar.finish();
     let render = t2.elapsed().as_secs_f64();
     r.image.save(

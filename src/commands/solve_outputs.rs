@@ -2,13 +2,14 @@
 //! OBJ), an image from the scene's camera, and a convergence plot. Each is
 //! optional; the default run (`cargo run --release`) asks for all of them.
 
-use super::render::parse_size;
+use super::render::{GatherArgs, parse_size};
 use anyhow::{Context, bail};
 use clap::Args;
 use radiosity::experiment::plot;
 use radiosity::math::Real;
 use radiosity::mesh::{self, MeshOptions, Reconstruction, SaveOptions};
-use radiosity::render::{self, RenderOptions, ToneMap};
+use radiosity::progress::Quiet;
+use radiosity::render::{self, Gatherer, HdrImage, PinholeCamera, RenderOptions, ToneMap};
 use radiosity::scene::Scene;
 use radiosity::solution::Solution;
 use radiosity::solve::SolveReport;
@@ -34,6 +35,9 @@ pub struct SolveOutputArgs {
     /// N × N stratified samples per pixel (default: 4).
     #[arg(long, default_value_t = 4)]
     pub aa: u32,
+    /// The image by final gather (direct light exact at each pixel).
+    #[command(flatten)]
+    pub gather: GatherArgs,
     /// Exposure in stops for PNG output (default: 0).
     #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
     pub exposure: Real,
@@ -106,7 +110,18 @@ pub fn write(
         let tone = ToneMap {
             exposure: args.exposure,
         };
-        let (_, seconds) = render::render_to_file(m, &camera, args.size, &opts, &tone, path)?;
+        let (_, seconds) = match args.gather.options()? {
+            None => render::render_to_file(m, &camera, args.size, &opts, &tone, path)?,
+            Some(g) => {
+                HdrImage::check_extension(path)?;
+                let cam = PinholeCamera::new(&camera, args.size.0, args.size.1)?;
+                let t = std::time::Instant::now();
+                let r = Gatherer::new(m, scene)?.render(&cam, &opts, &g, &Quiet);
+                let seconds = t.elapsed().as_secs_f64();
+                r.image.save(path, &tone)?;
+                (r, seconds)
+            }
+        };
         println!(
             "wrote {} ({}x{}, {}x{} samples per pixel, rendered in {:.3} s against a {:.3} s solve)",
             path.display(),

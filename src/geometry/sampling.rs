@@ -153,6 +153,13 @@ pub fn stratified_points<'a>(
 /// A cosine-weighted direction about the unit normal `n` (Malley's method).
 pub fn cosine_direction(n: Vec3, rng: &mut Rng) -> Vec3 {
     let (u1, u2) = (rng.next_real(), rng.next_real());
+    cosine_direction_at(n, u1, u2)
+}
+
+/// The cosine-distributed direction about unit `n` for unit-square
+/// coordinates (u1, u2) (Malley's method: the unit disk's uniform point
+/// (√u1, 2π·u2) lifted to the hemisphere), for stratified sampling.
+pub fn cosine_direction_at(n: Vec3, u1: Real, u2: Real) -> Vec3 {
     let r = u1.sqrt();
     let phi = 2.0 * PI * u2;
     let (t, b) = n.any_orthonormal_pair();

@@ -6,7 +6,7 @@
 use super::camera::PinholeCamera;
 use super::image::HdrImage;
 use crate::geometry::{Bvh, NO_PRIMITIVE, Rng};
-use crate::math::{Real, Rgb};
+use crate::math::{Real, Rgb, Vec3};
 use crate::mesh::Mesh;
 use crate::progress::{Progress, Quiet};
 use rayon::prelude::*;
@@ -78,6 +78,23 @@ impl<'a> MeshRenderer<'a> {
         opts: &RenderOptions,
         progress: &dyn Progress,
     ) -> Rendering {
+        self.render_with(camera, opts, progress, &|dir, _| {
+            self.trace(camera, dir, opts.cull_back)
+        })
+    }
+
+    /// The view of `camera` with `shade(dir, rng)` giving the radiance seen
+    /// along each sample's direction (`None`: the background): `opts.aa`²
+    /// stratified, jittered samples per pixel, rows in parallel, each pixel
+    /// drawing from its own stream of `opts.seed` (the same bits on any
+    /// thread count).
+    pub fn render_with(
+        &self,
+        camera: &PinholeCamera,
+        opts: &RenderOptions,
+        progress: &dyn Progress,
+        shade: &(dyn Fn(Vec3, &mut Rng) -> Option<Rgb> + Sync),
+    ) -> Rendering {
         let (w, h) = (camera.width as usize, camera.height as usize);
         let n = opts.aa.max(1);
         let inv = 1.0 / n as Real;
@@ -96,7 +113,7 @@ impl<'a> MeshRenderer<'a> {
                             let px = x as Real + (i as Real + rng.next_real()) * inv;
                             let py = y as Real + (j as Real + rng.next_real()) * inv;
                             let dir = camera.direction(px, py);
-                            if let Some(l) = self.trace(camera, dir, opts.cull_back) {
+                            if let Some(l) = shade(dir, &mut rng) {
                                 sum += l;
                                 hits += 1;
                             }
@@ -116,24 +133,28 @@ impl<'a> MeshRenderer<'a> {
         Rendering { image, coverage }
     }
 
-    /// The radiance seen along `dir` from the eye, or `None` for the background.
-    fn trace(&self, camera: &PinholeCamera, dir: crate::math::Vec3, cull: bool) -> Option<Rgb> {
+    /// The nearest triangle along origin + t·dir for t in (t_min, ∞),
+    /// skipping triangle `skip`: its index, t, and the mesh's interpolated
+    /// radiance there.
+    pub fn hit(&self, origin: Vec3, dir: Vec3, t_min: Real, skip: u32) -> Option<(u32, Real, Rgb)> {
         let hit = self
             .bvh
-            .closest_hit(camera.eye, dir, 0.0, Real::INFINITY, NO_PRIMITIVE)?;
+            .closest_hit(origin, dir, t_min, Real::INFINITY, skip)?;
         let t = self.mesh.triangles[hit.primitive as usize];
-        if cull {
-            let tri = self.mesh.triangle(hit.primitive as usize);
-            if tri.area_vector2().dot(dir) >= 0.0 {
-                return Some(Rgb::ZERO);
-            }
-        }
         let r = &self.mesh.radiance;
         // Barycentric interpolation: weights (1 − u − v, u, v) on the triangle's vertices.
-        Some(
-            r[t[0] as usize] * (1.0 - hit.u - hit.v)
-                + r[t[1] as usize] * hit.u
-                + r[t[2] as usize] * hit.v,
-        )
+        let l = r[t[0] as usize] * (1.0 - hit.u - hit.v)
+            + r[t[1] as usize] * hit.u
+            + r[t[2] as usize] * hit.v;
+        Some((hit.primitive, hit.t, l))
+    }
+
+    /// The radiance seen along `dir` from the eye, or `None` for the background.
+    fn trace(&self, camera: &PinholeCamera, dir: Vec3, cull: bool) -> Option<Rgb> {
+        let (tri, _, l) = self.hit(camera.eye, dir, 0.0, NO_PRIMITIVE)?;
+        if cull && self.mesh.triangle(tri as usize).area_vector2().dot(dir) >= 0.0 {
+            return Some(Rgb::ZERO);
+        }
+        Some(l)
     }
 }

@@ -1,0 +1,227 @@
+//! The final gather: an image from a radiosity solution with the direct light
+//! computed at each pixel's visible point (Reichert 1992; Lischinski, Tampieri
+//! & Greenberg 1993, §5; Smits 1994, ch. 6).
+//!
+//! At the point x on patch i with normal n that a camera sample sees,
+//!
+//! L(x) = Le(i) + ρ(i)/π · Σₑ π·Le(e)·F(x → e)·V(x, e) + ρ(i) · ⟨L_r(y)⟩,
+//!
+//! - **direct**: for each emitter e ≠ i, the exact point-to-polygon form factor
+//!   F(x → e) (unoccluded, [`crate::form_factor::analytic::point_to_polygon`])
+//!   times its visible share V, estimated from k × k stratified points y on e
+//!   as Σ K·v / Σ K with the kernel K = cos θₓ cos θ_y / r² (the ratio estimate
+//!   the form factors use, consistent, O(1/k²) bias), v from a shadow ray
+//!   through the scene's own polygons;
+//! - **indirect**: one bounce gathered from the solution, the mean over
+//!   cosine-distributed rays of the reflected radiance L_r = L_mesh − Le at
+//!   their nearest hit on the solution's mesh (interpolated vertex radiance);
+//!   back faces give 0, and the first k² of the rays are stratified over
+//!   k × k cells of the unit square. Cosine sampling makes ρ·⟨L_r⟩ the unbiased estimate of
+//!   ρ/π ∫ L_r cos θ dω.
+//!
+//! Emission is counted once: at the visible point, and in the direct term; the
+//! gather rays read only reflected light. In a closed furnace (every face
+//! emitting Le, reflectance ρ) every term is exact and the image is
+//! Le/(1 − ρ) at every pixel with no noise. Deterministic per seed: each pixel
+//! draws from its own stream ([`MeshRenderer::render_with`]).
+
+use super::camera::PinholeCamera;
+use super::raycast::{MeshRenderer, RenderOptions, Rendering};
+use crate::form_factor::analytic::point_to_polygon;
+use crate::geometry::sampling::cosine_direction_at;
+use crate::geometry::{Bvh, NO_PRIMITIVE, Rng, cosine_direction, stratified_points};
+use crate::math::{PI, Real, Rgb, Vec3};
+use crate::mesh::Mesh;
+use crate::progress::Progress;
+use crate::scene::Scene;
+
+/// Sample counts of the gather.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct GatherOptions {
+    /// Cosine-distributed rays per camera sample for the indirect light
+    /// (default: 16; 0 leaves indirect light out).
+    pub rays: u32,
+    /// k: k × k stratified shadow rays per emitter per camera sample
+    /// (default: 2).
+    pub shadow_side: u32,
+}
+
+impl Default for GatherOptions {
+    fn default() -> Self {
+        GatherOptions {
+            rays: 16,
+            shadow_side: 2,
+        }
+    }
+}
+
+/// Why a gather cannot run on a mesh and a scene.
+#[derive(Debug, thiserror::Error)]
+pub enum GatherError {
+    /// The mesh was not solved from this scene.
+    #[error(
+        "the mesh does not belong to scene `{scene}`: triangle {triangle} lies on patch {patch} \
+         of surface {mesh_surface}, but {found}; pass the scene the mesh was solved from \
+         (with --keep-patches if the solve had it)"
+    )]
+    Mismatch {
+        /// The scene's name.
+        scene: String,
+        /// The first triangle that does not fit.
+        triangle: usize,
+        /// Its patch index.
+        patch: u32,
+        /// Its surface index in the mesh.
+        mesh_surface: u32,
+        /// What the scene has instead.
+        found: String,
+    },
+}
+
+/// A solution's mesh with its scene, ready to render final-gather views.
+pub struct Gatherer<'a> {
+    mesh: &'a Mesh,
+    scene: &'a Scene,
+    renderer: MeshRenderer<'a>,
+    /// The scene's polygons, for shadow rays (ids are patch indices).
+    shadows: Bvh,
+    normals: Vec<Vec3>,
+    emitters: Vec<u32>,
+    /// Offset of gather rays from their surface (scene scale × 1e-9).
+    t_min: Real,
+}
+
+impl<'a> Gatherer<'a> {
+    /// Checks that every triangle of `mesh` lies on a patch of `scene` with
+    /// the same surface, and builds both BVHs.
+    pub fn new(mesh: &'a Mesh, scene: &'a Scene) -> Result<Gatherer<'a>, GatherError> {
+        for (t, (&patch, &surface)) in mesh
+            .triangle_patch
+            .iter()
+            .zip(&mesh.triangle_surface)
+            .enumerate()
+        {
+            let found = match scene.patches.get(patch as usize) {
+                None => Some(format!("the scene has {} patches", scene.patches.len())),
+                Some(p) if p.surface != surface => Some(format!(
+                    "the scene's patch {patch} is on surface {}",
+                    p.surface
+                )),
+                Some(_) => None,
+            };
+            if let Some(found) = found {
+                return Err(GatherError::Mismatch {
+                    scene: scene.name.clone(),
+                    triangle: t,
+                    patch,
+                    mesh_surface: surface,
+                    found,
+                });
+            }
+        }
+        Ok(Gatherer {
+            mesh,
+            scene,
+            renderer: MeshRenderer::new(mesh),
+            shadows: Bvh::build(&scene.polygons()),
+            normals: scene.patches.iter().map(|p| p.polygon.normal()).collect(),
+            emitters: scene.emitters().map(|i| i as u32).collect(),
+            t_min: 1e-9 * scene.bbox().diagonal(),
+        })
+    }
+
+    /// The view of `camera`, `opts.aa`² camera samples per pixel, each shaded
+    /// by the gather.
+    pub fn render(
+        &self,
+        camera: &PinholeCamera,
+        opts: &RenderOptions,
+        gather: &GatherOptions,
+        progress: &dyn Progress,
+    ) -> Rendering {
+        self.renderer
+            .render_with(camera, opts, progress, &|dir, rng| {
+                let (tri, t, _) = self.renderer.hit(camera.eye, dir, 0.0, NO_PRIMITIVE)?;
+                let patch = self.mesh.triangle_patch[tri as usize];
+                let n = self.normals[patch as usize];
+                if n.dot(dir) >= 0.0 {
+                    // One-sided, as the solution: a back face is black.
+                    return Some(Rgb::ZERO);
+                }
+                Some(self.radiance(camera.eye + dir * t, tri, patch, gather, rng))
+            })
+    }
+
+    /// The radiance leaving point `x` of mesh triangle `tri` on `patch`.
+    fn radiance(&self, x: Vec3, tri: u32, patch: u32, opts: &GatherOptions, rng: &mut Rng) -> Rgb {
+        let le = self.scene.material_of(patch as usize).emission;
+        let rho = self.scene.reflectance(patch as usize);
+        if rho.is_black() {
+            return le;
+        }
+        let n = self.normals[patch as usize];
+        // Direct: Σ Le·F·V, the irradiance over π.
+        let mut direct = Rgb::ZERO;
+        for &e in &self.emitters {
+            if e == patch {
+                continue;
+            }
+            let poly = &self.scene.patches[e as usize].polygon;
+            let f = point_to_polygon(x, n, poly);
+            if f <= 0.0 {
+                continue;
+            }
+            let v = self.visible_share(x, n, patch, e, opts.shadow_side, rng);
+            direct += self.scene.material_of(e as usize).emission * (PI * f * v);
+        }
+        // Indirect: the mean reflected radiance over cosine-distributed rays.
+        // The first k² rays stratified over k × k cells of the unit square.
+        let mut indirect = Rgb::ZERO;
+        let k = (opts.rays as Real).sqrt().floor() as u32;
+        for r in 0..opts.rays {
+            let d = if r < k * k {
+                let (i, j) = (r % k, r / k);
+                let u1 = (i as Real + rng.next_real()) / k as Real;
+                let u2 = (j as Real + rng.next_real()) / k as Real;
+                cosine_direction_at(n, u1, u2)
+            } else {
+                cosine_direction(n, rng)
+            };
+            let Some((hit, _, l)) = self.renderer.hit(x, d, self.t_min, tri) else {
+                continue;
+            };
+            let q = self.mesh.triangle_patch[hit as usize];
+            if self.normals[q as usize].dot(d) >= 0.0 {
+                continue;
+            }
+            let reflected = l - self.scene.material_of(q as usize).emission;
+            indirect += reflected.map(|c| c.max(0.0));
+        }
+        if opts.rays > 0 {
+            indirect = indirect / opts.rays as Real;
+        }
+        le + rho * (direct / PI + indirect)
+    }
+
+    /// The kernel-weighted visible share of emitter `e` from `x` on `patch`.
+    fn visible_share(&self, x: Vec3, n: Vec3, patch: u32, e: u32, k: u32, rng: &mut Rng) -> Real {
+        let poly = &self.scene.patches[e as usize].polygon;
+        let ne = self.normals[e as usize];
+        let (mut seen, mut total) = (0.0, 0.0);
+        for wp in stratified_points(poly, k as usize, true, rng) {
+            let d = wp.point - x;
+            let r2 = d.length_squared();
+            let (cx, cy) = (n.dot(d), -ne.dot(d));
+            if r2 <= 0.0 || cx <= 0.0 || cy <= 0.0 {
+                continue;
+            }
+            let kernel = cx * cy / (r2 * r2) * wp.weight;
+            total += kernel;
+            if !self.shadows.occluded(x, wp.point, [patch, e]) {
+                seen += kernel;
+            }
+        }
+        // Every sample below the horizon: F is a sliver; count it unoccluded.
+        if total > 0.0 { seen / total } else { 1.0 }
+    }
+}
