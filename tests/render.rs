@@ -93,7 +93,13 @@ fn renders_are_identical_on_any_thread_count() {
                     ..Default::default()
                 },
             );
-            (r.image, p.image)
+            let g = Gatherer::new(&m, &scene).unwrap().render(
+                &cam,
+                &RenderOptions::default(),
+                &GatherOptions::default(),
+                &Quiet,
+            );
+            (r.image, p.image, g.image)
         })
     };
     assert_eq!(run(1), run(3));
