@@ -489,15 +489,15 @@ pub enum CaseSet {
 
 macro_rules! display_by_serde {
     ($($t:ty),*) => {$(
-        impl fmt::Display for $t {
-            fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        impl ::std::fmt::Display for $t {
+            fn fmt(&self, f: &mut ::std::fmt::Formatter<'_>) -> ::std::fmt::Result {
                 match serde_json::to_value(self) {
                     Ok(serde_json::Value::String(s)) => f.write_str(&s),
-                    _ => Err(fmt::Error),
+                    _ => Err(::std::fmt::Error),
                 }
             }
         }
-        impl FromStr for $t {
+        impl ::std::str::FromStr for $t {
             type Err = String;
             fn from_str(s: &str) -> Result<Self, Self::Err> {
                 serde_json::from_value(serde_json::Value::String(s.to_string()))
@@ -506,6 +506,7 @@ macro_rules! display_by_serde {
         }
     )*};
 }
+pub(crate) use display_by_serde;
 display_by_serde!(KernelKind, CaseSet);
 
 /// The form-factor experiments' kernel and cases.

@@ -8,8 +8,7 @@ use clap::Args;
 use radiosity::experiment::plot;
 use radiosity::math::Real;
 use radiosity::mesh::{self, MeshOptions, Reconstruction, SaveOptions};
-use radiosity::progress::Quiet;
-use radiosity::render::{self, Gatherer, HdrImage, PinholeCamera, RenderOptions, ToneMap};
+use radiosity::render::{self, RenderOptions, ToneMap};
 use radiosity::scene::Scene;
 use radiosity::solution::Solution;
 use radiosity::solve::SolveReport;
@@ -110,18 +109,16 @@ pub fn write(
         let tone = ToneMap {
             exposure: args.exposure,
         };
-        let (_, seconds) = match args.gather.options()? {
-            None => render::render_to_file(m, &camera, args.size, &opts, &tone, path)?,
-            Some(g) => {
-                HdrImage::check_extension(path)?;
-                let cam = PinholeCamera::new(&camera, args.size.0, args.size.1)?;
-                let t = std::time::Instant::now();
-                let r = Gatherer::new(m, scene)?.render(&cam, &opts, &g, &Quiet);
-                let seconds = t.elapsed().as_secs_f64();
-                r.image.save(path, &tone)?;
-                (r, seconds)
-            }
-        };
+        let gather = args.gather.options()?;
+        let (_, seconds) = render::render_to_file(
+            m,
+            &camera,
+            args.size,
+            &opts,
+            gather.as_ref().map(|g| (scene, g)),
+            &tone,
+            path,
+        )?;
         println!(
             "wrote {} ({}x{}, {}x{} samples per pixel, rendered in {:.3} s against a {:.3} s solve)",
             path.display(),

@@ -275,12 +275,13 @@ fn legend_size(entries: &[(String, RGBColor, Swatch)]) -> (u32, u32) {
 }
 
 /// The corner of the plot area where a legend box of `box_px` (in a plot
-/// area of `plot_px`) covers no data: no point, bar end, line midpoint or
+/// area of `plot_px`) covers no data (the drawable `data` and `bars`): no point, bar end, line midpoint or
 /// level dash. `None` when every corner has data, and the legend goes
 /// beside the chart.
 fn free_corner(
     chart: &Chart,
     data: &[(String, Vec<(f64, f64)>)],
+    bars: &[Vec<(f64, f64, f64, f64)>],
     (x_span, y_span): ((f64, f64), (f64, f64)),
     box_px: (u32, u32),
     plot_px: (f64, f64),
@@ -306,8 +307,8 @@ fn free_corner(
                 .map(|w| (0.5 * (w[0].0 + w[1].0), 0.5 * (w[0].1 + w[1].1))),
         );
     }
-    for bars in chart.clean_bars() {
-        marks.extend(bars.iter().flat_map(|b| [(b.0, b.1), (b.0, b.3)]));
+    for b in bars.iter().flatten() {
+        marks.extend([(b.0, b.1), (b.0, b.3)]);
     }
     if let Some(level) = &chart.level {
         for &(x0, x1, y) in &level.segments {
@@ -342,6 +343,18 @@ fn tick_log(v: f64) -> String {
         return String::new();
     }
     tick(v)
+}
+
+/// Height in pixels below the x axis for its ticks and description; with
+/// categories, room for the longest name hanging upright (about 7 px a
+/// character at 13 px).
+fn x_label_area(chart: &Chart, small: bool) -> u32 {
+    let longest = chart.x_categories.iter().map(|c| c.chars().count()).max();
+    match longest {
+        Some(n) => 34 + 7 * n as u32,
+        None if small => 40,
+        None => 52,
+    }
 }
 
 /// How one panel is drawn.
@@ -385,19 +398,8 @@ where
     let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
     let (log_x, log_y) = (chart.log_x, chart.log_y);
     let categories = &chart.x_categories;
-    let longest = categories
-        .iter()
-        .map(|c| c.chars().count())
-        .max()
-        .unwrap_or(0);
     let (label_px, desc_px) = if style.small { (11, 12) } else { (15, 17) };
-    let x_area = if !categories.is_empty() {
-        34 + 7 * longest as u32
-    } else if style.small {
-        40
-    } else {
-        52
-    };
+    let x_area = x_label_area(chart, style.small);
     let mut ctx = ChartBuilder::on(root)
         .caption(style.caption.0, ("sans-serif", style.caption.1))
         .margin(if style.small { 8 } else { 14 })
@@ -655,22 +657,11 @@ fn draw<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, chart: &Chart) -> Resu
     let title_px = caption_size(&chart.title, w);
     let corner = if chart.facets.is_empty() && !entries.is_empty() {
         // The plot area inside the axes' label areas and the caption.
-        let x_area = if chart.x_categories.is_empty() {
-            52.0
-        } else {
-            34.0 + 7.0
-                * chart
-                    .x_categories
-                    .iter()
-                    .map(|c| c.len())
-                    .max()
-                    .unwrap_or(0) as f64
-        };
         let plot_px = (
             w as f64 - 78.0 - 28.0,
-            (h - notes_h) as f64 - x_area - title_px - 38.0,
+            (h - notes_h) as f64 - x_label_area(chart, false) as f64 - title_px - 38.0,
         );
-        free_corner(chart, &data, spans, box_px, plot_px)
+        free_corner(chart, &data, &bars, spans, box_px, plot_px)
     } else {
         None
     };

@@ -19,7 +19,8 @@ pub use raycast::{MeshRenderer, RenderOptions, Rendering};
 
 use crate::math::Real;
 use crate::mesh::Mesh;
-use crate::scene::Camera;
+use crate::progress::Quiet;
+use crate::scene::{Camera, Scene};
 
 /// Why a view could not be rendered to a file.
 #[derive(Debug, thiserror::Error)]
@@ -30,24 +31,32 @@ pub enum ViewError {
     /// The image could not be written.
     #[error(transparent)]
     Image(#[from] ImageError),
+    /// The mesh and the scene of a final gather do not belong together.
+    #[error(transparent)]
+    Gather(#[from] GatherError),
 }
 
-/// Renders `mesh` from `camera` at `width` × `height` with `opts` and writes
-/// the image to `out` (format by extension, PNG tone-mapped by `tone`), the
-/// extension checked before any work. Returns the rendering and its seconds
-/// (ray casting only, BVH build included). The default run's `out/cornell.png`.
+/// Renders `mesh` from `camera` at `width` × `height` with `opts` (by final
+/// gather over `gather`'s scene when given) and writes the image to `out`
+/// (format by extension, PNG tone-mapped by `tone`), the extension checked
+/// before any work. Returns the rendering and its seconds (BVH builds
+/// included). The default run's `out/cornell.png`.
 pub fn render_to_file(
     mesh: &Mesh,
     camera: &Camera,
     (width, height): (u32, u32),
     opts: &RenderOptions,
+    gather: Option<(&Scene, &GatherOptions)>,
     tone: &ToneMap,
     out: &std::path::Path,
 ) -> Result<(Rendering, Real), ViewError> {
     HdrImage::check_extension(out)?;
     let cam = PinholeCamera::new(camera, width, height)?;
     let t = std::time::Instant::now();
-    let r = MeshRenderer::new(mesh).render(&cam, opts);
+    let r = match gather {
+        None => MeshRenderer::new(mesh).render(&cam, opts),
+        Some((scene, g)) => Gatherer::new(mesh, scene)?.render(&cam, opts, g, &Quiet),
+    };
     let secs = t.elapsed().as_secs_f64();
     r.image.save(out, tone)?;
     Ok((r, secs))

@@ -56,15 +56,8 @@ enum ReferenceKind {
     Stored,
 }
 
-impl ReferenceKind {
-    /// The name in specs: serde's (kebab-case).
-    fn name(self) -> String {
-        match serde_json::to_value(self) {
-            Ok(serde_json::Value::String(s)) => s,
-            _ => unreachable!("a unit variant serializes as its name"),
-        }
-    }
-}
+// The name in specs, serde's kebab-case one.
+crate::params::display_by_serde!(ReferenceKind);
 
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -518,14 +511,14 @@ fn read_reference(src: &Src, r: ReferenceFile) -> Result<ReferenceRead, Experime
     ];
     for (key, at, kinds) in given {
         if let (Some(at), false) = (at, kinds.contains(&kind)) {
-            let takes: Vec<String> = kinds.iter().map(|k| k.name()).collect();
+            let takes: Vec<String> = kinds.iter().map(|k| k.to_string()).collect();
             return Err(src.err(
                 &at,
                 &format!("reference.{key}"),
                 format!(
                     "`{key}` applies only to kind {}, not {}",
                     takes.join(" and "),
-                    kind.name()
+                    kind
                 ),
             ));
         }
