@@ -29,10 +29,10 @@ fn stages(c: &mut Criterion) {
     for (name, scene) in &scenes {
         let stages = Stages::new(scene, &config).unwrap();
         group.bench_function(format!("link/{name}"), |b| {
-            b.iter(|| black_box(stages.link(scene)))
+            b.iter(|| black_box(stages.link(scene).unwrap()))
         });
         // Refinement with the emission only (the first round of the loop).
-        let linked = stages.link(scene);
+        let linked = stages.link(scene).unwrap();
         group.bench_function(format!("refine/{name}"), |b| {
             b.iter(|| {
                 let mut h = linked.clone();

@@ -379,6 +379,48 @@ impl FromStr for IterationKind {
     }
 }
 
+/// Whether the hierarchy clusters its input patches.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Clustering {
+    /// Refinement starts from one self-link on a cluster tree over the patches.
+    #[default]
+    On,
+    /// Refinement starts from every pair of patches (quadratic in the patches).
+    Off,
+}
+
+impl Clustering {
+    /// The name in specs, on the command line and in JSON.
+    pub fn name(self) -> &'static str {
+        match self {
+            Clustering::On => "on",
+            Clustering::Off => "off",
+        }
+    }
+
+    /// True for [`Clustering::On`].
+    pub fn on(self) -> bool {
+        self == Clustering::On
+    }
+}
+
+impl fmt::Display for Clustering {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl FromStr for Clustering {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        [Clustering::On, Clustering::Off]
+            .into_iter()
+            .find(|k| k.name() == s)
+            .ok_or_else(|| format!("unknown clustering `{s}`; expected on or off"))
+    }
+}
+
 /// Hierarchical radiosity's refinement and links.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, Args)]
 #[serde(default, deny_unknown_fields)]
@@ -418,6 +460,10 @@ pub struct HierarchyParams {
     /// Visibility of each link: k × k jittered rays.
     #[arg(long, default_value_t = HierarchyParams::default().link_samples)]
     pub link_samples: u64,
+    /// Clustering: on (refinement starts from one self-link on a cluster
+    /// tree over the patches) or off (from every pair of patches).
+    #[arg(long, default_value_t = HierarchyParams::default().clustering)]
+    pub clustering: Clustering,
 }
 
 /// The hierarchy's default smallest element, as a fraction of the scene's
@@ -435,6 +481,7 @@ impl Default for HierarchyParams {
             iteration: IterationKind::GaussSeidel,
             max_links: 50_000_000,
             link_samples: 2,
+            clustering: Clustering::On,
         }
     }
 }

@@ -526,7 +526,7 @@ fn bf_delta_spread_is_tiny_far_away_and_large_at_a_shared_edge() {
         side: 1.0,
         distance: 10.0,
     });
-    let h = Stages::new(&far, &config).unwrap().link(&far);
+    let h = Stages::new(&far, &config).unwrap().link(&far).unwrap();
     assert!(!h.links().is_empty());
     for l in h.links() {
         // The child centres sit (±¼, ±¼) off the centroid: r² = d² + ⅛, so the
@@ -537,7 +537,7 @@ fn bf_delta_spread_is_tiny_far_away_and_large_at_a_shared_edge() {
     // The Cornell box's back wall and floor meet at an edge: the back wall's
     // lower half sees the floor far better than its upper half.
     let scene = presets::cornell();
-    let h = Stages::new(&scene, &config).unwrap().link(&scene);
+    let h = Stages::new(&scene, &config).unwrap().link(&scene).unwrap();
     let patch = |name: &str| {
         let s = scene.surfaces.iter().position(|s| s.name == name).unwrap();
         scene
@@ -586,7 +586,7 @@ fn kept_links_get_rays_of_their_own_and_lazy_oracles_cast_only_kept_links() {
     // of input polygons (retried with 4k² when all blocked), are counted apart.
     let initial_rays = |config: &HierarchyConfig| {
         let stages = Stages::new(&scene, config).unwrap();
-        stages.link(&scene);
+        stages.link(&scene).unwrap();
         stages.cost().rays
     };
     let is_root = |l: &radiosity::hierarchy::Link| {
@@ -771,7 +771,7 @@ fn closure_groups_of_the_cornell_links() {
     use radiosity::hierarchy::{ClosureGroup, Stages};
     let scene = presets::cornell();
     let stages = Stages::new(&scene, &HierarchyConfig::default()).unwrap();
-    let h = stages.link(&scene);
+    let h = stages.link(&scene).unwrap();
     let surface = |id: radiosity::hierarchy::ElementId| {
         let s = scene.patches[h.element(id).patch as usize].surface;
         scene.surfaces[s as usize].name.as_str()
@@ -809,6 +809,7 @@ fn closure_groups_of_the_cornell_links() {
     let h = &run.hierarchy;
     let initial: std::collections::HashMap<(u32, u32), ClosureGroup> = stages
         .link(&scene)
+        .unwrap()
         .links()
         .iter()
         .map(|m| ((m.receiver.0, m.source.0), m.group))
@@ -839,7 +840,7 @@ fn a_sliver_of_mutual_view_is_linked_with_every_seed() {
             seed,
             ..HierarchyConfig::default()
         };
-        let h = Stages::new(&scene, &config).unwrap().link(&scene);
+        let h = Stages::new(&scene, &config).unwrap().link(&scene).unwrap();
         assert!(
             h.initial_sources(face as usize).contains(&wall),
             "seed {seed}: tall_block_left ← back_wall not linked"

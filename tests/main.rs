@@ -3,6 +3,7 @@
 mod accuracy;
 mod charts;
 mod classic;
+mod clustering;
 mod energy;
 mod experiment;
 mod form_factor;

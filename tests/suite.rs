@@ -231,6 +231,22 @@ fn hierarchical_defaults(name: &str) {
     );
 }
 
+fn hierarchical_clustering_off(name: &str) {
+    let scene = load_scene(name);
+    let config = HierarchyConfig {
+        clustering: false,
+        ..HierarchyConfig::default()
+    };
+    let run = hierarchy::run(&scene, &config).unwrap();
+    check(
+        name,
+        "hierarchical (clustering off)",
+        &scene,
+        &run.solution.surface_radiance(&scene),
+        &HIERARCHICAL,
+    );
+}
+
 fn classical_defaults(name: &str) {
     let scene = load_scene(name);
     let run = classic::run(&scene, &ClassicConfig::default()).unwrap();
@@ -367,7 +383,25 @@ per_scene!(hierarchical_defaults:
     gap_cabinet,
     contact_stack,
     louvre, white_room, multi_emitter,
-    #[ignore = "slow (about 2 min on 2 cores: root linking is O(n²) in its 3 396 patches) and fails: shelf_boards −7.5 %, table_tops −9.2 %, books_backs +15 %, ceiling −3.5 %, area-weighted 2.9 % (books 5 mm apart)"]
+    #[ignore = "slow (about 100 s on 2 cores: the element links of its 3 396 patches' near pairs) and fails: table_tops −8.8 %, shelf_boards −7.6 %, books_backs +18 %, back_wall −4.2 %, area-weighted 2.9 % (books 5 mm apart)"]
+    clutter,
+    #[ignore = "fails: block_back +5.3 %, slab_back −5.1 % (light in narrow gaps)"]
+    gap_slot,
+    thin_legs, checker_tiles, two_rooms,
+    rotated_ngons,
+    units_mm, units_m,
+    #[ignore = "fails: cabinet_back +9.2 %, cabinet_right +6.2 % (light in narrow gaps)"]
+    mixed_room,
+);
+
+// The hierarchy without clustering (every pair of patches linked at the
+// start), held to the same targets: the defaults above cluster.
+per_scene!(hierarchical_clustering_off:
+    #[ignore = "fails: cabinet_left +7.4 %, cabinet_back +6.0 % (light in narrow gaps)"]
+    gap_cabinet,
+    contact_stack,
+    louvre, white_room, multi_emitter,
+    #[ignore = "slow (about 2 min on 2 cores) and fails as with clustering"]
     clutter,
     #[ignore = "fails: block_back +5.3 %, slab_back −5.1 % (light in narrow gaps)"]
     gap_slot,

@@ -3,6 +3,7 @@
 //! addressed by [`ElementId`], the four children of a node consecutive; links
 //! in one flat vector grouped by receiver (compressed rows).
 
+use super::cluster_gather::Clusters;
 use super::leaf_visibility::LeafLinks;
 use crate::geometry::Polygon;
 use crate::math::{Real, Rgb, Vec3};
@@ -169,11 +170,15 @@ pub enum ClosureGroup {
     /// Sources whose patch emits (and does not touch the receiver's): the
     /// brightest, whose radiance must not fill other sources' deficits.
     Emitter,
+    /// What the cluster links deliver (`cluster_gather`): not closed, since
+    /// a leaf's exact form factor to a cluster's patches would cost one
+    /// evaluation per patch.
+    Cluster,
 }
 
 impl ClosureGroup {
     /// The number of groups.
-    pub const COUNT: usize = 3;
+    pub const COUNT: usize = 4;
 }
 
 /// The visibility verdict a link's oracle reads.
@@ -238,6 +243,8 @@ pub struct Hierarchy {
     /// each leaf's own visibility (`leaf_visibility`); inactive until a
     /// solve casts them.
     pub(crate) leaf_links: LeafLinks,
+    /// With clustering: the cluster tree over the patches and its links.
+    pub(crate) clusters: Option<Box<Clusters>>,
 }
 
 impl Hierarchy {
@@ -282,6 +289,7 @@ impl Hierarchy {
             leaf_rays: 0,
             classic_index: None,
             leaf_links: LeafLinks::default(),
+            clusters: None,
         }
     }
 
@@ -396,6 +404,11 @@ impl Hierarchy {
         &self.initial_group[self.initial_start[r] as usize..self.initial_start[r + 1] as usize]
     }
 
+    /// The cluster tree and its links, when the hierarchy was clustered.
+    pub fn clusters(&self) -> Option<&Clusters> {
+        self.clusters.as_deref()
+    }
+
     /// The bytes one link takes.
     pub const fn link_bytes() -> usize {
         std::mem::size_of::<Link>()
@@ -499,6 +512,9 @@ impl Hierarchy {
     /// on every leaf, the sources linked to it or its ancestors tile each input
     /// patch its root was initially linked to exactly once (same count, same area).
     pub fn assert_well_formed(&self) {
+        if let Some(c) = &self.clusters {
+            c.assert_partition();
+        }
         let n = self.elements.len();
         assert!(self.roots <= n, "{} roots but {n} elements", self.roots);
         assert_eq!(self.link_start.len(), n + 1, "link_start length");

@@ -36,6 +36,9 @@
 //! assert!(run.report.converged);
 //! ```
 
+mod cluster;
+mod cluster_gather;
+mod cluster_link;
 mod element;
 mod leaf_visibility;
 mod oracle;
@@ -43,6 +46,9 @@ mod refine;
 mod solve;
 mod visibility;
 
+pub use cluster::{Cluster, ClusterTree, LEAF_MEMBERS, Node, PatchInfo};
+pub use cluster_gather::{Clusters, Receiver};
+pub use cluster_link::{ClusterLink, RAY_FACTOR};
 pub use element::{ClosureGroup, Element, ElementId, Hierarchy, Link, Verdict};
 pub use oracle::{
     BfDeltaOracle, BfOracle, BfVisOracle, FfOracle, Oracle, OracleKind, PATCH_EPS_RATIO,
@@ -144,6 +150,9 @@ pub struct HierarchyConfig {
     pub seed: u64,
     /// The most links refinement may create.
     pub max_links: u64,
+    /// Whether refinement starts from one self-link on a cluster tree over
+    /// the patches (true) or from every pair of patches.
+    pub clustering: bool,
 }
 
 /// Refinement without an oracle, for agreement with the dense solve: every
@@ -252,6 +261,7 @@ impl HierarchyConfig {
             link_samples: h.link_samples as usize,
             seed: params.seed.seed,
             max_links: h.max_links,
+            clustering: h.clustering.on(),
         })
     }
 }
@@ -331,6 +341,17 @@ pub struct Stages<'p> {
     rays: AtomicU64,
     /// The leaf links' casts of earlier rounds.
     casts: Mutex<leaf_visibility::CastCache>,
+    /// With clustering: what the cluster links read of the patches.
+    cluster_geometry: Option<ClusterGeometry>,
+}
+
+/// The patches' geometry and the criterion the cluster links need.
+struct ClusterGeometry {
+    polygons: Vec<crate::geometry::Polygon>,
+    normals: Vec<crate::math::Vec3>,
+    areas: Vec<Real>,
+    reflectance: Vec<crate::math::Rgb>,
+    criterion: cluster_link::ClusterCriterion,
 }
 
 impl<'p> Stages<'p> {
@@ -355,7 +376,22 @@ impl<'p> Stages<'p> {
         let normals: Vec<_> = polygons.iter().map(|p| p.normal()).collect();
         let centroids: Vec<_> = polygons.iter().map(|p| p.centroid()).collect();
         let bvh = Bvh::build(&polygons);
+        let cluster_geometry = (config.clustering && uniform.is_none()).then(|| ClusterGeometry {
+            polygons: polygons.clone(),
+            normals: normals.clone(),
+            areas: polygons.iter().map(|p| p.area()).collect(),
+            reflectance: (0..scene.patches.len())
+                .map(|i| scene.reflectance(i))
+                .collect(),
+            criterion: cluster_link::ClusterCriterion::new(
+                config.oracle,
+                config.eps,
+                scene.emitted_power(),
+                config.link_samples,
+            ),
+        });
         Ok(Stages {
+            cluster_geometry,
             config: config.clone(),
             uniform,
             progress,
@@ -387,8 +423,11 @@ impl<'p> Stages<'p> {
     }
 
     /// One root per patch (on a uniform mesh: already split to it), and a link
-    /// between every pair of roots that face each other and are not fully occluded.
-    pub fn link(&self, scene: &Scene) -> Hierarchy {
+    /// between every pair of roots that face each other and are not fully
+    /// occluded; with clustering, a cluster tree over the roots whose root
+    /// self-link is refined (with the emitted radiosity) into cluster links
+    /// and the input pairs they hand to the elements, linked the same way.
+    pub fn link(&self, scene: &Scene) -> Result<Hierarchy, HierarchyError> {
         let mut h = Hierarchy::roots_of(scene);
         h.classic_index = match self.uniform {
             Some(Uniform::Level(level)) => Some(refine::uniform_mesh(&mut h, |e| e.level < level)),
@@ -397,9 +436,68 @@ impl<'p> Stages<'p> {
             })),
             None => None,
         };
-        let kernel = self.kernel(&h);
-        refine::link_roots(&mut h, &kernel, self.uniform());
-        h
+        if let Some(g) = &self.cluster_geometry {
+            let patches: Vec<cluster::PatchInfo> = g
+                .polygons
+                .iter()
+                .zip(&g.reflectance)
+                .map(|(polygon, &reflectance)| cluster::PatchInfo {
+                    polygon,
+                    reflectance,
+                })
+                .collect();
+            h.clusters = Some(Box::new(Clusters::new(ClusterTree::build(&patches))));
+            self.refine_clusters(&mut h)?;
+        } else {
+            let kernel = self.kernel(&h);
+            refine::link_roots(&mut h, &kernel, self.uniform());
+        }
+        Ok(h)
+    }
+
+    /// Refines the cluster links with the hierarchy's current radiosity and
+    /// links the input pairs they reach; returns the cluster links split.
+    fn refine_clusters(&self, h: &mut Hierarchy) -> Result<u64, HierarchyError> {
+        let (Some(g), Some(mut clusters)) = (&self.cluster_geometry, h.clusters.take()) else {
+            return Ok(0);
+        };
+        self.progress.stage("refining cluster links", 0);
+        let states = cluster_link::node_states(&clusters.tree, h);
+        let kernel = cluster_link::ClusterKernel {
+            tree: &clusters.tree,
+            polygons: &g.polygons,
+            normals: &g.normals,
+            areas: &g.areas,
+            occluders: &self.occluders,
+            samples: self.config.link_samples,
+            seed: self.config.seed,
+            rays: &self.rays,
+        };
+        let budget = self.config.max_links.saturating_sub(h.links.len() as u64);
+        let links = std::mem::take(&mut clusters.links);
+        let done = cluster_link::refine(links, &kernel, &g.criterion, &states, budget);
+        let done = match done {
+            Ok(done) => done,
+            Err(needed) => {
+                return Err(HierarchyError::TooManyLinks {
+                    needed: needed + h.links.len() as u64,
+                    max: self.config.max_links,
+                });
+            }
+        };
+        clusters.set_links(done.links);
+        let element_kernel = self.kernel(h);
+        refine::link_root_pairs(h, &element_kernel, &done.pairs);
+        clusters.pairs.extend_from_slice(&done.pairs);
+        clusters.pairs.sort_unstable();
+        h.clusters = Some(clusters);
+        if h.links.len() as u64 > self.config.max_links {
+            return Err(HierarchyError::TooManyLinks {
+                needed: h.links.len() as u64,
+                max: self.config.max_links,
+            });
+        }
+        Ok(done.split)
     }
 
     /// Refines `h` with its current radiosity until no link splits; returns the
@@ -414,6 +512,7 @@ impl<'p> Stages<'p> {
         observed: bool,
         observe: &mut dyn FnMut(&Hierarchy),
     ) -> Result<u64, HierarchyError> {
+        let cluster_split = self.refine_clusters(h)?;
         let criterion = match self.uniform {
             Some(Uniform::Level(level)) => Criterion::Uniform(level),
             Some(Uniform::MaxEdge(edge)) => Criterion::UniformEdge(edge),
@@ -444,6 +543,7 @@ impl<'p> Stages<'p> {
         })?;
         // Splits change the leaves and their ancestors' links: the leaf links
         // are cast again before the next solve. With no split they still hold.
+        let split = split + cluster_split;
         if split > 0 {
             h.leaf_links = Default::default();
         }
@@ -625,7 +725,7 @@ fn solve_hierarchy(
 
     // Setup: the BVH, candidate occluders and the initial links between input polygons.
     let stages = Stages::with_uniform(scene, config, uniform, progress)?;
-    let mut h = stages.link(scene);
+    let mut h = stages.link(scene)?;
     if h.links.len() as u64 > config.max_links {
         return Err(HierarchyError::TooManyLinks {
             needed: h.links.len() as u64,
@@ -691,6 +791,8 @@ fn solve_hierarchy(
         links: h.links.len() as u64,
         link_bytes: Hierarchy::link_bytes() as u64,
         leaf_links: h.leaf_links.links.len() as u64,
+        clusters: h.clusters().map_or(0, |c| c.cluster_count() as u64),
+        cluster_links: h.clusters().map_or(0, |c| c.links.len() as u64),
         form_factor_evals: stages.cost().form_factor_evals,
         rays: stages.cost().rays,
         iterations: run.iterations as u64,

@@ -328,26 +328,112 @@ pub(crate) fn link_roots(h: &mut Hierarchy, kernel: &LinkKernel, keep_occluded: 
             kernel.progress.advance(1);
             let mut row = Vec::new();
             for j in i + 1..n {
-                let lie = facing(&elements[i], &elements[j]);
-                if !lie.faces {
-                    continue;
-                }
-                let v = root_visibility(elements, kernel, (i, j), lie.straddles, keep_occluded);
-                if v.0 > 0.0 || keep_occluded {
-                    for (a, b) in [(i, j), (j, i)] {
-                        let group = closure_group(&elements[a], &elements[b]);
-                        let (a, b) = (ElementId(a as u32), ElementId(b as u32));
-                        row.push(kernel.link(elements, a, b, Some(v), group));
-                    }
-                }
+                pair_links(elements, kernel, (i, j), keep_occluded, &mut row);
             }
             row
         })
         .collect();
     h.set_links(links);
-    h.initial_sources = h.links.iter().map(|l| l.source.0).collect();
-    h.initial_start = h.link_start[..=n].to_vec();
-    h.initial_group = h.links.iter().map(|l| l.group).collect();
+    set_initial_links(h, &[]);
+}
+
+/// The links of input pair (i, j), i < j, both ways, onto `out`: none when
+/// they do not face each other, or (unless `keep_occluded`) rays find them
+/// fully occluded.
+fn pair_links(
+    elements: &[Element],
+    kernel: &LinkKernel,
+    (i, j): (usize, usize),
+    keep_occluded: bool,
+    out: &mut Vec<Link>,
+) {
+    let lie = facing(&elements[i], &elements[j]);
+    if !lie.faces {
+        return;
+    }
+    let v = root_visibility(elements, kernel, (i, j), lie.straddles, keep_occluded);
+    if v.0 > 0.0 || keep_occluded {
+        for (a, b) in [(i, j), (j, i)] {
+            let group = closure_group(&elements[a], &elements[b]);
+            let (a, b) = (ElementId(a as u32), ElementId(b as u32));
+            out.push(kernel.link(elements, a, b, Some(v), group));
+        }
+    }
+}
+
+/// Adds the root links of the input `pairs` (i < j, sorted) that face and are
+/// not fully occluded, as [`link_roots`] links every pair: the pairs the
+/// cluster links hand to the element hierarchy. The leaves of every patch
+/// that gains a link lose their closure, which a solve recomputes. Returns
+/// the links added.
+pub(crate) fn link_root_pairs(
+    h: &mut Hierarchy,
+    kernel: &LinkKernel,
+    pairs: &[(u32, u32)],
+) -> usize {
+    let new: Vec<Link> = {
+        let elements = &h.elements;
+        pairs
+            .par_iter()
+            .with_min_len(64)
+            .flat_map_iter(|&(i, j)| {
+                let mut out = Vec::new();
+                pair_links(elements, kernel, (i as usize, j as usize), false, &mut out);
+                out
+            })
+            .collect()
+    };
+    if new.is_empty() {
+        return 0;
+    }
+    let mut touched = vec![false; h.roots];
+    for l in &new {
+        touched[l.receiver.index()] = true;
+    }
+    for e in h.elements.iter_mut() {
+        if touched[e.patch as usize] {
+            e.closure = [-1.0; ClosureGroup::COUNT];
+            e.covered = -1.0;
+        }
+    }
+    let added = new.len();
+    set_initial_links(h, &new);
+    let mut links = std::mem::take(&mut h.links);
+    links.extend(new);
+    h.set_links(links);
+    added
+}
+
+/// Sets the patches each root is linked to (its initial links' sources and
+/// closure groups, by source within each root): from the links when every
+/// link is a root's (straight after [`link_roots`]), else the current table
+/// merged with the root links `new`.
+fn set_initial_links(h: &mut Hierarchy, new: &[Link]) {
+    if new.is_empty() {
+        h.initial_sources = h.links.iter().map(|l| l.source.0).collect();
+        h.initial_start = h.link_start[..=h.roots].to_vec();
+        h.initial_group = h.links.iter().map(|l| l.group).collect();
+        return;
+    }
+    let mut all: Vec<(u32, u32, ClosureGroup)> = (0..h.roots)
+        .flat_map(|r| {
+            let (a, b) = (h.initial_start[r] as usize, h.initial_start[r + 1] as usize);
+            (a..b).map(move |k| (r as u32, k))
+        })
+        .map(|(r, k)| (r, h.initial_sources[k], h.initial_group[k]))
+        .chain(new.iter().map(|l| (l.receiver.0, l.source.0, l.group)))
+        .collect();
+    all.sort_unstable_by_key(|t| (t.0, t.1));
+    let mut start = vec![0u32; h.roots + 1];
+    for t in &all {
+        start[t.0 as usize + 1] += 1;
+    }
+    for r in 0..h.roots {
+        start[r + 1] += start[r];
+    }
+    h.initial_start = start;
+    h.initial_sources = all.iter().map(|t| t.1).collect();
+    h.initial_group = all.iter().map(|t| t.2).collect();
 }
 
 /// The visibility of input pair (i, j), i < j, that faces: k × k rays; a pair

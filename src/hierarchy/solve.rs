@@ -13,6 +13,7 @@
 //! residual ‖E + ρFB − B‖/‖E‖ is the area-weighted L2 norm over the leaves of
 //! the link system, computed by a full gather of the current B.
 
+use super::cluster_gather::Receiver;
 use super::element::{ClosureGroup, Hierarchy};
 use crate::math::{Real, Rgb};
 use crate::scene::Scene;
@@ -42,16 +43,27 @@ pub(crate) struct SolveState {
     /// Per element: area / open area, what its gathered irradiance is divided
     /// by to be the irradiance of its open part (0 when wholly covered).
     open_gain: Vec<Real>,
+    /// With clustering: the leaves (ids, and the points where they gather
+    /// their patch's cluster links: their centroids), and per element what
+    /// those links deliver from the current B (0 at interior elements; empty
+    /// without clustering).
+    cluster_leaves: Vec<u32>,
+    cluster_points: Vec<Receiver>,
+    cluster: Vec<Rgb>,
     e2: Real,
 }
 
 /// Σ ff · B_source over the links of receiver `e`, per [`ClosureGroup`]. An
 /// interior element leaves the links it hands down to its leaves, which
 /// gather them with their own visibility (`leaf_visibility`).
+/// A leaf adds what its patch's cluster links deliver at it, `cluster[e]`, unclosed.
 #[inline]
-fn gather_one(h: &Hierarchy, b: &[Rgb], e: usize) -> [Rgb; G] {
+fn gather_one(h: &Hierarchy, b: &[Rgb], cluster: &[Rgb], e: usize) -> [Rgb; G] {
     let (lo, hi) = (h.link_start[e] as usize, h.link_start[e + 1] as usize);
     let mut sum = [[0.0; 3]; G];
+    if let Some(c) = cluster.get(e) {
+        sum[ClosureGroup::Cluster as usize] = c.0;
+    }
     let mut add = |group: usize, f: Real, s: Rgb| {
         let acc = &mut sum[group];
         acc[0] += f * s.0[0];
@@ -136,7 +148,27 @@ impl SolveState {
                 }
             }
         }
+        let cluster_leaves: Vec<u32> = match &h.clusters {
+            Some(_) => (0..n as u32)
+                .filter(|&e| h.elements[e as usize].is_leaf())
+                .collect(),
+            None => Vec::new(),
+        };
+        let cluster_points = cluster_leaves
+            .iter()
+            .map(|&e| {
+                let el = &h.elements[e as usize];
+                Receiver {
+                    patch: el.patch,
+                    point: el.centroid,
+                    normal: el.normal,
+                }
+            })
+            .collect();
         SolveState {
+            cluster_leaves,
+            cluster_points,
+            cluster: Vec::new(),
             weight,
             open_gain,
             order,
@@ -190,13 +222,29 @@ impl SolveState {
         }
     }
 
+    /// What the cluster links deliver to each leaf from the current B.
+    fn gather_clusters(&mut self, h: &Hierarchy) {
+        if let Some(c) = &h.clusters {
+            let at = c.irradiance(
+                &self.cluster_points,
+                &self.b[..h.roots],
+                &self.weight[..h.roots],
+            );
+            self.cluster = vec![Rgb::ZERO; h.elements.len()];
+            for (&e, g) in self.cluster_leaves.iter().zip(at) {
+                self.cluster[e as usize] = g;
+            }
+        }
+    }
+
     /// Gathers every receiver from the current B, in parallel.
     fn gather_all(&mut self, h: &Hierarchy) {
-        let b = &self.b;
+        self.gather_clusters(h);
+        let (b, cluster) = (&self.b, &self.cluster);
         (0..h.elements.len())
             .into_par_iter()
             .with_min_len(256)
-            .map(|e| gather_one(h, b, e))
+            .map(|e| gather_one(h, b, cluster, e))
             .collect_into_vec(&mut self.g);
     }
 
@@ -279,16 +327,19 @@ impl SolveState {
         self.push_pull(h, 0..self.order.len(), Some(1.0));
     }
 
-    /// One Gauss-Seidel (ω = 1) or SOR sweep, patch by patch.
+    /// One Gauss-Seidel (ω = 1) or SOR sweep, patch by patch. The cluster
+    /// links' share is gathered once, at the start of the sweep (a Jacobi
+    /// step for the far field, which carries little light per link).
     pub fn gauss_seidel(&mut self, h: &Hierarchy, omega: Real) {
+        self.gather_clusters(h);
         for r in 0..h.roots {
             let range = self.start[r] as usize..self.start[r + 1] as usize;
             let ids = &self.order[range.clone()];
-            let b = &self.b;
+            let (b, cluster) = (&self.b, &self.cluster);
             let gathered: Vec<[Rgb; G]> = ids
                 .par_iter()
                 .with_min_len(256)
-                .map(|&e| gather_one(h, b, e as usize))
+                .map(|&e| gather_one(h, b, cluster, e as usize))
                 .collect();
             for (&e, g) in ids.iter().zip(gathered) {
                 self.g[e as usize] = g;

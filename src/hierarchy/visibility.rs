@@ -152,6 +152,13 @@ impl Occluders {
         (v, cost.rays)
     }
 
+    /// True when a polygon other than patches `ignore` crosses the segment
+    /// from `p` to `q` (the BVH's any-hit test).
+    #[inline]
+    pub fn occluded(&self, p: Vec3, q: Vec3, ignore: [u32; 2]) -> bool {
+        self.bvh.occluded(p, q, ignore)
+    }
+
     /// The fraction of the four child centres of `polygon` (of patch `patch`,
     /// facing `normal`) from which every direction of [`COVER_RINGS`] meets the
     /// back face of some polygon: points inside a closed solid, such as the

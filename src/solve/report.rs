@@ -70,6 +70,14 @@ pub struct Stats {
     /// 0 for classical methods).
     #[serde(default)]
     pub leaf_links: u64,
+    /// Hierarchical with clustering: clusters over the input patches (0
+    /// otherwise).
+    #[serde(default)]
+    pub clusters: u64,
+    /// Hierarchical with clustering: links with a cluster at one end or both
+    /// (each serves both directions; 0 otherwise).
+    #[serde(default)]
+    pub cluster_links: u64,
     /// Form-factor kernel evaluations.
     pub form_factor_evals: u64,
     /// Visibility rays.
