@@ -547,3 +547,62 @@ fn final_gather_of_the_cornell_box_beats_the_mesh_image_against_mitsuba() {
         "gather {gather_err:.4} (noise {noise:.4}, beyond {beyond_noise:.4}); mesh {mesh_err:.4}"
     );
 }
+
+#[test]
+fn cli_compare_prints_the_binned_masked_image_error() {
+    // The Cornell box's Mitsuba image against itself 10 % brighter: every
+    // bin is off by exactly 10 %, whatever is left out. With --scene the
+    // bins left out are the emitter's and their neighbours', as the
+    // experiments count them (compare::emitter_pixels, compare::bin_mask),
+    // and with --stderr the noise is compare::binned_noise over the same bins.
+    let dir = tempfile::tempdir().unwrap();
+    let data = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data");
+    let reference_path = data.join("cornell_mitsuba.exr");
+    let stderr_path = data.join("cornell_mitsuba_stderr.exr");
+    let reference = HdrImage::load(&reference_path).unwrap();
+    let mut brighter = reference.clone();
+    for p in &mut brighter.pixels {
+        *p *= 1.1;
+    }
+    let a = dir.path().join("brighter.exr");
+    brighter
+        .save(&a, &radiosity::render::ToneMap::default())
+        .unwrap();
+    let obj = data.join("cornell_box.obj");
+    let s = |p: &std::path::Path| p.to_str().unwrap().to_string();
+    let (ok, text) = cli(&[
+        "compare",
+        &s(&a),
+        &s(&reference_path),
+        "--scene",
+        &s(&obj),
+        "--stderr",
+        &s(&stderr_path),
+    ]);
+    assert!(ok, "{text}");
+    let scene = radiosity::scene::load(&obj.to_str().unwrap().parse().unwrap())
+        .unwrap()
+        .scene;
+    let camera = radiosity::render::PinholeCamera::new(
+        &scene.camera.unwrap(),
+        reference.width,
+        reference.height,
+    )
+    .unwrap();
+    use radiosity::render::compare;
+    let emitters = compare::emitter_pixels(&scene, &camera);
+    let excluded = compare::bin_mask(&emitters, reference.width, reference.height, 4, 1);
+    let left_out = excluded.iter().filter(|&&x| x).count();
+    assert!(left_out > 0, "the light is in view");
+    let bins = reference.width.div_ceil(4) * reference.height.div_ceil(4);
+    let stderr = HdrImage::load(&stderr_path).unwrap();
+    let noise = compare::binned_noise(&reference, &stderr, 4, Some(&excluded)).unwrap();
+    let want = format!(
+        "binned relative RMSE (4 × 4-pixel bins, {left_out} of {bins} left out): 10.000% (reference noise {:.3}%)",
+        100.0 * noise
+    );
+    assert!(text.contains(&want), "{want}\nnot in\n{text}");
+    // In the furnace every face emits: no bin is left, and the error says so.
+    let (ok, text) = cli(&["compare", &s(&a), &s(&reference_path), "--scene", "furnace"]);
+    assert!(!ok && text.contains("nothing is left to compare"), "{text}");
+}

@@ -551,6 +551,7 @@ pub fn run_with(
             (out.radiosity, report, Vec::new(), setup)
         }
     };
+    report.stats.patches = scene.patches.len() as u64;
     report.stats.elements = n;
     report.stats.leaves = n;
     report.stats.seconds.setup = setup;

@@ -1,12 +1,20 @@
 //! `radiosity compare A B`: the error of A against the reference B, for two HDR
 //! images (.exr / .pfm) or two `surfaces` JSON files (a run record or a bare list).
+//! For images it also prints the figure the experiments and the README use:
+//! the relative RMSE of 4 × 4-pixel bin means, the emitter's bins (found by
+//! the scene's camera with `--scene`, or by `--mask-above`) and their
+//! neighbours left out, with the reference's noise over the same bins when
+//! `--stderr` gives its standard-error image.
 
 use anyhow::{Context, bail};
 use clap::Args;
 use radiosity::math::Real;
 use radiosity::output::RunRecord;
-use radiosity::render::HdrImage;
-use radiosity::render::compare::{CompareOptions, compare_images, compare_surfaces};
+use radiosity::render::compare::{
+    self, CompareOptions, IMAGE_BIN, compare_images, compare_surfaces,
+};
+use radiosity::render::{HdrImage, PinholeCamera};
+use radiosity::scene::{self, SceneSpec};
 use radiosity::solution::SurfaceRadiance;
 use std::path::{Path, PathBuf};
 
@@ -28,6 +36,55 @@ pub struct CompareArgs {
     /// light`, whose radiance otherwise dominates the area-weighted overall error).
     #[arg(long)]
     pub exclude: Vec<String>,
+    /// Images: the scene they show (a preset or an .obj path), whose camera
+    /// finds the emitter's pixels; the binned error leaves out their bins and
+    /// the bins around them.
+    #[arg(long)]
+    pub scene: Option<String>,
+    /// Images: the side of the square bins of the binned relative RMSE, in pixels.
+    #[arg(long, default_value_t = IMAGE_BIN)]
+    pub bin: u32,
+    /// Images: the reference's per-pixel standard error (.exr / .pfm), for
+    /// its noise over the same bins.
+    #[arg(long)]
+    pub stderr: Option<PathBuf>,
+}
+
+/// The bins the binned error leaves out: those holding an emitter pixel of
+/// `scene`'s camera, or (without a scene) a pixel brighter than
+/// `mask_above`, and their 8 neighbours.
+fn excluded_bins(
+    args: &CompareArgs,
+    a: &HdrImage,
+    b: &HdrImage,
+) -> anyhow::Result<Option<Vec<bool>>> {
+    let pixels = match (&args.scene, args.mask_above) {
+        (Some(source), _) => {
+            let spec: SceneSpec = source.parse()?;
+            let scene = scene::load(&spec)
+                .with_context(|| format!("loading scene `{source}` for the emitter mask"))?
+                .scene;
+            let Some(camera) = scene.camera else {
+                bail!(
+                    "scene `{source}` has no camera: the emitter's pixels are unknown (leave out --scene, or use --mask-above)"
+                );
+            };
+            let camera = PinholeCamera::new(&camera, b.width, b.height)?;
+            let pixels = compare::emitter_pixels(&scene, &camera);
+            let bins = compare::bin_mask(&pixels, b.width, b.height, args.bin, 1);
+            if bins.iter().all(|&x| x) {
+                bail!(
+                    "the emitters of scene `{source}` fill every bin (and its neighbours) of the camera's view: nothing is left to compare; leave out --scene"
+                );
+            }
+            return Ok(Some(bins));
+        }
+        (None, Some(threshold)) => compare::bright_mask(a, b, threshold, 0),
+        (None, None) => return Ok(None),
+    };
+    Ok(Some(compare::bin_mask(
+        &pixels, b.width, b.height, args.bin, 1,
+    )))
 }
 
 fn load_surfaces(path: &Path) -> anyhow::Result<Vec<SurfaceRadiance>> {
@@ -118,6 +175,25 @@ pub fn run(args: &CompareArgs) -> anyhow::Result<()> {
                 m.reference_mean,
                 100.0 * m.relative_l1,
                 100.0 * m.p99_relative
+            );
+            let excluded = excluded_bins(args, &a, &b)?;
+            let left_out = excluded
+                .as_ref()
+                .map_or(0, |m| m.iter().filter(|&&x| x).count());
+            let bins = a.width.div_ceil(args.bin.max(1)) * a.height.div_ceil(args.bin.max(1));
+            let error = compare::binned_relative_rmse(&a, &b, args.bin, excluded.as_deref())?;
+            let noise = match &args.stderr {
+                Some(path) => {
+                    let stderr = HdrImage::load(path)?;
+                    let n = compare::binned_noise(&b, &stderr, args.bin, excluded.as_deref())?;
+                    format!(" (reference noise {:.3}%)", 100.0 * n)
+                }
+                None => String::new(),
+            };
+            println!(
+                "binned relative RMSE ({bin} × {bin}-pixel bins, {left_out} of {bins} left out): {:.3}%{noise}",
+                100.0 * error,
+                bin = args.bin.max(1),
             );
         }
         _ => bail!("compare two images (.exr/.pfm) or two JSON files, not one of each"),

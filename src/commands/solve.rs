@@ -250,9 +250,19 @@ fn print_table(
     } else {
         String::new()
     };
+    let clusters = if st.clusters > 0 {
+        format!(
+            " · clusters {} · cluster links {} ({} B each)",
+            st.clusters,
+            st.cluster_links,
+            radiosity::hierarchy::Clusters::LINK_BYTES
+        )
+    } else {
+        String::new()
+    };
     println!(
-        "elements {} · links {} ({} B each){leaf_links} · form factors {} · rays {}",
-        st.elements, st.links, st.link_bytes, st.form_factor_evals, st.rays
+        "patches {} · elements {} · links {} ({} B each){leaf_links}{clusters} · form factors {} · rays {}",
+        st.patches, st.elements, st.links, st.link_bytes, st.form_factor_evals, st.rays
     );
     let measure = match last {
         Some(r) => match r.unshot {

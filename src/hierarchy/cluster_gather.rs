@@ -53,6 +53,14 @@ pub struct Clusters {
 }
 
 impl Clusters {
+    /// The bytes of one cluster link as refinement keeps it, plus its two
+    /// gather entries (one per direction).
+    pub const LINK_BYTES: usize =
+        std::mem::size_of::<ClusterLink>() + 2 * std::mem::size_of::<Entry>();
+
+    /// The bytes of one cluster.
+    pub const CLUSTER_BYTES: usize = std::mem::size_of::<super::cluster::Cluster>();
+
     /// The tree with its one self-link on the root.
     pub fn new(tree: ClusterTree) -> Clusters {
         let root = ClusterLink {

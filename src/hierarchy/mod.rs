@@ -786,6 +786,7 @@ fn solve_hierarchy(
     seconds.total = start.elapsed().as_secs_f64();
 
     let stats = Stats {
+        patches: h.roots as u64,
         elements: h.elements.len() as u64,
         leaves: h.leaf_count() as u64,
         links: h.links.len() as u64,

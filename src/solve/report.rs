@@ -56,6 +56,9 @@ pub struct Seconds {
 /// The statistics of a run, as the JSON `stats` object reports them.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Stats {
+    /// Input patches of the scene solved (0 where a method does not say).
+    #[serde(default)]
+    pub patches: u64,
     /// Elements (all nodes of a hierarchy; the uniform elements otherwise).
     pub elements: u64,
     /// Leaf elements (equal to `elements` for classical methods).
