@@ -320,3 +320,11 @@ fn clustering_over_the_link_budget_is_a_typed_error() {
         ),
     }
 }
+
+#[test]
+fn cluster_sizes_are_the_ones_the_readme_states() {
+    // README "Clustering": a cluster link 84 B (the link, 44 B, and its two
+    // 20 B gather entries), a cluster 136 B.
+    assert_eq!(hierarchy::Clusters::LINK_BYTES, 84);
+    assert_eq!(hierarchy::Clusters::CLUSTER_BYTES, 136);
+}

@@ -16,6 +16,11 @@ use crate::math::{Real, Rgb, Vec3};
 /// A cluster with at most this many members holds them as its children.
 pub const LEAF_MEMBERS: usize = 4;
 
+/// The most patches a cluster tree takes (2³⁰): a binary tree over n patches
+/// has fewer than n clusters, and patches and clusters share the u32 node
+/// slots ([`Node::slot`]) below the cluster flag bit 2³¹.
+pub const MAX_PATCHES: u64 = 1 << 30;
+
 /// A patch or a cluster: the end of a cluster link.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub struct Node(u32);

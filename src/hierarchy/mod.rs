@@ -24,6 +24,12 @@
 //!   levels for uniform radiosity (the furnace is exact) and is 1 on a uniform mesh.
 //! - Gauss-Seidel runs patch by patch (block Gauss-Seidel in patch order); one
 //!   patch's receivers gather in parallel, as no link joins a patch to itself.
+//! - Clustering (on by default, [`HierarchyConfig::clustering`]): a cluster
+//!   tree over the patches ([`ClusterTree`]) whose root self-link is refined
+//!   into [`ClusterLink`]s between well-separated clusters and patches
+//!   (transport V·P_s/(π r²)·max(0, n·d) at each receiving leaf, judged by
+//!   how much a split would change it) and the input pairs that reach the
+//!   element hierarchy, so no pass over all pairs of patches remains.
 //! - Determinism: refinement passes decide in parallel, subdivide in link order
 //!   and build links in parallel in order; gathers are per receiver. The same
 //!   input gives the same bits on any number of threads.
@@ -304,6 +310,17 @@ pub enum HierarchyError {
     /// The scene has no patches.
     #[error("scene `{0}` has no patches to solve")]
     EmptyScene(String),
+    /// Too many patches for the cluster tree's node ids.
+    #[error(
+        "scene has {patches} patches, more than the {max} that clustering can address \
+         (patches and clusters share u32 node slots); split the scene, or use --clustering off"
+    )]
+    TooManyPatches {
+        /// The scene's patches.
+        patches: u64,
+        /// The limit.
+        max: u64,
+    },
 }
 
 /// A finished hierarchical solve.
@@ -371,6 +388,12 @@ impl<'p> Stages<'p> {
         config.validate()?;
         if scene.patches.is_empty() {
             return Err(HierarchyError::EmptyScene(scene.name.clone()));
+        }
+        if config.clustering && scene.patches.len() as u64 > cluster::MAX_PATCHES {
+            return Err(HierarchyError::TooManyPatches {
+                patches: scene.patches.len() as u64,
+                max: cluster::MAX_PATCHES,
+            });
         }
         let polygons = scene.polygons();
         let normals: Vec<_> = polygons.iter().map(|p| p.normal()).collect();
