@@ -606,3 +606,113 @@ fn cli_compare_prints_the_binned_masked_image_error() {
     let (ok, text) = cli(&["compare", &s(&a), &s(&reference_path), "--scene", "furnace"]);
     assert!(!ok && text.contains("nothing is left to compare"), "{text}");
 }
+
+/// The form factor from a point to a parallel rectangle whose corner lies
+/// straight above it, sides `a` and `b` at height `h` (Howell's catalogue,
+/// B-3): with X = a/h and Y = b/h,
+/// F = [X/√(1+X²)·atan(Y/√(1+X²)) + Y/√(1+Y²)·atan(X/√(1+Y²))] / (2π).
+/// Signed sides give the signed share, so four corners superpose to any
+/// rectangle parallel to the point's plane.
+fn corner_rectangle_factor(a: Real, b: Real, h: Real) -> Real {
+    let (x, y) = (a.abs() / h, b.abs() / h);
+    let (sx, sy) = ((1.0 + x * x).sqrt(), (1.0 + y * y).sqrt());
+    let f = (x / sx * (y / sx).atan() + y / sy * (x / sy).atan()) / (2.0 * PI);
+    f * a.signum() * b.signum()
+}
+
+#[test]
+fn final_gather_direct_light_is_the_closed_form_with_visibility_off() {
+    // A square emitter (Le = 2, ρ = 0, facing down) 0.5 above a grey floor
+    // (ρ = 0.5): with visibility off and no gather rays, a floor point's
+    // radiance is ρ·Le·F, F the closed-form factor to the square (an
+    // independent formula, not the point-to-polygon contour integral the
+    // gather calls). Each view is one pixel of a 10⁻⁶° camera looking
+    // straight down at the point, so its jittered sample lies within 10⁻⁸
+    // of it, where F changes by less than 10⁻⁷ relative; 1e-6 is the issue's
+    // bound.
+    let (le, rho, h) = (2.0, 0.5, 0.5);
+    let floor = Polygon::quad(
+        Vec3::new(-2.0, 0.0, -2.0),
+        Vec3::new(-2.0, 0.0, 2.0),
+        Vec3::new(2.0, 0.0, 2.0),
+        Vec3::new(2.0, 0.0, -2.0),
+    );
+    let light = Polygon::quad(
+        Vec3::new(-0.5, h, -0.5),
+        Vec3::new(0.5, h, -0.5),
+        Vec3::new(0.5, h, 0.5),
+        Vec3::new(-0.5, h, 0.5),
+    );
+    assert!(floor.normal().y > 0.0 && light.normal().y < 0.0);
+    let scene = Scene {
+        name: "square_over_floor".into(),
+        patches: vec![
+            radiosity::scene::Patch {
+                polygon: floor,
+                material: 0,
+                surface: 0,
+            },
+            radiosity::scene::Patch {
+                polygon: light,
+                material: 1,
+                surface: 1,
+            },
+        ],
+        materials: vec![
+            radiosity::scene::Material::diffuse("grey", Rgb::splat(rho)),
+            radiosity::scene::Material::emitter("light", Rgb::ZERO, Rgb::splat(le)),
+        ],
+        surfaces: vec![
+            radiosity::scene::Surface {
+                name: "floor".into(),
+            },
+            radiosity::scene::Surface {
+                name: "light".into(),
+            },
+        ],
+        camera: None,
+    };
+    let sol = uniform_solution(&scene, 2, Rgb::ZERO);
+    let m = mesh::build(&scene, &sol, &MeshOptions::default()).unwrap();
+    let gatherer = Gatherer::new(&m, &scene).unwrap();
+    let gather = GatherOptions {
+        rays: 0,
+        shadow_side: 0,
+    };
+    for (px, pz) in [
+        (0.0, 0.0),
+        (0.3, -0.2),
+        (0.45, 0.45),
+        (1.2, 0.1),
+        (-1.7, 1.6),
+    ] {
+        let view = Camera {
+            eye: Vec3::new(px, 0.25, pz),
+            look_at: Vec3::new(px, 0.0, pz),
+            up: Vec3::Z,
+            fov_y_degrees: 1e-6,
+        };
+        let cam = PinholeCamera::new(&view, 1, 1).unwrap();
+        let opts = RenderOptions {
+            aa: 1,
+            ..Default::default()
+        };
+        let got = gatherer.render(&cam, &opts, &gather, &Quiet).image.pixels[0];
+        let f: Real = [
+            (0.5, 0.5, 1.0),
+            (-0.5, 0.5, -1.0),
+            (0.5, -0.5, -1.0),
+            (-0.5, -0.5, 1.0),
+        ]
+        .iter()
+        .map(|&(x, z, sign)| sign * corner_rectangle_factor(x - px, z - pz, h))
+        .sum();
+        let want = rho * le * f;
+        for c in got.0 {
+            assert!(
+                (c - want).abs() <= 1e-6 * want,
+                "floor point ({px}, {pz}): gathered {c}, closed form {want}"
+            );
+        }
+    }
+}

@@ -131,7 +131,8 @@ pub struct GatherArgs {
     /// With --gather: cosine-distributed rays per camera sample for the indirect light.
     #[arg(long, value_name = "N", default_value_t = GatherOptions::default().rays)]
     pub gather_rays: u32,
-    /// With --gather: K × K shadow rays per emitter per camera sample.
+    /// With --gather: K × K shadow rays per emitter per camera sample (0:
+    /// visibility off, right only where nothing occludes the emitters).
     #[arg(long, value_name = "K", default_value_t = GatherOptions::default().shadow_side)]
     pub shadow_rays: u32,
 }
@@ -141,9 +142,6 @@ impl GatherArgs {
     pub fn options(&self) -> anyhow::Result<Option<GatherOptions>> {
         if !self.gather {
             return Ok(None);
-        }
-        if self.shadow_rays == 0 {
-            bail!("--shadow-rays 0 casts no shadow rays: pass 1 or more");
         }
         Ok(Some(GatherOptions {
             rays: self.gather_rays,

@@ -42,7 +42,8 @@ pub struct GatherOptions {
     /// (default: 16; 0 leaves indirect light out).
     pub rays: u32,
     /// k: k × k stratified shadow rays per emitter per camera sample
-    /// (default: 2).
+    /// (default: 2; 0 turns visibility off, V = 1, right only where nothing
+    /// stands between a point and the emitters).
     pub shadow_side: u32,
 }
 
@@ -205,6 +206,9 @@ impl<'a> Gatherer<'a> {
 
     /// The kernel-weighted visible share of emitter `e` from `x` on `patch`.
     fn visible_share(&self, x: Vec3, n: Vec3, patch: u32, e: u32, k: u32, rng: &mut Rng) -> Real {
+        if k == 0 {
+            return 1.0;
+        }
         let poly = &self.scene.patches[e as usize].polygon;
         let ne = self.normals[e as usize];
         let (mut seen, mut total) = (0.0, 0.0);
