@@ -322,9 +322,11 @@ fn clustering_over_the_link_budget_is_a_typed_error() {
 }
 
 #[test]
-fn cluster_sizes_are_the_ones_the_readme_states() {
+fn link_and_cluster_sizes_are_the_ones_the_readme_states() {
     // README "Clustering": a cluster link 84 B (the link, 44 B, and its two
-    // 20 B gather entries), a cluster 136 B.
+    // 20 B gather entries), a cluster 136 B, an element link 24 B (issue
+    // 14's target: at most 24 B).
     assert_eq!(hierarchy::Clusters::LINK_BYTES, 84);
     assert_eq!(hierarchy::Clusters::CLUSTER_BYTES, 136);
+    assert_eq!(hierarchy::Hierarchy::link_bytes(), 24);
 }

@@ -98,7 +98,7 @@ fn dense_solve(h: &Hierarchy) -> Vec<Rgb> {
             let s = h.element(l.source);
             let j = index[&l.source.0];
             f[(i, j)] =
-                analytic::point_to_polygon(r.centroid, r.normal, &s.polygon) * l.vis as Real;
+                analytic::point_to_polygon(r.centroid, r.normal, &s.polygon) * l.vis() as Real;
         }
     }
     let mut out = vec![Rgb::ZERO; n];
@@ -595,13 +595,13 @@ fn kept_links_get_rays_of_their_own_and_lazy_oracles_cast_only_kept_links() {
     let config = quick(OracleKind::BfDelta);
     let run = hierarchy::run(&scene, &config).unwrap();
     let links = run.hierarchy.links();
-    assert!(links.iter().all(|l| l.vis_resampled));
+    assert!(links.iter().all(|l| l.vis_resampled()));
     // Every link whose visibility is not exact had its value cast again (4
     // rays); one made by refinement also had the oracle's own set (4 more).
     let uncertain = |root: bool| {
         links
             .iter()
-            .filter(|l| l.verdict != Verdict::Exact && is_root(l) == root)
+            .filter(|l| l.verdict() != Verdict::Exact && is_root(l) == root)
             .count() as u64
     };
     assert!(uncertain(false) > 0);
@@ -615,10 +615,10 @@ fn kept_links_get_rays_of_their_own_and_lazy_oracles_cast_only_kept_links() {
     let config = quick(OracleKind::Ff);
     let run = hierarchy::run(&scene, &config).unwrap();
     let links = run.hierarchy.links();
-    assert!(links.iter().all(|l| l.verdict != Verdict::Pending));
+    assert!(links.iter().all(|l| l.verdict() != Verdict::Pending));
     let cast = links
         .iter()
-        .filter(|l| l.verdict != Verdict::Exact && !is_root(l))
+        .filter(|l| l.verdict() != Verdict::Exact && !is_root(l))
         .count() as u64;
     assert!(cast > 0);
     let cover = run.hierarchy.cover_rays();
@@ -782,7 +782,7 @@ fn closure_groups_of_the_cornell_links() {
             .links()
             .iter()
             .filter(|l| surface(l.receiver) == r && surface(l.source) == s)
-            .map(|l| l.group)
+            .map(|l| l.group())
             .collect();
         g.dedup();
         assert!(!g.is_empty(), "no link {r} ← {s}");
@@ -812,12 +812,12 @@ fn closure_groups_of_the_cornell_links() {
         .unwrap()
         .links()
         .iter()
-        .map(|m| ((m.receiver.0, m.source.0), m.group))
+        .map(|m| ((m.receiver.0, m.source.0), m.group()))
         .collect();
     let root = |id: radiosity::hierarchy::ElementId| h.element(id).patch;
     for l in h.links() {
         let want = initial.get(&(root(l.receiver), root(l.source)));
-        assert_eq!(Some(&l.group), want, "{l:?}");
+        assert_eq!(Some(&l.group()), want, "{l:?}");
     }
 }
 
@@ -901,7 +901,9 @@ fn leaves_beside_a_block_keep_the_face_in_their_path() {
             from_face += h
                 .links_of(e)
                 .iter()
-                .filter(|l| l.group as usize == touching && h.element(l.source).patch == face_patch)
+                .filter(|l| {
+                    l.group() as usize == touching && h.element(l.source).patch == face_patch
+                })
                 .map(|l| l.f as Real)
                 .sum::<Real>();
             e = h.element(e).parent;
@@ -973,17 +975,16 @@ fn a_visibility_split_goes_to_the_shadowed_side() {
         e.radiosity = Rgb([0.2; 3]);
         e.radiosity_spread = Rgb::ZERO;
     }
-    let link = Link {
-        receiver: ElementId(0),
-        source: ElementId(1),
-        vis: 0.5,
-        ff_estimate: 0.05,
-        f: 0.05,
-        f_spread: 0.0,
-        verdict: Verdict::Partial,
-        vis_resampled: true,
-        group: ClosureGroup::Far,
-    };
+    let link = Link::new(
+        (ElementId(0), ElementId(1)),
+        0.05,
+        0.05,
+        0.0,
+        0.5,
+        Verdict::Partial,
+        true,
+        ClosureGroup::Far,
+    );
     let with = |r_spread: Real, s_spread: Real, s_area: Real| {
         let (mut r, mut s) = (r, s);
         r.radiosity_spread = Rgb([r_spread; 3]);
@@ -1105,7 +1106,7 @@ fn leaf_visibility_is_unbiased_against_the_links_own() {
         .iter()
         .zip(&weighted)
         .filter(|(_, (_, w, covered))| *w > 0.0 && !covered)
-        .map(|(l, (wv, w, _))| wv / w - l.vis as Real)
+        .map(|(l, (wv, w, _))| wv / w - l.vis() as Real)
         .collect();
     let n = d.len() as Real;
     assert!(n > 100.0, "{n} handed-down links");

@@ -120,15 +120,14 @@ impl Element {
 /// when the link is handed down, each leaf below gathers it with its own
 /// visibility, `leaf_visibility`).
 ///
-/// 28 bytes: two `u32` ids, four `f32`s and two one-byte flags.
+/// 24 bytes: two `u32` ids, three `f32`s, the visibility in 16 bits
+/// ([`Link::vis`]) and 16 bits of flags (verdict, resampled, closure group).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Link {
     /// The element that gathers.
     pub receiver: ElementId,
     /// The element whose radiosity is gathered.
     pub source: ElementId,
-    /// The visibility V ∈ [0, 1], the unoccluded fraction of k × k jittered rays.
-    pub vis: f32,
     /// The oracle's estimate of the unoccluded form factor receiver → source
     /// (the larger of the disk approximation and the point value; with
     /// [`Link::f_spread`] and a source smaller than the receiver, at least
@@ -144,15 +143,102 @@ pub struct Link {
     /// from the reciprocal value at the source's centroid if that is more
     /// (0 unless the oracle asks for it).
     pub f_spread: f32,
+    /// V in units of 1/65 535 ([`Link::vis`]).
+    vis: u16,
+    /// Bits 0–1 the verdict, bit 2 resampled, bits 3–4 the closure group.
+    flags: u16,
+}
+
+/// The steps of a link's stored visibility: V is kept to 1/65 535, 1.5·10⁻⁵,
+/// far below the ray estimate's own error (1/k² for k × k rays).
+const VIS_STEPS: f32 = 65_535.0;
+
+impl Link {
+    /// A link with every field given: the visibility V ∈ [0, 1] (kept to
+    /// 1/65 535), what the rays that decided its refinement saw, whether V
+    /// has been cast again with rays of its own, and its closure group.
+    #[allow(clippy::too_many_arguments)]
+    pub fn new(
+        (receiver, source): (ElementId, ElementId),
+        f: f32,
+        ff_estimate: f32,
+        f_spread: f32,
+        vis: f32,
+        verdict: Verdict,
+        vis_resampled: bool,
+        group: ClosureGroup,
+    ) -> Link {
+        let mut l = Link {
+            receiver,
+            source,
+            ff_estimate,
+            f,
+            f_spread,
+            vis: 0,
+            flags: 0,
+        };
+        l.set_vis(vis);
+        l.set_verdict(verdict);
+        l.set_vis_resampled(vis_resampled);
+        l.flags |= (group as u16) << 3;
+        l
+    }
+
+    /// The visibility V ∈ [0, 1]: the kernel-weighted unoccluded fraction of
+    /// k × k jittered rays, to 1/65 535.
+    #[inline]
+    pub fn vis(&self) -> f32 {
+        self.vis as f32 / VIS_STEPS
+    }
+
+    /// Sets V (clamped to [0, 1], rounded to 1/65 535).
+    #[inline]
+    pub fn set_vis(&mut self, v: f32) {
+        self.vis = (v.clamp(0.0, 1.0) * VIS_STEPS).round() as u16;
+    }
+
     /// What the rays that decided the link's refinement saw.
-    pub verdict: Verdict,
+    #[inline]
+    pub fn verdict(&self) -> Verdict {
+        match self.flags & 0b11 {
+            0 => Verdict::Exact,
+            1 => Verdict::AllOrNothing,
+            2 => Verdict::Partial,
+            _ => Verdict::Pending,
+        }
+    }
+
+    /// Sets the verdict.
+    #[inline]
+    pub fn set_verdict(&mut self, v: Verdict) {
+        self.flags = (self.flags & !0b11) | v as u16;
+    }
+
     /// True once V has been cast again, with rays of its own, after the
     /// oracle first kept the link: the rays that decide a link's refinement
     /// never also give its value, which would bias kept links towards
     /// all-visible or all-hidden.
-    pub vis_resampled: bool,
+    #[inline]
+    pub fn vis_resampled(&self) -> bool {
+        self.flags & 0b100 != 0
+    }
+
+    /// Sets whether V has been cast again.
+    #[inline]
+    pub fn set_vis_resampled(&mut self, yes: bool) {
+        self.flags = (self.flags & !0b100) | (u16::from(yes) << 2);
+    }
+
     /// Which leaf closure the link's form factor belongs to.
-    pub group: ClosureGroup,
+    #[inline]
+    pub fn group(&self) -> ClosureGroup {
+        match (self.flags >> 3) & 0b11 {
+            0 => ClosureGroup::Far,
+            1 => ClosureGroup::Touching,
+            2 => ClosureGroup::Emitter,
+            _ => ClosureGroup::Cluster,
+        }
+    }
 }
 
 /// The groups of links whose form factors the leaf closure scales apart
@@ -214,7 +300,7 @@ impl Link {
     /// The transport coefficient F·V: [`Link::f`] times the visibility.
     #[inline]
     pub fn fv(&self) -> f32 {
-        self.f * self.vis
+        self.f * self.vis()
     }
 }
 
@@ -462,17 +548,16 @@ impl Hierarchy {
         }
         let mut next = start.clone();
         let mut sorted = vec![
-            Link {
-                receiver: ElementId::NONE,
-                source: ElementId::NONE,
-                vis: 0.0,
-                ff_estimate: 0.0,
-                f: 0.0,
-                f_spread: 0.0,
-                verdict: Verdict::Pending,
-                vis_resampled: false,
-                group: ClosureGroup::Far,
-            };
+            Link::new(
+                (ElementId::NONE, ElementId::NONE),
+                0.0,
+                0.0,
+                0.0,
+                0.0,
+                Verdict::Pending,
+                false,
+                ClosureGroup::Far,
+            );
             links.len()
         ];
         for l in links {
@@ -593,18 +678,18 @@ impl Hierarchy {
                     a as usize + k
                 );
                 assert!(
-                    l.verdict != Verdict::Pending && l.f_spread.is_finite() && l.f_spread >= 0.0,
+                    l.verdict() != Verdict::Pending && l.f_spread.is_finite() && l.f_spread >= 0.0,
                     "link {}: verdict {:?}, spread {}",
                     a as usize + k,
-                    l.verdict,
+                    l.verdict(),
                     l.f_spread
                 );
                 assert!(
-                    l.fv().is_finite() && l.fv() >= 0.0 && (0.0..=1.0).contains(&l.vis),
+                    l.fv().is_finite() && l.fv() >= 0.0 && (0.0..=1.0).contains(&l.vis()),
                     "link {}: ff {} vis {}",
                     a as usize + k,
                     l.fv(),
-                    l.vis
+                    l.vis()
                 );
             }
         }

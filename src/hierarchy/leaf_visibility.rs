@@ -47,7 +47,7 @@ impl Link {
     /// verdict (nothing can block the pair, or they do not face) is exact.
     #[inline]
     pub fn leaf_checked(&self) -> bool {
-        matches!(self.verdict, Verdict::Partial | Verdict::AllOrNothing)
+        matches!(self.verdict(), Verdict::Partial | Verdict::AllOrNothing)
     }
 }
 

@@ -182,7 +182,7 @@ pub struct BfVisOracle {
 impl Oracle for BfVisOracle {
     #[inline]
     fn error(&self, link: &Link, receiver: &Element, source: &Element, _: &Element) -> Real {
-        let v = link.vis as Real;
+        let v = link.vis() as Real;
         // A partially visible link may be anything; an all-or-nothing verdict of
         // n = k² rays is uncertain by about 1/n.
         let v_err = if v > 0.0 && v < 1.0 {
@@ -287,7 +287,7 @@ impl BfDeltaOracle {
     /// The visibility error of the link's verdict.
     #[inline]
     fn v_err(&self, link: &Link) -> Real {
-        match link.verdict {
+        match link.verdict() {
             Verdict::Exact | Verdict::Pending => 0.0,
             Verdict::AllOrNothing => self.verdict_err,
             Verdict::Partial => self.partial_err,
@@ -299,7 +299,7 @@ impl BfDeltaOracle {
     /// visibility term F·B_s·V_err).
     #[inline]
     fn terms(&self, link: &Link, source: &Element) -> (Rgb, Rgb, Rgb) {
-        let v = link.vis as Real;
+        let v = link.vis() as Real;
         let f = link.ff_estimate as Real;
         let b = source.radiosity;
         (

@@ -202,24 +202,23 @@ impl LinkKernel<'_> {
                 self.samples,
             )
         };
-        Link {
-            receiver,
-            source,
-            vis: v as f32,
-            ff_estimate: estimate as f32,
-            f: f as f32,
-            f_spread: f_spread as f32,
+        Link::new(
+            (receiver, source),
+            f as f32,
+            estimate as f32,
+            f_spread as f32,
+            v as f32,
             verdict,
             // Lazy links are cast once, after the oracle is done with them.
-            vis_resampled: self.lazy_visibility,
+            self.lazy_visibility,
             group,
-        }
+        )
     }
 
     /// Casts the rays of a link whose verdict is [`Verdict::Pending`]; others
     /// are returned as they are.
     pub fn resolve(&self, elements: &[Element], l: Link) -> Link {
-        if l.verdict != Verdict::Pending {
+        if l.verdict() != Verdict::Pending {
             return l;
         }
         let (v, verdict) = self.visibility(
@@ -228,11 +227,10 @@ impl LinkKernel<'_> {
             stream(l.receiver, l.source),
             self.samples,
         );
-        Link {
-            vis: v as f32,
-            verdict,
-            ..l
-        }
+        let mut l = l;
+        l.set_vis(v as f32);
+        l.set_verdict(verdict);
+        l
     }
 
     /// Resolves the pending visibility of `links` in parallel.
@@ -254,14 +252,15 @@ impl LinkKernel<'_> {
         links
             .par_iter_mut()
             .with_min_len(64)
-            .filter(|l| !l.vis_resampled)
+            .filter(|l| !l.vis_resampled())
             .for_each(|l| {
-                l.vis_resampled = true;
-                if l.verdict != Verdict::Exact {
+                l.set_vis_resampled(true);
+                if l.verdict() != Verdict::Exact {
                     let pair = stream(l.receiver, l.source) ^ RESAMPLE_STREAM;
-                    l.vis = self
-                        .visibility(elements, (l.receiver, l.source), pair, self.samples)
-                        .0 as f32;
+                    l.set_vis(
+                        self.visibility(elements, (l.receiver, l.source), pair, self.samples)
+                            .0 as f32,
+                    );
                 }
             });
     }
@@ -412,7 +411,7 @@ fn set_initial_links(h: &mut Hierarchy, new: &[Link]) {
     if new.is_empty() {
         h.initial_sources = h.links.iter().map(|l| l.source.0).collect();
         h.initial_start = h.link_start[..=h.roots].to_vec();
-        h.initial_group = h.links.iter().map(|l| l.group).collect();
+        h.initial_group = h.links.iter().map(|l| l.group()).collect();
         return;
     }
     let mut all: Vec<(u32, u32, ClosureGroup)> = (0..h.roots)
@@ -421,7 +420,7 @@ fn set_initial_links(h: &mut Hierarchy, new: &[Link]) {
             (a..b).map(move |k| (r as u32, k))
         })
         .map(|(r, k)| (r, h.initial_sources[k], h.initial_group[k]))
-        .chain(new.iter().map(|l| (l.receiver.0, l.source.0, l.group)))
+        .chain(new.iter().map(|l| (l.receiver.0, l.source.0, l.group())))
         .collect();
     all.sort_unstable_by_key(|t| (t.0, t.1));
     let mut start = vec![0u32; h.roots + 1];
@@ -743,9 +742,9 @@ pub(crate) fn refine(
                         let child = ElementId(c + k);
                         // Refined links keep the closure group of their input pair.
                         if split_receiver {
-                            kernel.link(elements, child, l.source, None, l.group)
+                            kernel.link(elements, child, l.source, None, l.group())
                         } else {
-                            kernel.link(elements, l.receiver, child, None, l.group)
+                            kernel.link(elements, l.receiver, child, None, l.group())
                         }
                     })
                 })

@@ -74,12 +74,12 @@ fn gather_one(h: &Hierarchy, b: &[Rgb], cluster: &[Rgb], e: usize) -> [Rgb; G] {
         if h.handed_down(lo + i) {
             continue;
         }
-        add(l.group as usize, l.fv() as Real, b[l.source.index()]);
+        add(l.group() as usize, l.fv() as Real, b[l.source.index()]);
     }
     for ll in h.leaf_links.of(e) {
         let l = &h.links[ll.link as usize];
         add(
-            l.group as usize,
+            l.group() as usize,
             (ll.f * ll.vis) as Real,
             b[l.source.index()],
         );
@@ -133,11 +133,11 @@ impl SolveState {
             let lo = h.link_start[e] as usize;
             for (i, l) in h.links[lo..h.link_start[e + 1] as usize].iter().enumerate() {
                 if !h.handed_down(lo + i) {
-                    p[l.group as usize] += l.f as Real;
+                    p[l.group() as usize] += l.f as Real;
                 }
             }
             for ll in h.leaf_links.of(e) {
-                p[h.links[ll.link as usize].group as usize] += ll.f as Real;
+                p[h.links[ll.link as usize].group() as usize] += ll.f as Real;
             }
             path[e] = p;
             if el.is_leaf() {
