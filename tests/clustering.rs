@@ -290,20 +290,7 @@ fn clustering_on_and_off_agree_on_the_cornell_box() {
 #[test]
 fn clustering_gives_the_same_bits_on_any_thread_count() {
     let scene = tessellated_furnace(FurnaceParams::default(), 2);
-    let runs: Vec<_> = [1, 2, 4]
-        .iter()
-        .map(|&t| {
-            rayon::ThreadPoolBuilder::new()
-                .num_threads(t)
-                .build()
-                .unwrap()
-                .install(|| hierarchy::run(&scene, &clustered()).unwrap())
-        })
-        .collect();
-    for r in &runs[1..] {
-        assert_eq!(r.solution, runs[0].solution);
-        assert_eq!(r.hierarchy, runs[0].hierarchy);
-    }
+    crate::hierarchy::same_bits_on_any_thread_count(&scene, &clustered());
 }
 
 #[test]

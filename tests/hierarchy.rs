@@ -370,13 +370,16 @@ fn invalid_options_are_typed_errors() {
 #[test]
 fn same_bits_on_one_two_and_four_threads() {
     for oracle in [OracleKind::BfVis, OracleKind::BfDelta, OracleKind::Bf] {
-        same_bits_for(oracle);
+        same_bits_on_any_thread_count(&presets::cornell(), &quick(oracle));
     }
 }
 
-fn same_bits_for(oracle: OracleKind) {
-    let scene = presets::cornell();
-    let config = quick(oracle);
+/// Runs `config` on `scene` with 1, 2 and 4 threads and checks that the
+/// solution, the hierarchy, the statistics and the history are the same bits.
+pub(crate) fn same_bits_on_any_thread_count(
+    scene: &radiosity::scene::Scene,
+    config: &HierarchyConfig,
+) {
     let runs: Vec<_> = [1, 2, 4]
         .iter()
         .map(|&t| {
@@ -384,7 +387,7 @@ fn same_bits_for(oracle: OracleKind) {
                 .num_threads(t)
                 .build()
                 .unwrap()
-                .install(|| hierarchy::run(&scene, &config).unwrap())
+                .install(|| hierarchy::run(scene, config).unwrap())
         })
         .collect();
     for r in &runs[1..] {

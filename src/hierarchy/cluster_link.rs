@@ -77,6 +77,10 @@ impl ClusterLink {
     }
 }
 
+/// Reused buffers of [`ClusterKernel::link`]: the cumulative projected-area
+/// weights of each end's patches, and one for ΔK's projections.
+pub(crate) type Scratch = (Vec<Real>, Vec<Real>, Vec<Real>);
+
 /// Salt of the cluster links' ray streams, apart from the element links'.
 const CLUSTER_SEED_SALT: u64 = 0xC1A5_7E12_0000_0000;
 
@@ -223,7 +227,8 @@ impl ClusterKernel<'_> {
     /// The link between `a` and `b`, with its visibility and ΔK when the
     /// nodes are well apart (a link whose spheres come closer than
     /// [`SEPARATION`] is split unread).
-    pub fn link(&self, a: Node, b: Node, scratch: &mut (Vec<Real>, Vec<Real>)) -> ClusterLink {
+    /// `scratch` holds the two ends' cumulative weights and ΔK's.
+    pub fn link(&self, a: Node, b: Node, scratch: &mut Scratch) -> ClusterLink {
         let (ca, ra) = self.tree.sphere(a);
         let (cb, rb) = self.tree.sphere(b);
         let d = cb - ca;
@@ -243,13 +248,13 @@ impl ClusterKernel<'_> {
         if a == b || !separated(ra + rb, dist) {
             return link;
         }
-        let (cdf_a, cdf_b) = scratch;
+        let (cdf_a, cdf_b, spare) = scratch;
         let pa = self.projected(a, dir, cdf_a);
         let pb = self.projected(b, -dir, cdf_b);
         link.proj_a = pa as f32;
         link.proj_b = pb as f32;
         let k = pa * pb / (PI * dist * dist);
-        let spread = self.transport_spread((a, b), k, &mut Vec::new());
+        let spread = self.transport_spread((a, b), k, spare);
         link.k_spread = spread as f32;
         // Where either end faces away at the centres, K = 0 and the link
         // carries nothing; V is taken as 1 so that ΔK counts in full.
@@ -506,7 +511,7 @@ pub(crate) fn refine(
             .par_iter()
             .with_min_len(16)
             .map_init(
-                || (Vec::new(), Vec::new()),
+                || (Vec::new(), Vec::new(), Vec::new()),
                 |scratch, &(x, y)| kernel.link(x, y, scratch),
             )
             .collect();

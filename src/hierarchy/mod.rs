@@ -362,10 +362,9 @@ pub struct Stages<'p> {
     cluster_geometry: Option<ClusterGeometry>,
 }
 
-/// The patches' geometry and the criterion the cluster links need.
+/// What the cluster links need besides the occluders' polygons and normals:
+/// the patches' areas and reflectance, and the criterion.
 struct ClusterGeometry {
-    polygons: Vec<crate::geometry::Polygon>,
-    normals: Vec<crate::math::Vec3>,
     areas: Vec<Real>,
     reflectance: Vec<crate::math::Rgb>,
     criterion: cluster_link::ClusterCriterion,
@@ -400,8 +399,6 @@ impl<'p> Stages<'p> {
         let centroids: Vec<_> = polygons.iter().map(|p| p.centroid()).collect();
         let bvh = Bvh::build(&polygons);
         let cluster_geometry = (config.clustering && uniform.is_none()).then(|| ClusterGeometry {
-            polygons: polygons.clone(),
-            normals: normals.clone(),
             areas: polygons.iter().map(|p| p.area()).collect(),
             reflectance: (0..scene.patches.len())
                 .map(|i| scene.reflectance(i))
@@ -460,8 +457,9 @@ impl<'p> Stages<'p> {
             None => None,
         };
         if let Some(g) = &self.cluster_geometry {
-            let patches: Vec<cluster::PatchInfo> = g
-                .polygons
+            let patches: Vec<cluster::PatchInfo> = self
+                .occluders
+                .polygons()
                 .iter()
                 .zip(&g.reflectance)
                 .map(|(polygon, &reflectance)| cluster::PatchInfo {
@@ -488,8 +486,8 @@ impl<'p> Stages<'p> {
         let states = cluster_link::node_states(&clusters.tree, h);
         let kernel = cluster_link::ClusterKernel {
             tree: &clusters.tree,
-            polygons: &g.polygons,
-            normals: &g.normals,
+            polygons: self.occluders.polygons(),
+            normals: self.occluders.normals(),
             areas: &g.areas,
             occluders: &self.occluders,
             samples: self.config.link_samples,

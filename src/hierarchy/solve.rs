@@ -230,7 +230,8 @@ impl SolveState {
                 &self.b[..h.roots],
                 &self.weight[..h.roots],
             );
-            self.cluster = vec![Rgb::ZERO; h.elements.len()];
+            // Interior elements stay 0; every leaf is overwritten each sweep.
+            self.cluster.resize(h.elements.len(), Rgb::ZERO);
             for (&e, g) in self.cluster_leaves.iter().zip(at) {
                 self.cluster[e as usize] = g;
             }

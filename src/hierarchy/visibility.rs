@@ -152,6 +152,16 @@ impl Occluders {
         (v, cost.rays)
     }
 
+    /// The input patches' polygons.
+    pub fn polygons(&self) -> &[Polygon] {
+        &self.polygons
+    }
+
+    /// The input patches' unit normals.
+    pub fn normals(&self) -> &[Vec3] {
+        &self.normals
+    }
+
     /// True when a polygon other than patches `ignore` crosses the segment
     /// from `p` to `q` (the BVH's any-hit test).
     #[inline]
