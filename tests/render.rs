@@ -716,3 +716,117 @@ fn final_gather_direct_light_is_the_closed_form_with_visibility_off() {
         }
     }
 }
+
+#[test]
+fn final_gather_penumbra_matches_the_unoccluded_fraction() {
+    // A square emitter (half-side 0.25, Le = 2, facing down) at height 1
+    // over a grey floor (ρ = 0.5), and a black blocker at height 0.5 that
+    // covers x ≤ 0. Seen from a floor point (px, 0, pz), the blocker's edge
+    // projects onto the emitter's plane at x = px + (0 − px)·(1/0.5) = −px,
+    // so the visible part of the emitter is the rectangle x ≥ −px (all of it
+    // for px ≥ 0.25, none for px ≤ −0.25): its form factor, by Howell's
+    // corner rectangles, is the closed-form unoccluded share. The gather
+    // computes the whole emitter's exact F times the kernel-weighted visible
+    // share of k × k jittered shadow rays; the shadow's edge is parallel to
+    // a side of the strata, so it crosses one column of k strata, each
+    // seen or not by its one ray: a Bernoulli error of at most 1/k² of the
+    // kernel sum per stratum, independent across strata, so
+    // σ(share) ≤ (K_max/K_min)·√(k/4)/k², K the kernel h²/r⁴ over the
+    // emitter. The jitter's error over the smooth kernel in the other strata
+    // is smaller by the kernel's variation across one stratum (about 1/k of
+    // K_max/K_min − 1, here under 3 %), and is covered by the bound. In the
+    // umbra every ray is blocked and in full light none is: there the gather
+    // is the closed form to 1e-6, the bound of the unshadowed test above.
+    let (le, rho, h, half, k) = (2.0, 0.5, 1.0, 0.25, 32u32);
+    let quad = |y: Real, x0: Real, x1: Real, z0: Real, z1: Real, up: bool| {
+        let (a, b, c, d) = (
+            Vec3::new(x0, y, z0),
+            Vec3::new(x0, y, z1),
+            Vec3::new(x1, y, z1),
+            Vec3::new(x1, y, z0),
+        );
+        if up {
+            Polygon::quad(a, b, c, d)
+        } else {
+            Polygon::quad(d, c, b, a)
+        }
+    };
+    let floor = quad(0.0, -2.0, 2.0, -2.0, 2.0, true);
+    let light = quad(h, -half, half, -half, half, false);
+    let blocker = quad(h / 2.0, -2.0, 0.0, -2.0, 2.0, true);
+    assert!(floor.normal().y > 0.0 && light.normal().y < 0.0 && blocker.normal().y > 0.0);
+    let patch = |polygon: Polygon, i: u32| radiosity::scene::Patch {
+        polygon,
+        material: i,
+        surface: i,
+    };
+    let surface = |name: &str| radiosity::scene::Surface { name: name.into() };
+    let scene = Scene {
+        name: "penumbra".into(),
+        patches: vec![patch(floor, 0), patch(light, 1), patch(blocker, 2)],
+        materials: vec![
+            radiosity::scene::Material::diffuse("grey", Rgb::splat(rho)),
+            radiosity::scene::Material::emitter("light", Rgb::ZERO, Rgb::splat(le)),
+            radiosity::scene::Material::diffuse("black", Rgb::ZERO),
+        ],
+        surfaces: vec![surface("floor"), surface("light"), surface("blocker")],
+        camera: None,
+    };
+    let sol = uniform_solution(&scene, 2, Rgb::ZERO);
+    let m = mesh::build(&scene, &sol, &MeshOptions::default()).unwrap();
+    let gatherer = Gatherer::new(&m, &scene).unwrap();
+    let gather = GatherOptions {
+        rays: 0,
+        shadow_side: k,
+    };
+    // The form factor from (px, 0, pz) to the rectangle [x0, x1] × [z0, z1]
+    // at height h, by four signed corner rectangles.
+    let rectangle = |px: Real, pz: Real, x0: Real, x1: Real, z0: Real, z1: Real| -> Real {
+        [(x1, z1, 1.0), (x0, z1, -1.0), (x1, z0, -1.0), (x0, z0, 1.0)]
+            .iter()
+            .map(|&(x, z, sign)| sign * corner_rectangle_factor(x - px, z - pz, h))
+            .sum()
+    };
+    let pz = 0.05;
+    let mut penumbra_points = 0;
+    for i in 0..=16 {
+        let px = -0.4 + 0.05 * i as Real;
+        let view = Camera {
+            eye: Vec3::new(px, 0.25, pz),
+            look_at: Vec3::new(px, 0.0, pz),
+            up: Vec3::Z,
+            fov_y_degrees: 1e-6,
+        };
+        let cam = PinholeCamera::new(&view, 1, 1).unwrap();
+        let opts = RenderOptions {
+            aa: 1,
+            ..Default::default()
+        };
+        let got = gatherer.render(&cam, &opts, &gather, &Quiet).image.pixels[0];
+        let full = rectangle(px, pz, -half, half, -half, half);
+        let visible = rectangle(px, pz, (-px).clamp(-half, half), half, -half, half);
+        let want = rho * le * visible;
+        // K = h²/r⁴: largest at the emitter's point nearest the foot of
+        // the point, smallest at its farthest corner.
+        let near = Vec3::new(px.clamp(-half, half), h, pz.clamp(-half, half));
+        let far = Vec3::new(-half * px.signum(), h, -half * pz.signum());
+        let foot = Vec3::new(px, 0.0, pz);
+        let kernel_ratio = ((far - foot).length() / (near - foot).length()).powi(4);
+        let sigma = kernel_ratio * (k as Real / 4.0).sqrt() / (k * k) as Real;
+        let tolerance = if px.abs() >= half {
+            1e-6 * rho * le * full
+        } else {
+            penumbra_points += 1;
+            3.0 * sigma * rho * le * full
+        };
+        for c in got.0 {
+            assert!(
+                (c - want).abs() <= tolerance,
+                "floor point ({px:.2}, {pz}): gathered {c:.6}, unoccluded share gives {want:.6} \
+                 (tolerance {tolerance:.2e}, unshadowed {:.6})",
+                rho * le * full
+            );
+        }
+    }
+    assert_eq!(penumbra_points, 9, "the line crosses the penumbra");
+}
