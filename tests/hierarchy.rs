@@ -1171,3 +1171,105 @@ fn leaf_links_count_against_the_link_budget() {
         ),
     }
 }
+
+/// The solve's own stopping bound on a region's mean irradiance: the
+/// relative residual ‖E + ρG − B‖/‖E‖ (area-weighted L2 over the leaves) is
+/// at most `tolerance`, so over leaves of area A_R the mean of |E + ρG − B|
+/// is at most tolerance·‖E‖/√A_R, and G's by that over ρ.
+fn region_bound(h: &Hierarchy, tolerance: Real, region_area: Real, rho: Real) -> Real {
+    let e2: Real = h
+        .leaves()
+        .map(|l| {
+            let e = h.element(l);
+            e.area * e.emission.norm_squared()
+        })
+        .sum();
+    tolerance * e2.sqrt() / region_area.sqrt() / rho
+}
+
+#[test]
+fn gather_audit_of_the_furnace_is_exact_both_ways() {
+    // Uniform radiosity B = E/(1 − ρ) everywhere: each leaf gathers Σ F·B = B
+    // (the closure makes the link system exact), and the independent gather's
+    // exact point form factors from any point of a closed cube sum to 1, so
+    // both equal B to the solve's stopping bound, whatever the jitter.
+    let scene = furnace();
+    let run = hierarchy::run(&scene, &quick(OracleKind::BfDelta)).unwrap();
+    let h = &run.hierarchy;
+    let audit = hierarchy::audit_gather(h, &scene, &scene.bbox(), &Default::default());
+    assert_eq!(
+        audit.leaves,
+        h.leaf_count(),
+        "every leaf is open and inside"
+    );
+    let b = h.element(hierarchy::ElementId(0)).radiosity;
+    let bound = region_bound(h, 1e-6, audit.area, 0.5) + 1e-9 * b.max_channel();
+    for (what, got) in [
+        ("solver", audit.solver()),
+        ("independent", audit.independent()),
+    ] {
+        for c in 0..3 {
+            assert!(
+                (got.0[c] - b.0[c]).abs() <= bound,
+                "{what}: gathered {:?}, B {:?} (bound {bound:.2e})",
+                got,
+                b
+            );
+        }
+    }
+    assert_eq!(
+        audit.sources.len(),
+        6,
+        "each face receives from the five others"
+    );
+}
+
+#[test]
+fn gather_audit_adds_up_to_what_the_solve_gathered() {
+    // At convergence a leaf's B = E + ρ·G, so the audit's replay of the
+    // solve's gather over a region (links on each path, leaf links, closure
+    // and open-area factors, cluster links) must give the region's mean of
+    // (B − E)/ρ, to the solve's stopping bound: any path the replay missed
+    // would show as a gap.
+    let scene = presets::cornell();
+    let run = hierarchy::run(&scene, &HierarchyConfig::default()).unwrap();
+    let h = &run.hierarchy;
+    let floor = radiosity::geometry::Aabb {
+        min: radiosity::math::Vec3::new(-1.0, -1e-6, -1.0),
+        max: radiosity::math::Vec3::new(1e3, 1e-6, 1e3),
+    };
+    let audit = hierarchy::audit_gather(
+        h,
+        &scene,
+        &floor,
+        &hierarchy::AuditOptions {
+            points: 1,
+            rays: 1,
+            seed: 0,
+        },
+    );
+    assert!(audit.leaves > 100, "{} floor leaves", audit.leaves);
+    let (mut area, mut g) = (0.0, Rgb::ZERO);
+    let mut rho: Real = 1.0;
+    for l in h.leaves() {
+        let e = h.element(l);
+        let c = e.centroid;
+        if c.y.abs() <= 1e-6 && e.covered <= 0.0 {
+            area += e.area;
+            for k in 0..3 {
+                g.0[k] += e.area * (e.radiosity.0[k] - e.emission.0[k]) / e.reflectance.0[k];
+                rho = rho.min(e.reflectance.0[k]);
+            }
+        }
+    }
+    assert!((area - audit.area).abs() <= 1e-9 * area);
+    let want = g / area;
+    let bound = region_bound(h, run.report.final_residual(), area, rho);
+    let got = audit.solver();
+    for k in 0..3 {
+        assert!(
+            (got.0[k] - want.0[k]).abs() <= bound,
+            "the audit's replay gives {got:?}, the solve {want:?} (bound {bound:.2e})"
+        );
+    }
+}

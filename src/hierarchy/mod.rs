@@ -42,6 +42,7 @@
 //! assert!(run.report.converged);
 //! ```
 
+mod audit;
 mod cluster;
 mod cluster_gather;
 mod cluster_link;
@@ -52,6 +53,7 @@ mod refine;
 mod solve;
 mod visibility;
 
+pub use audit::{AuditOptions, GatherAudit, SourceAudit, audit_gather};
 pub use cluster::{Cluster, ClusterTree, LEAF_MEMBERS, Node, PatchInfo};
 pub use cluster_gather::{Clusters, Receiver};
 pub use cluster_link::{ClusterLink, RAY_FACTOR};

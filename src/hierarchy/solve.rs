@@ -222,6 +222,20 @@ impl SolveState {
         }
     }
 
+    /// The factor by which leaf `leaf` takes what element `holder` (the leaf
+    /// or an ancestor) gathers in closure group `group`: the holder's open
+    /// gain times the leaf's closure factor (`hierarchy::audit` reads it).
+    pub(crate) fn path_weight(&self, leaf: usize, holder: usize, group: usize) -> Real {
+        self.open_gain[holder] * self.scale[leaf][group]
+    }
+
+    /// What the cluster links deliver to each element from the current B
+    /// (empty without clustering).
+    pub(crate) fn cluster_irradiance(&mut self, h: &Hierarchy) -> &[Rgb] {
+        self.gather_clusters(h);
+        &self.cluster
+    }
+
     /// What the cluster links deliver to each leaf from the current B.
     fn gather_clusters(&mut self, h: &Hierarchy) {
         if let Some(c) = &h.clusters {
