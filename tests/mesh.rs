@@ -4,7 +4,7 @@
 use radiosity::geometry::Polygon;
 use radiosity::math::{PI, Real, Rgb, Vec3};
 use radiosity::mesh::{self, Mesh, MeshOptions, Reconstruction, ply};
-use radiosity::scene::{Scene, presets};
+use radiosity::scene::{Material, Patch, Scene, Surface, presets};
 use radiosity::solution::{Solution, SolvedElement};
 use std::collections::HashMap;
 
@@ -266,86 +266,403 @@ fn flat_reconstruction_preserves_each_leaf_and_surface_mean() {
 }
 
 #[test]
-fn smooth_reconstruction_is_exact_for_a_linear_field_on_uniform_leaves() {
-    // On a uniform grid of squares the touching leaves' area-weighted centroid
-    // is the vertex, so averaging is exact inside and the extrapolation
-    // 2·avg − interior is exact on the boundary: the linear field is recovered
-    // at every vertex, and so is its mean (to rounding).
-    let scene = presets::furnace(Default::default());
-    let f = |p: Vec3| Rgb::new(1.0 + p.x, 2.0 + 0.5 * p.y - 0.25 * p.z, 3.0 + p.z);
-    let sol = adaptive_solution(&scene, 3, 3, Vec3::ZERO, f);
+fn smooth_reconstruction_leaves_flat_fields_exact() {
+    // Every vertex's range is the one value, so the clamp gives it exactly.
+    let (scene, sol) = cornell_adaptive(|_| Rgb::new(1.0, 2.0, 3.0));
     let m = mesh::build(&scene, &sol, &MeshOptions::default()).unwrap();
-    for (p, l) in m.positions.iter().zip(&m.radiance) {
-        let want = f(*p) / PI;
-        for c in 0..3 {
-            assert!((l[c] - want[c]).abs() < 1e-12, "{p:?}: {l:?} vs {want:?}");
-        }
-    }
-    let want = sol.surface_radiance(&scene);
-    let (_, got) = m.surface_mean_radiance(scene.surfaces.len());
-    for (s, w) in want.iter().enumerate() {
-        for (g, r) in got[s].0.iter().zip(w.radiance.0) {
-            assert!((g - r).abs() < 1e-12, "{}: {g} vs {r}", w.name);
+    let light = scene.surface_index("light").unwrap();
+    let want = Rgb::new(1.0, 2.0, 3.0) / PI;
+    for (t, tri) in m.triangles.iter().enumerate() {
+        if m.triangle_surface[t] != light {
+            for &v in tri {
+                assert_eq!(m.radiance[v as usize], want, "vertex {v}");
+            }
         }
     }
 }
 
-/// The worst relative error of any surface's mean radiance (any channel) of the
-/// smooth mesh against the leaves' exact means, for uniform depth `depth`.
-fn smooth_mean_error(depth: u32, extrapolate: bool) -> Real {
-    let f = |p: Vec3| {
-        Rgb::new(
-            1.0 + p.x / 300.0,
-            2.0 + (p.y / 200.0).sin(),
-            0.5 + p.z / 600.0,
-        )
-    };
+/// The leaf (index into `sol.elements`) that holds each triangle of `m`: the
+/// one on the triangle's patch whose polygon contains its centroid.
+fn leaf_of_triangles(sol: &Solution, m: &Mesh) -> Vec<usize> {
+    let mut by_patch: HashMap<u32, Vec<usize>> = HashMap::new();
+    for (i, e) in sol.elements.iter().enumerate() {
+        by_patch.entry(e.patch).or_default().push(i);
+    }
+    (0..m.triangles.len())
+        .map(|t| {
+            let tri = m.triangle(t);
+            let (c, n) = (tri.centroid(), tri.normal());
+            let inside = |poly: &Polygon| {
+                let tol = 1e-9 * poly.max_edge_length();
+                poly.edges()
+                    .all(|(a, b)| (b - a).cross(c - a).dot(n) >= -tol * (b - a).length())
+            };
+            by_patch[&m.triangle_patch[t]]
+                .iter()
+                .copied()
+                .find(|&l| inside(&sol.elements[l].polygon))
+                .unwrap_or_else(|| panic!("triangle {t} lies in no leaf"))
+        })
+        .collect()
+}
+
+/// A hierarchical solve of the Cornell box (ε 10× the default, to stay fast),
+/// its smooth mesh and the leaf of each triangle.
+fn solved_cornell_mesh() -> (Scene, Solution, Mesh, Vec<usize>) {
     let scene = presets::cornell();
-    let sol = adaptive_solution(&scene, depth, depth + 2, Vec3::new(213.0, 548.8, 227.0), f);
-    let opts = MeshOptions {
-        extrapolate_boundary: extrapolate,
+    let config = radiosity::hierarchy::HierarchyConfig {
+        eps: 2e-4,
         ..Default::default()
     };
-    let m = mesh::build(&scene, &sol, &opts).unwrap();
-    let want = sol.surface_radiance(&scene);
-    let (_, got) = m.surface_mean_radiance(scene.surfaces.len());
-    let mut worst: Real = 0.0;
-    for (s, w) in want.iter().enumerate() {
-        for (g, r) in got[s].0.iter().zip(w.radiance.0) {
-            worst = worst.max((g - r).abs() / r);
+    let sol = radiosity::hierarchy::run(&scene, &config).unwrap().solution;
+    let m = mesh::build(&scene, &sol, &MeshOptions::default()).unwrap();
+    let leaf = leaf_of_triangles(&sol, &m);
+    (scene, sol, m, leaf)
+}
+
+/// The range [lo, hi] of radiance L = B/π of the leaves around each vertex:
+/// a shared vertex's are the leaves of the triangles at its position on
+/// patches it is shared with (same material, normals within the crease
+/// angle); a centre vertex's (at its leaf's centroid, flagged) the union of
+/// its fan's other vertices' ranges.
+fn vertex_ranges(
+    scene: &Scene,
+    sol: &Solution,
+    m: &Mesh,
+    leaf: &[usize],
+) -> (Vec<Rgb>, Vec<Rgb>, Vec<bool>) {
+    let min_cos = mesh::DEFAULT_CREASE_ANGLE.to_radians().cos();
+    let nv = m.positions.len();
+    let mut around: Vec<Vec<usize>> = vec![Vec::new(); nv];
+    let mut at: HashMap<[u64; 3], Vec<usize>> = HashMap::new();
+    for (t, tri) in m.triangles.iter().enumerate() {
+        for &v in tri {
+            around[v as usize].push(t);
+            at.entry(key(m.positions[v as usize])).or_default().push(t);
         }
     }
-    worst
+    let material = |t: usize| scene.patches[m.triangle_patch[t] as usize].material;
+    let lum = |l: usize| sol.elements[l].radiosity / PI;
+    let mut lo = vec![Rgb::splat(Real::INFINITY); nv];
+    let mut hi = vec![Rgb::splat(Real::NEG_INFINITY); nv];
+    let mut centre = vec![false; nv];
+    for v in 0..nv {
+        let own = around[v][0];
+        centre[v] = m.positions[v] == sol.elements[leaf[own]].polygon.centroid();
+        if centre[v] {
+            continue;
+        }
+        let n = m.triangle(own).normal();
+        for &t in &at[&key(m.positions[v])] {
+            let shared = material(t) == material(own) && m.triangle(t).normal().dot(n) > min_cos;
+            if shared || around[v].contains(&t) {
+                lo[v] = lo[v].min(lum(leaf[t]));
+                hi[v] = hi[v].max(lum(leaf[t]));
+            }
+        }
+    }
+    for v in 0..nv {
+        if centre[v] {
+            for &t in &around[v] {
+                for &w in &m.triangles[t] {
+                    if !centre[w as usize] {
+                        lo[v] = lo[v].min(lo[w as usize]);
+                        hi[v] = hi[v].max(hi[w as usize]);
+                    }
+                }
+            }
+        }
+    }
+    (lo, hi, centre)
 }
 
 #[test]
-fn smooth_reconstruction_approximately_preserves_surface_means() {
-    // With T-vertices, triangles and trapezoids the vertex values are not
-    // exact, and a curved field is recovered only to second order: the mean
-    // of the interpolated field differs from the leaves' mean by O(h²), both
-    // with the boundary extrapolated and with plain vertex averages. Halving
-    // the leaves (depth 3 → 4, ≈ 70 → 35 mm, against the field's 200 mm
-    // scale) must then cut the error by about 4; a first-order error (a
-    // vertex value misplaced by O(h), which a wrong weight or a T-vertex
-    // read from the wrong side gives) only by 2. The bound, 2.5, tells the
-    // two apart and leaves room for the third-order terms.
-    for extrapolate in [true, false] {
-        let e3 = smooth_mean_error(3, extrapolate);
-        let e4 = smooth_mean_error(4, extrapolate);
-        eprintln!("extrapolate {extrapolate}: depth 3 {e3:e}, depth 4 {e4:e}");
+fn smooth_mesh_keeps_each_leaf_mean_on_a_solved_cornell_box() {
+    // Each leaf is a fan from a centre vertex whose value v_c = 3B − Σ A_k
+    // (v_k + v_k+1)/A makes the fan's mean B; the linear interpolation's
+    // integral over a triangle is its area times its vertex mean, so where
+    // v_c lies strictly inside its range the leaf's mean is B to rounding
+    // (1e-9 relative, absolute floor 1e-12 of the brightest leaf). Where the
+    // clamp binds, per channel, the mean moves, but stays within the range
+    // of the leaves around the leaf, as B does: it moves by less than that
+    // range.
+    let (scene, sol, m, leaf) = solved_cornell_mesh();
+    let (lo, hi, centre) = vertex_ranges(&scene, &sol, &m, &leaf);
+    let n = sol.elements.len();
+    let (mut area, mut integral) = (vec![0.0; n], vec![Rgb::ZERO; n]);
+    let mut centre_of = vec![usize::MAX; n];
+    for (t, tri) in m.triangles.iter().enumerate() {
+        let a = m.triangle(t).area();
+        let mean = tri
+            .iter()
+            .fold(Rgb::ZERO, |s, &v| s + m.radiance[v as usize])
+            / 3.0;
+        area[leaf[t]] += a;
+        integral[leaf[t]] += mean * a;
+        for &v in tri {
+            if centre[v as usize] {
+                centre_of[leaf[t]] = v as usize;
+            }
+        }
+    }
+    let brightest = sol
+        .elements
+        .iter()
+        .fold(0.0 as Real, |x, e| x.max(e.radiosity.max_channel()))
+        / PI;
+    let (mut exact, mut clamped) = (0usize, 0usize);
+    for (l, e) in sol.elements.iter().enumerate() {
+        let (want, got, c) = (e.radiosity / PI, integral[l] / area[l], centre_of[l]);
+        assert!(c != usize::MAX, "leaf {l} has no centre vertex");
         assert!(
-            e4 < e3 / 2.5,
-            "extrapolate {extrapolate}: not second order: depth 3 {e3}, depth 4 {e4}"
+            (area[l] - e.polygon.area()).abs() < 1e-9 * e.polygon.area(),
+            "leaf {l} area"
         );
+        for k in 0..3 {
+            let x = m.radiance[c][k];
+            let err = (got[k] - want[k]).abs();
+            if lo[c][k] < x && x < hi[c][k] {
+                exact += 1;
+                assert!(
+                    err <= 1e-9 * want[k].abs() + 1e-12 * brightest,
+                    "leaf {l} channel {k}: mean {} vs {}",
+                    got[k],
+                    want[k]
+                );
+            } else {
+                clamped += 1;
+                assert!(
+                    err <= hi[c][k] - lo[c][k] + 1e-12 * brightest,
+                    "leaf {l} channel {k}: mean {} vs {}, range [{}, {}]",
+                    got[k],
+                    want[k],
+                    lo[c][k],
+                    hi[c][k]
+                );
+            }
+        }
+    }
+    eprintln!("leaf channels: {exact} exact, {clamped} clamped");
+    assert!(exact > clamped, "{exact} exact, {clamped} clamped");
+}
+
+#[test]
+fn smooth_mesh_never_overshoots_the_leaves_around_a_vertex() {
+    // Clamped values compare exactly: dividing by π keeps the order.
+    let (scene, sol, m, leaf) = solved_cornell_mesh();
+    let (lo, hi, centre) = vertex_ranges(&scene, &sol, &m, &leaf);
+    let mut checked = [0usize; 2];
+    for (v, x) in m.radiance.iter().enumerate() {
+        let (l, h) = (lo[v], hi[v]);
+        assert!(
+            (0..3).all(|c| l[c] <= x[c] && x[c] <= h[c]),
+            "vertex {v} at {:?} (centre {}): {x:?} outside [{l:?}, {h:?}]",
+            m.positions[v],
+            centre[v]
+        );
+        checked[centre[v] as usize] += 1;
+    }
+    assert!(checked[0] > 1000 && checked[1] > 1000, "{checked:?}");
+}
+
+/// An icosphere of radius `r` about `c`, `levels` times subdivided (20·4^levels
+/// triangles), facing out, one material and surface.
+fn icosphere(c: Vec3, r: Real, levels: u32) -> Scene {
+    let t = (1.0 + (5.0 as Real).sqrt()) / 2.0;
+    let v: Vec<Vec3> = [
+        (-1.0, t, 0.0),
+        (1.0, t, 0.0),
+        (-1.0, -t, 0.0),
+        (1.0, -t, 0.0),
+        (0.0, -1.0, t),
+        (0.0, 1.0, t),
+        (0.0, -1.0, -t),
+        (0.0, 1.0, -t),
+        (t, 0.0, -1.0),
+        (t, 0.0, 1.0),
+        (-t, 0.0, -1.0),
+        (-t, 0.0, 1.0),
+    ]
+    .iter()
+    .map(|&(x, y, z)| Vec3::new(x, y, z).normalize())
+    .collect();
+    let faces = [
+        [0, 11, 5],
+        [0, 5, 1],
+        [0, 1, 7],
+        [0, 7, 10],
+        [0, 10, 11],
+        [1, 5, 9],
+        [5, 11, 4],
+        [11, 10, 2],
+        [10, 7, 6],
+        [7, 1, 8],
+        [3, 9, 4],
+        [3, 4, 2],
+        [3, 2, 6],
+        [3, 6, 8],
+        [3, 8, 9],
+        [4, 9, 5],
+        [2, 4, 11],
+        [6, 2, 10],
+        [8, 6, 7],
+        [9, 8, 1],
+    ];
+    let mut tris: Vec<[Vec3; 3]> = faces.iter().map(|f| f.map(|i| v[i])).collect();
+    for _ in 0..levels {
+        tris = tris
+            .iter()
+            .flat_map(|&[a, b, c]| {
+                let (ab, bc, ca) = (
+                    ((a + b) * 0.5).normalize(),
+                    ((b + c) * 0.5).normalize(),
+                    ((c + a) * 0.5).normalize(),
+                );
+                [[a, ab, ca], [ab, b, bc], [ca, bc, c], [ab, bc, ca]]
+            })
+            .collect();
+    }
+    let patches = tris
+        .iter()
+        .map(|&[a, b, d]| {
+            let poly = Polygon::triangle(c + a * r, c + b * r, c + d * r);
+            // Face out: the normal along the centroid's direction.
+            let poly = if poly.normal().dot(poly.centroid() - c) < 0.0 {
+                Polygon::triangle(c + a * r, c + d * r, c + b * r)
+            } else {
+                poly
+            };
+            Patch {
+                polygon: poly,
+                material: 0,
+                surface: 0,
+            }
+        })
+        .collect();
+    Scene {
+        name: "icosphere".into(),
+        patches,
+        materials: vec![Material::diffuse("grey", Rgb::splat(0.5))],
+        surfaces: vec![Surface {
+            name: "sphere".into(),
+        }],
+        camera: None,
+    }
+}
+
+/// Positions where vertices of different patches meet, and how many of them
+/// carry different radiance on different patches (jumps across facets).
+fn jumps_across_patches(m: &Mesh) -> (usize, usize) {
+    let mut at: HashMap<[u64; 3], Vec<(u32, Rgb)>> = HashMap::new();
+    for (t, tri) in m.triangles.iter().enumerate() {
+        for &v in tri {
+            at.entry(key(m.positions[v as usize]))
+                .or_default()
+                .push((m.triangle_patch[t], m.radiance[v as usize]));
+        }
+    }
+    let shared: Vec<_> = at
+        .values()
+        .filter(|vs| vs.iter().any(|&(p, _)| p != vs[0].0))
+        .collect();
+    let jumps = shared
+        .iter()
+        .filter(|vs| vs.iter().any(|&(_, l)| l != vs[0].1))
+        .count();
+    (shared.len(), jumps)
+}
+
+#[test]
+fn tessellated_sphere_is_smooth_across_facets_and_a_cube_is_not() {
+    // An icosphere of 320 facets (neighbours' normals about 12° apart, below
+    // the 40° crease angle) lit from above: a smooth field of the facet
+    // centroids, leaves twice split. Every position shared by facets carries
+    // one value (no facet edge shows); without sharing (crease angle 0) they
+    // jump. The furnace cube's faces meet at 90°, so they stay apart.
+    let f = |p: Vec3| Rgb::new(1.0 + 0.5 * p.y, 1.0 + 0.25 * p.x, 1.0 + p.z * p.y);
+    let sphere = icosphere(Vec3::ZERO, 1.0, 2);
+    assert_eq!(sphere.patches.len(), 320);
+    let sol = adaptive_solution(&sphere, 2, 2, Vec3::ZERO, f);
+    let smooth = mesh::build(&sphere, &sol, &MeshOptions::default()).unwrap();
+    let (shared, jumps) = jumps_across_patches(&smooth);
+    assert!(shared > 1000, "{shared}");
+    assert_eq!(jumps, 0, "{jumps} of {shared} shared positions jump");
+    let apart = MeshOptions {
+        crease_angle: 0.0,
+        ..Default::default()
+    };
+    let (_, jumps) = jumps_across_patches(&mesh::build(&sphere, &sol, &apart).unwrap());
+    assert!(
+        jumps > shared / 2,
+        "{jumps} of {shared} jump without sharing"
+    );
+    let cube = presets::furnace(Default::default());
+    let sol = adaptive_solution(&cube, 2, 2, Vec3::ZERO, f);
+    let (shared, jumps) =
+        jumps_across_patches(&mesh::build(&cube, &sol, &Default::default()).unwrap());
+    assert!(
+        shared > 0 && jumps == shared,
+        "cube: {jumps} of {shared} jump"
+    );
+}
+
+#[test]
+fn material_change_stays_discontinuous() {
+    // Two coplanar squares sharing an edge under one linear field: of one
+    // material they share the edge's values; of two they keep their own.
+    let quad = |x0: Real| {
+        Polygon::quad(
+            Vec3::new(x0, 0.0, 0.0),
+            Vec3::new(x0, 0.0, 1.0),
+            Vec3::new(x0 + 1.0, 0.0, 1.0),
+            Vec3::new(x0 + 1.0, 0.0, 0.0),
+        )
+    };
+    let scene = |materials: [u32; 2]| Scene {
+        name: "two_squares".into(),
+        patches: vec![
+            Patch {
+                polygon: quad(0.0),
+                material: materials[0],
+                surface: 0,
+            },
+            Patch {
+                polygon: quad(1.0),
+                material: materials[1],
+                surface: 0,
+            },
+        ],
+        materials: vec![
+            Material::diffuse("grey", Rgb::splat(0.5)),
+            Material::diffuse("red", Rgb::new(0.6, 0.1, 0.1)),
+        ],
+        surfaces: vec![Surface {
+            name: "floor".into(),
+        }],
+        camera: None,
+    };
+    let f = |p: Vec3| Rgb::splat(1.0 + p.x + 0.5 * p.z);
+    for (materials, want_jumps) in [([0, 0], false), ([0, 1], true)] {
+        let s = scene(materials);
+        assert!(s.patches[0].polygon.normal().dot(Vec3::Y) > 0.999);
+        let sol = adaptive_solution(&s, 3, 3, Vec3::ZERO, f);
+        let (shared, jumps) =
+            jumps_across_patches(&mesh::build(&s, &sol, &Default::default()).unwrap());
+        assert!(shared > 5, "{shared}");
+        if want_jumps {
+            assert_eq!(jumps, shared, "materials {materials:?}");
+        } else {
+            assert_eq!(jumps, 0, "materials {materials:?}");
+        }
     }
 }
 
 /// Vertices of the ceiling's four quads at one position with different
 /// radiance, away from the outer walls and the light's border: seams.
-fn ceiling_seams(merge_coplanar: bool) -> usize {
+fn ceiling_seams(crease_angle: Real) -> usize {
     let (scene, sol) = cornell_adaptive(|p| Rgb::new(1.0 + p.x / 100.0, 1.0 + p.z / 50.0, 1.0));
     let opts = MeshOptions {
-        merge_coplanar,
+        crease_angle,
         ..Default::default()
     };
     let m = mesh::build(&scene, &sol, &opts).unwrap();
@@ -374,10 +691,10 @@ fn ceiling_seams(merge_coplanar: bool) -> usize {
 
 #[test]
 fn coplanar_patches_of_one_surface_share_vertex_values() {
-    // Merged, the ceiling's quads meet without a seam; unmerged, each quad
-    // extrapolates its own boundary and the seams show.
-    assert_eq!(ceiling_seams(true), 0);
-    assert!(ceiling_seams(false) > 10, "{}", ceiling_seams(false));
+    // Shared (any crease angle above 0°), the ceiling's quads meet without a
+    // seam; not shared, each quad averages its own leaves and the seams show.
+    assert_eq!(ceiling_seams(mesh::DEFAULT_CREASE_ANGLE), 0);
+    assert!(ceiling_seams(0.0) > 10, "{}", ceiling_seams(0.0));
 }
 
 #[test]

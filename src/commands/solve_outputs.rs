@@ -25,6 +25,10 @@ pub struct SolveOutputArgs {
     /// vertex radiance (default: smooth).
     #[arg(long)]
     pub flat: bool,
+    /// Smooth radiance is shared across input polygons of one material whose
+    /// normals differ by less than DEG degrees (0: not across polygons).
+    #[arg(long, value_name = "DEG", default_value_t = mesh::DEFAULT_CREASE_ANGLE)]
+    pub crease_angle: Real,
     /// Render the solution from the scene's camera to this image (.png, .exr, .pfm).
     #[arg(long)]
     pub image: Option<PathBuf>,
@@ -57,13 +61,19 @@ pub fn write(
     if args.aa == 0 {
         bail!("--aa 0 takes no samples: pass --aa 1 or more");
     }
+    if !(0.0..=180.0).contains(&args.crease_angle) {
+        bail!(
+            "--crease-angle {} is not an angle in [0, 180] degrees",
+            args.crease_angle
+        );
+    }
     let mesh_options = MeshOptions {
         reconstruction: if args.flat {
             Reconstruction::Flat
         } else {
             Reconstruction::Smooth
         },
-        ..MeshOptions::default()
+        crease_angle: args.crease_angle,
     };
     let needs_mesh = args.save.is_some() || args.image.is_some();
     let mesh = if needs_mesh {

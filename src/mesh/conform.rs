@@ -5,7 +5,7 @@
 //! a constraint of `spade`'s constrained Delaunay triangulation.
 
 use crate::geometry::{Polygon, point_segment_distance};
-use crate::math::{Real, Rgb, Vec3};
+use crate::math::{Real, Vec3};
 use crate::scene::Scene;
 use crate::solution::Solution;
 use rayon::prelude::*;
@@ -77,25 +77,19 @@ pub(crate) struct PatchMesh {
     pub triangles: Vec<[u32; 3]>,
     /// The solution element each triangle lies in.
     pub triangle_leaf: Vec<u32>,
-    /// Points on the polygon's boundary.
-    boundary: Vec<bool>,
     /// The polygon's interior angle at each boundary point (π inside an edge,
     /// the corner's angle at a corner; 0 for interior points).
     pub angle: Vec<Real>,
-    /// Points in the polygon's 2D frame (boundary points snapped onto their edge).
-    pos2: Vec<[Real; 2]>,
-    /// Σ A·B over the leaves touching each point.
-    pub sum_ab: Vec<Rgb>,
-    /// Σ A over the leaves touching each point.
-    pub sum_a: Vec<Real>,
-    /// Σ A·centroid (2D) over the leaves touching each point.
-    sum_ac: Vec<[Real; 2]>,
+    /// The solution element of each local leaf.
+    pub leaves: Vec<u32>,
+    /// CSR: each local leaf's ring of points (its corners and the points on
+    /// its edges, in boundary order).
+    pub ring_offsets: Vec<u32>,
+    /// The rings' point indices.
+    pub ring: Vec<u32>,
     /// CSR: the local leaves touching each point.
     touch_offsets: Vec<u32>,
     touch: Vec<u32>,
-    /// CSR: each local leaf's ring of points (corners and points on its edges).
-    ring_offsets: Vec<u32>,
-    ring: Vec<u32>,
 }
 
 impl PatchMesh {
@@ -103,53 +97,9 @@ impl PatchMesh {
         &self.touch[self.touch_offsets[p] as usize..self.touch_offsets[p + 1] as usize]
     }
 
-    fn ring_of(&self, leaf: usize) -> &[u32] {
-        &self.ring[self.ring_offsets[leaf] as usize..self.ring_offsets[leaf + 1] as usize]
-    }
-
-    /// Smooth vertex radiosity B: the area-weighted average of the touching
-    /// leaves; a boundary vertex b, when `extrapolate`, gets
-    /// max(0, 2·avg(b) − avg(i)) with i the interior point (of the touching
-    /// leaves' rings) nearest to 2·c̄ − b, c̄ the touching leaves' area-weighted
-    /// centroid: the linear extrapolation through c̄, exact for a linear field on
-    /// a uniform grid (Cohen & Wallace 1993, §6).
-    pub fn smooth_values(&self, extrapolate: bool) -> Vec<Rgb> {
-        let avg: Vec<Rgb> = self
-            .sum_ab
-            .iter()
-            .zip(&self.sum_a)
-            .map(|(&s, &a)| if a > 0.0 { s / a } else { Rgb::ZERO })
-            .collect();
-        if !extrapolate {
-            return avg;
-        }
-        (0..avg.len())
-            .map(|p| {
-                if !self.boundary[p] || self.sum_a[p] <= 0.0 {
-                    return avg[p];
-                }
-                let a = self.sum_a[p];
-                let c = [self.sum_ac[p][0] / a, self.sum_ac[p][1] / a];
-                let target = [2.0 * c[0] - self.pos2[p][0], 2.0 * c[1] - self.pos2[p][1]];
-                let mut best: Option<(Real, usize)> = None;
-                for &leaf in self.touching(p) {
-                    for &q in self.ring_of(leaf as usize) {
-                        let q = q as usize;
-                        if self.boundary[q] {
-                            continue;
-                        }
-                        let d = dist2(self.pos2[q], target);
-                        if best.is_none_or(|(bd, bq)| d < bd || (d == bd && q < bq)) {
-                            best = Some((d, q));
-                        }
-                    }
-                }
-                match best {
-                    Some((_, q)) => (avg[p] * 2.0 - avg[q]).map(|v| v.max(0.0)),
-                    None => avg[p],
-                }
-            })
-            .collect()
+    /// Local leaf `l`'s ring of point indices.
+    pub fn ring_of(&self, l: usize) -> &[u32] {
+        &self.ring[self.ring_offsets[l] as usize..self.ring_offsets[l + 1] as usize]
     }
 }
 
@@ -501,7 +451,6 @@ fn patch_mesh(
 
     // Mark the polygon's boundary points and snap them onto their edge.
     let poly2: Vec<[Real; 2]> = poly.vertices().iter().map(|&v| to2(v)).collect();
-    let mut boundary = vec![false; npts];
     let mut angle = vec![0.0; npts];
     let nc = poly2.len();
     let corner_angle = |k: usize| {
@@ -525,7 +474,6 @@ fn patch_mesh(
             let t = (w[0] * d[0] + w[1] * d[1]) / len2;
             let dist = (w[0] * d[1] - w[1] * d[0]).abs() / len;
             if dist <= eps && t * len >= -eps && (1.0 - t) * len >= -eps {
-                boundary[i] = true;
                 (*p, angle[i]) = if t * len <= eps {
                     (a, corner_angle(k))
                 } else if (1.0 - t) * len <= eps {
@@ -544,13 +492,9 @@ fn patch_mesh(
     let mut ring_offsets = vec![0u32];
     let mut ring: Vec<u32> = Vec::with_capacity(corners.len() * 2);
     let mut edges: Vec<[usize; 2]> = Vec::with_capacity(corners.len() * 2);
-    let mut sum_ab = vec![Rgb::ZERO; npts];
-    let mut sum_a = vec![0.0; npts];
-    let mut sum_ac = vec![[0.0; 2]; npts];
     let mut touch_count = vec![0u32; npts + 1];
     let mut buf = Vec::new();
-    for (l, &e) in leaves.iter().enumerate() {
-        let el = &solution.elements[e as usize];
+    for l in 0..leaves.len() {
         let c = &corners[corner_offsets[l] as usize..corner_offsets[l + 1] as usize];
         let start = ring.len();
         for k in 0..c.len() {
@@ -575,15 +519,8 @@ fn patch_mesh(
                 edges.push([prev.min(ib) as usize, prev.max(ib) as usize]);
             }
         }
-        let a = el.polygon.area();
-        let cen = to2(el.polygon.centroid());
         for &id in &ring[start..] {
-            let id = id as usize;
-            sum_ab[id] += el.radiosity * a;
-            sum_a[id] += a;
-            sum_ac[id][0] += a * cen[0];
-            sum_ac[id][1] += a * cen[1];
-            touch_count[id + 1] += 1;
+            touch_count[id as usize + 1] += 1;
         }
         ring_offsets.push(ring.len() as u32);
     }
@@ -661,16 +598,12 @@ fn patch_mesh(
         positions: pos3,
         triangles: Vec::with_capacity(cdt.num_inner_faces()),
         triangle_leaf: Vec::with_capacity(cdt.num_inner_faces()),
-        boundary,
         angle,
-        pos2,
-        sum_ab,
-        sum_a,
-        sum_ac,
-        touch_offsets,
-        touch,
+        leaves: leaves.to_vec(),
         ring_offsets,
         ring,
+        touch_offsets,
+        touch,
     };
     for f in cdt.inner_faces() {
         if outside[f.fix().index()] {

@@ -11,6 +11,22 @@
 //! leaf edge (split at the points on it) is a constraint, so each triangle lies
 //! in exactly one leaf and no vertex lies inside another triangle's edge.
 //!
+//! Smooth radiance (the default) keeps each leaf's mean and never overshoots
+//! (no rims at edges and corners): shared vertex values are the leaves'
+//! area-weighted averages, clamped to the min and max of the leaves around
+//! each vertex and corrected by projected SIRT passes towards the leaves'
+//! means; each leaf is then drawn as a fan from a centre vertex (its
+//! centroid) over its ring, in place of its constrained Delaunay triangles,
+//! with the value that makes the leaf's mean exact, clamped to the range of
+//! the leaves around the leaf (where that clamp binds, the mean moves by less
+//! than that range). Flat fields are exact. Vertices are shared across input polygons of one
+//! material whose normals differ by less than [`MeshOptions::crease_angle`]
+//! (default 40°), so coplanar patches and the facets of a tessellated surface
+//! meet without a seam, while a material change or a sharper crease stays
+//! discontinuous. The OBJ loader keeps no `vn` normals or smoothing groups, so
+//! the crease angle alone decides.
+//! Details in `smooth.rs`.
+//!
 //! - [`build`]: the mesh, smooth or flat ([`Reconstruction`]);
 //! - [`ply`], [`obj`]: export (and a PLY reader, for `radiosity render FILE.ply`).
 //!
@@ -36,99 +52,49 @@
 mod conform;
 pub mod obj;
 pub mod ply;
+mod smooth;
 
 use crate::geometry::Polygon;
 use crate::math::{PI, Real, Rgb, Vec3};
 use crate::scene::Scene;
 use crate::solution::Solution;
-use rayon::prelude::*;
-use std::collections::HashMap;
 
 pub use conform::MeshError;
 
 /// How vertex radiance is reconstructed from the leaves' constant radiosity.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum Reconstruction {
-    /// Shared vertices with the area-weighted average of the leaves touching each
-    /// vertex; vertices on an input polygon's boundary are extrapolated (default).
+    /// Shared vertices whose values keep each leaf's mean and stay within the
+    /// range of the leaves around them (see the module docs) (default).
     #[default]
     Smooth,
     /// Each triangle carries its leaf's radiance (vertices duplicated per triangle).
     Flat,
 }
 
+/// The default crease angle of [`MeshOptions::crease_angle`], degrees.
+pub const DEFAULT_CREASE_ANGLE: Real = 40.0;
+
 /// Options of [`build`].
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct MeshOptions {
     /// Vertex radiance reconstruction (default: [`Reconstruction::Smooth`]).
     pub reconstruction: Reconstruction,
-    /// Extrapolate boundary vertices in smooth reconstruction, value
-    /// max(0, 2·(average of the touching leaves) − (nearest interior vertex)),
-    /// Cohen & Wallace §6 (default: true). Off, boundary vertices keep the average.
-    pub extrapolate_boundary: bool,
-    /// In smooth reconstruction, treat a vertex on an edge shared by coplanar
-    /// patches of the same surface and material (the Cornell ceiling's quads)
-    /// as one vertex: the area-weighted average of all their touching leaves,
-    /// so no seam shows between them (default: true). A vertex counts as
-    /// shared when the patches' interior angles there add up to 2π.
-    pub merge_coplanar: bool,
+    /// In smooth reconstruction, input polygons of the same material whose
+    /// normals differ by less than this angle, in degrees, share the values of
+    /// the vertices they have in common, so a tessellated curved surface (and
+    /// coplanar patches, such as the Cornell ceiling's quads) shows no facets;
+    /// a material change, or a crease at this angle or more, stays
+    /// discontinuous (default: [`DEFAULT_CREASE_ANGLE`], 40°; 0 shares nothing
+    /// between polygons).
+    pub crease_angle: Real,
 }
 
 impl Default for MeshOptions {
     fn default() -> Self {
         MeshOptions {
             reconstruction: Reconstruction::Smooth,
-            extrapolate_boundary: true,
-            merge_coplanar: true,
-        }
-    }
-}
-
-/// Replaces the smooth values of vertices shared by coplanar patches of the
-/// same surface and material, whose interior angles there sum to 2π, by the
-/// average over all their touching leaves.
-fn merge_coplanar(scene: &Scene, parts: &[conform::PatchMesh], values: &mut [Vec<Rgb>]) {
-    type Key = ([u64; 3], u32, u32, [i64; 3]);
-    let mut groups: HashMap<Key, Vec<(u32, u32)>> = HashMap::new();
-    for (k, part) in parts.iter().enumerate() {
-        let patch = &scene.patches[part.patch as usize];
-        // Normals of coplanar patches agree to rounding; 1e-6 buckets them.
-        let nq = patch
-            .polygon
-            .normal()
-            .to_array()
-            .map(|x| (x * 1e6).round() as i64);
-        for (i, &a) in part.angle.iter().enumerate() {
-            if a > 0.0 {
-                let key = part.positions[i].to_array().map(Real::to_bits);
-                groups
-                    .entry((key, patch.surface, patch.material, nq))
-                    .or_default()
-                    .push((k as u32, i as u32));
-            }
-        }
-    }
-    // Each group is independent, so the map's order does not matter.
-    for members in groups.values() {
-        if members.len() < 2 {
-            continue;
-        }
-        let total: Real = members
-            .iter()
-            .map(|&(k, i)| parts[k as usize].angle[i as usize])
-            .sum();
-        if total < 2.0 * PI * (1.0 - 1e-6) {
-            continue;
-        }
-        let (mut sab, mut sa) = (Rgb::ZERO, 0.0);
-        for &(k, i) in members {
-            sab += parts[k as usize].sum_ab[i as usize];
-            sa += parts[k as usize].sum_a[i as usize];
-        }
-        if sa > 0.0 {
-            for &(k, i) in members {
-                values[k as usize][i as usize] = sab / sa;
-            }
+            crease_angle: DEFAULT_CREASE_ANGLE,
         }
     }
 }
@@ -235,15 +201,15 @@ impl Mesh {
 /// scene lacks, or a patch has no element.
 pub fn build(scene: &Scene, solution: &Solution, opts: &MeshOptions) -> Result<Mesh, MeshError> {
     let parts = conform::conform(scene, solution)?;
-    let mut values: Vec<Vec<Rgb>> = Vec::new();
+    // Smooth: the node of each part's points and the radiosity of each node.
+    let (mut node_of, mut part_base, mut fit) = (Vec::new(), Vec::new(), None);
     if opts.reconstruction == Reconstruction::Smooth {
-        values = parts
-            .par_iter()
-            .map(|p| p.smooth_values(opts.extrapolate_boundary))
-            .collect();
-        if opts.merge_coplanar {
-            merge_coplanar(scene, &parts, &mut values);
-        }
+        // Share across polygons below the crease angle (none for 0 or NaN).
+        let crease = opts.crease_angle.clamp(0.0, 180.0);
+        let min_cos = (crease > 0.0).then(|| crease.to_radians().cos());
+        let nodes = smooth::share_nodes(scene, &parts, min_cos);
+        fit = Some(smooth::fit(solution, &parts, &nodes));
+        (node_of, part_base) = (nodes.of, nodes.base);
     }
     let mut mesh = Mesh::default();
     for (k, part) in parts.iter().enumerate() {
@@ -251,14 +217,9 @@ pub fn build(scene: &Scene, solution: &Solution, opts: &MeshOptions) -> Result<M
         let surface = scene.patches[patch as usize].surface;
         match opts.reconstruction {
             Reconstruction::Smooth => {
-                let base = mesh.positions.len() as u32;
-                mesh.positions.extend_from_slice(&part.positions);
-                mesh.radiance.extend(values[k].iter().map(|&b| b / PI));
-                for t in &part.triangles {
-                    mesh.triangles.push([base + t[0], base + t[1], base + t[2]]);
-                    mesh.triangle_patch.push(patch);
-                    mesh.triangle_surface.push(surface);
-                }
+                let Some(fit) = &fit else { continue };
+                let of = &node_of[part_base[k]..part_base[k] + part.positions.len()];
+                push_fans(&mut mesh, scene, part, of, fit);
             }
             Reconstruction::Flat => {
                 for (t, &leaf) in part.triangles.iter().zip(&part.triangle_leaf) {
@@ -276,6 +237,40 @@ pub fn build(scene: &Scene, solution: &Solution, opts: &MeshOptions) -> Result<M
         }
     }
     Ok(mesh)
+}
+
+/// Appends one part's smooth triangles: each leaf as a fan from its centre
+/// over its ring (its corners and the points on its edges), counter-clockwise
+/// seen from the lit side.
+fn push_fans(
+    mesh: &mut Mesh,
+    scene: &Scene,
+    part: &conform::PatchMesh,
+    of: &[u32],
+    fit: &smooth::Fit,
+) {
+    let patch = &scene.patches[part.patch as usize];
+    let n = patch.polygon.normal();
+    let base = mesh.positions.len() as u32;
+    mesh.positions.extend_from_slice(&part.positions);
+    mesh.radiance
+        .extend(of.iter().map(|&i| fit.node[i as usize] / PI));
+    for (l, &e) in part.leaves.iter().enumerate() {
+        let (c, value) = fit.centre[e as usize];
+        let centre = mesh.positions.len() as u32;
+        mesh.positions.push(c);
+        mesh.radiance.push(value / PI);
+        let ring = part.ring_of(l);
+        for k in 0..ring.len() {
+            let (i, j) = (ring[k], ring[(k + 1) % ring.len()]);
+            let (p, q) = (part.positions[i as usize], part.positions[j as usize]);
+            let ccw = (p - c).cross(q - c).dot(n) >= 0.0;
+            let (i, j) = if ccw { (i, j) } else { (j, i) };
+            mesh.triangles.push([centre, base + i, base + j]);
+            mesh.triangle_patch.push(part.patch);
+            mesh.triangle_surface.push(patch.surface);
+        }
+    }
 }
 
 /// Triangle counts and sizes of a mesh build, for reports.
@@ -300,7 +295,7 @@ impl Mesh {
 /// Options of [`save_solution_ply`].
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct SaveOptions {
-    /// How the mesh is built (default: smooth, boundary extrapolated).
+    /// How the mesh is built (default: smooth, crease angle 40°).
     pub mesh: MeshOptions,
     /// The PLY encoding (default: binary little-endian).
     pub format: ply::PlyFormat,
