@@ -36,7 +36,7 @@ pub mod quadrature;
 pub mod visibility;
 
 pub use hemicube::{Hemicube, HemicubeScratch};
-pub use visibility::{VisibilityOptions, visibility};
+pub use visibility::{VisibilityOptions, point_visibility, visibility};
 
 use crate::geometry::Polygon;
 use crate::math::Real;

@@ -10,8 +10,8 @@
 //! segment alike overstates the light that comes through.
 
 use super::Cost;
-use crate::geometry::{Bvh, Polygon, PolygonWarp, Rng};
-use crate::math::Real;
+use crate::geometry::{Bvh, Polygon, PolygonWarp, Rng, stratified_points};
+use crate::math::{Real, Vec3};
 use std::cmp::Ordering;
 
 /// How visibility is sampled.
@@ -138,6 +138,44 @@ pub fn visibility(
     } else {
         1.0
     }
+}
+
+/// The kernel-weighted visible share of polygon `source` (unit normal
+/// `source_normal`, BVH primitive `source_id`) from point `x` with normal `n`
+/// on primitive `x_id`: k × k jittered points on `source` (k ≥ 1), each
+/// weighted by its area weight and the kernel K = cos θ_x cos θ_s / r²
+/// (computed as (n·d)(−n_s·d)/r⁴), Σ K·v / Σ K, an estimate of F_occ / F
+/// at the point. Points behind either plane carry no
+/// energy and are left out; when every point is, the share is 1 (F is a
+/// sliver there). The final gather's direct light and the hierarchy's gather
+/// audit read it.
+#[allow(clippy::too_many_arguments)]
+pub fn point_visibility(
+    bvh: &Bvh,
+    x: Vec3,
+    n: Vec3,
+    x_id: u32,
+    source: &Polygon,
+    source_normal: Vec3,
+    source_id: u32,
+    k: usize,
+    rng: &mut Rng,
+) -> Real {
+    let (mut seen, mut total) = (0.0, 0.0);
+    for wp in stratified_points(source, k.max(1), true, rng) {
+        let d = wp.point - x;
+        let r2 = d.length_squared();
+        let (cx, cy) = (n.dot(d), -source_normal.dot(d));
+        if r2 <= 0.0 || cx <= 0.0 || cy <= 0.0 {
+            continue;
+        }
+        let kernel = cx * cy / (r2 * r2) * wp.weight;
+        total += kernel;
+        if !bvh.occluded(x, wp.point, [x_id, source_id]) {
+            seen += kernel;
+        }
+    }
+    if total > 0.0 { seen / total } else { 1.0 }
 }
 
 /// The image of `i` under a random permutation of [0, len) chosen by `key`,

@@ -20,6 +20,7 @@
 use super::element::{ClosureGroup, Hierarchy};
 use super::solve::SolveState;
 use crate::form_factor::analytic::point_to_polygon;
+use crate::form_factor::point_visibility;
 use crate::geometry::{Aabb, Bvh, Rng, stratified_points};
 use crate::math::{Real, Rgb};
 use crate::scene::Scene;
@@ -208,9 +209,9 @@ fn independent_share(
 ) {
     let e = &h.elements[r];
     let mut rng = Rng::with_stream(opts.seed, r as u64);
-    let points = stratified_points(&e.polygon, opts.points.max(1), true, &mut rng);
-    let mut shadow = Vec::new();
-    for wp in points {
+    let k = opts.points.max(1);
+    let count = (k * k) as Real;
+    for wp in stratified_points(&e.polygon, k, true, &mut rng) {
         let x = wp.point;
         for &s in sources {
             let se = &h.elements[s];
@@ -221,30 +222,18 @@ fn independent_share(
             if f <= 0.0 {
                 continue;
             }
-            shadow.clear();
-            shadow.extend(stratified_points(
+            let v = point_visibility(
+                bvh,
+                x,
+                e.normal,
+                e.patch,
                 &se.polygon,
-                opts.rays.max(1),
-                true,
+                se.normal,
+                se.patch,
+                opts.rays,
                 &mut rng,
-            ));
-            let (mut seen, mut total) = (0.0, 0.0);
-            for q in &shadow {
-                let d = q.point - x;
-                let r2 = d.length_squared();
-                let (cx, cy) = (e.normal.dot(d), -se.normal.dot(d));
-                if r2 <= 0.0 || cx <= 0.0 || cy <= 0.0 {
-                    continue;
-                }
-                let kernel = cx * cy / (r2 * r2) * q.weight;
-                total += kernel;
-                if !bvh.occluded(x, q.point, [e.patch, se.patch]) {
-                    seen += kernel;
-                }
-            }
-            let v = if total > 0.0 { seen / total } else { 1.0 };
-            let k = (opts.points.max(1) * opts.points.max(1)) as Real;
-            acc[se.patch as usize][2] += b[s] * (wp.weight * f * v / k);
+            );
+            acc[se.patch as usize][2] += b[s] * (wp.weight * f * v / count);
         }
     }
 }

@@ -28,8 +28,9 @@
 use super::camera::PinholeCamera;
 use super::raycast::{MeshRenderer, RenderOptions, Rendering};
 use crate::form_factor::analytic::point_to_polygon;
+use crate::form_factor::point_visibility;
 use crate::geometry::sampling::cosine_direction_at;
-use crate::geometry::{Bvh, NO_PRIMITIVE, Rng, cosine_direction, stratified_points};
+use crate::geometry::{Bvh, NO_PRIMITIVE, Rng, cosine_direction};
 use crate::math::{PI, Real, Rgb, Vec3};
 use crate::mesh::Mesh;
 use crate::progress::Progress;
@@ -209,23 +210,17 @@ impl<'a> Gatherer<'a> {
         if k == 0 {
             return 1.0;
         }
-        let poly = &self.scene.patches[e as usize].polygon;
-        let ne = self.normals[e as usize];
-        let (mut seen, mut total) = (0.0, 0.0);
-        for wp in stratified_points(poly, k as usize, true, rng) {
-            let d = wp.point - x;
-            let r2 = d.length_squared();
-            let (cx, cy) = (n.dot(d), -ne.dot(d));
-            if r2 <= 0.0 || cx <= 0.0 || cy <= 0.0 {
-                continue;
-            }
-            let kernel = cx * cy / (r2 * r2) * wp.weight;
-            total += kernel;
-            if !self.shadows.occluded(x, wp.point, [patch, e]) {
-                seen += kernel;
-            }
-        }
-        // Every sample below the horizon: F is a sliver; count it unoccluded.
-        if total > 0.0 { seen / total } else { 1.0 }
+        // Every sample below the horizon (F is a sliver) counts as unoccluded.
+        point_visibility(
+            &self.shadows,
+            x,
+            n,
+            patch,
+            &self.scene.patches[e as usize].polygon,
+            self.normals[e as usize],
+            e,
+            k as usize,
+            rng,
+        )
     }
 }
