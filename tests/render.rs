@@ -11,7 +11,7 @@ use radiosity::render::{
     CameraError, GatherOptions, Gatherer, HdrImage, MeshRenderer, PinholeCamera, RenderOptions,
     ToneMap,
 };
-use radiosity::scene::{Camera, Scene, presets};
+use radiosity::scene::{Camera, Material, Scene, presets};
 use radiosity::solution::{Solution, SolvedElement};
 
 /// Every patch split `depth` times uniformly, radiosity `b` everywhere.
@@ -620,6 +620,72 @@ fn corner_rectangle_factor(a: Real, b: Real, h: Real) -> Real {
     f * a.signum() * b.signum()
 }
 
+/// The form factor from the floor point (px, 0, pz) to the rectangle
+/// [x0, x1] × [z0, z1] at height h parallel to the floor, by four signed
+/// corner rectangles ([`corner_rectangle_factor`]).
+fn rectangle_factor(px: Real, pz: Real, [x0, x1]: [Real; 2], [z0, z1]: [Real; 2], h: Real) -> Real {
+    [(x1, z1, 1.0), (x0, z1, -1.0), (x1, z0, -1.0), (x0, z0, 1.0)]
+        .iter()
+        .map(|&(x, z, sign)| sign * corner_rectangle_factor(x - px, z - pz, h))
+        .sum()
+}
+
+/// The rectangle [x0, x1] × [z0, z1] at height y, facing up (+y) or down.
+fn horizontal_quad(y: Real, [x0, x1]: [Real; 2], [z0, z1]: [Real; 2], up: bool) -> Polygon {
+    let (a, b, c, d) = (
+        Vec3::new(x0, y, z0),
+        Vec3::new(x0, y, z1),
+        Vec3::new(x1, y, z1),
+        Vec3::new(x1, y, z0),
+    );
+    if up {
+        Polygon::quad(a, b, c, d)
+    } else {
+        Polygon::quad(d, c, b, a)
+    }
+}
+
+/// A scene of one patch per (polygon, material, surface name).
+fn scene_of(name: &str, parts: Vec<(Polygon, Material, &str)>) -> Scene {
+    let mut scene = Scene {
+        name: name.into(),
+        patches: Vec::new(),
+        materials: Vec::new(),
+        surfaces: Vec::new(),
+        camera: None,
+    };
+    for (i, (polygon, material, surface)) in parts.into_iter().enumerate() {
+        scene.patches.push(radiosity::scene::Patch {
+            polygon,
+            material: i as u32,
+            surface: i as u32,
+        });
+        scene.materials.push(material);
+        scene.surfaces.push(radiosity::scene::Surface {
+            name: surface.into(),
+        });
+    }
+    scene
+}
+
+/// The gathered radiance at floor point (px, 0, pz): one pixel of a
+/// 10⁻⁶° camera 0.25 above it looking straight down, so that its jittered
+/// sample lies within 10⁻⁸ of the point.
+fn gather_at_floor_point(gatherer: &Gatherer, gather: &GatherOptions, px: Real, pz: Real) -> Rgb {
+    let view = Camera {
+        eye: Vec3::new(px, 0.25, pz),
+        look_at: Vec3::new(px, 0.0, pz),
+        up: Vec3::Z,
+        fov_y_degrees: 1e-6,
+    };
+    let cam = PinholeCamera::new(&view, 1, 1).unwrap();
+    let opts = RenderOptions {
+        aa: 1,
+        ..Default::default()
+    };
+    gatherer.render(&cam, &opts, gather, &Quiet).image.pixels[0]
+}
+
 #[test]
 fn final_gather_direct_light_is_the_closed_form_with_visibility_off() {
     // A square emitter (Le = 2, ρ = 0, facing down) 0.5 above a grey floor
@@ -631,47 +697,20 @@ fn final_gather_direct_light_is_the_closed_form_with_visibility_off() {
     // of it, where F changes by less than 10⁻⁷ relative; 1e-6 is the issue's
     // bound.
     let (le, rho, h) = (2.0, 0.5, 0.5);
-    let floor = Polygon::quad(
-        Vec3::new(-2.0, 0.0, -2.0),
-        Vec3::new(-2.0, 0.0, 2.0),
-        Vec3::new(2.0, 0.0, 2.0),
-        Vec3::new(2.0, 0.0, -2.0),
-    );
-    let light = Polygon::quad(
-        Vec3::new(-0.5, h, -0.5),
-        Vec3::new(0.5, h, -0.5),
-        Vec3::new(0.5, h, 0.5),
-        Vec3::new(-0.5, h, 0.5),
-    );
+    let floor = horizontal_quad(0.0, [-2.0, 2.0], [-2.0, 2.0], true);
+    let light = horizontal_quad(h, [-0.5, 0.5], [-0.5, 0.5], false);
     assert!(floor.normal().y > 0.0 && light.normal().y < 0.0);
-    let scene = Scene {
-        name: "square_over_floor".into(),
-        patches: vec![
-            radiosity::scene::Patch {
-                polygon: floor,
-                material: 0,
-                surface: 0,
-            },
-            radiosity::scene::Patch {
-                polygon: light,
-                material: 1,
-                surface: 1,
-            },
+    let scene = scene_of(
+        "square_over_floor",
+        vec![
+            (floor, Material::diffuse("grey", Rgb::splat(rho)), "floor"),
+            (
+                light,
+                Material::emitter("light", Rgb::ZERO, Rgb::splat(le)),
+                "light",
+            ),
         ],
-        materials: vec![
-            radiosity::scene::Material::diffuse("grey", Rgb::splat(rho)),
-            radiosity::scene::Material::emitter("light", Rgb::ZERO, Rgb::splat(le)),
-        ],
-        surfaces: vec![
-            radiosity::scene::Surface {
-                name: "floor".into(),
-            },
-            radiosity::scene::Surface {
-                name: "light".into(),
-            },
-        ],
-        camera: None,
-    };
+    );
     let sol = uniform_solution(&scene, 2, Rgb::ZERO);
     let m = mesh::build(&scene, &sol, &MeshOptions::default()).unwrap();
     let gatherer = Gatherer::new(&m, &scene).unwrap();
@@ -686,27 +725,8 @@ fn final_gather_direct_light_is_the_closed_form_with_visibility_off() {
         (1.2, 0.1),
         (-1.7, 1.6),
     ] {
-        let view = Camera {
-            eye: Vec3::new(px, 0.25, pz),
-            look_at: Vec3::new(px, 0.0, pz),
-            up: Vec3::Z,
-            fov_y_degrees: 1e-6,
-        };
-        let cam = PinholeCamera::new(&view, 1, 1).unwrap();
-        let opts = RenderOptions {
-            aa: 1,
-            ..Default::default()
-        };
-        let got = gatherer.render(&cam, &opts, &gather, &Quiet).image.pixels[0];
-        let f: Real = [
-            (0.5, 0.5, 1.0),
-            (-0.5, 0.5, -1.0),
-            (0.5, -0.5, -1.0),
-            (-0.5, -0.5, 1.0),
-        ]
-        .iter()
-        .map(|&(x, z, sign)| sign * corner_rectangle_factor(x - px, z - pz, h))
-        .sum();
+        let got = gather_at_floor_point(&gatherer, &gather, px, pz);
+        let f = rectangle_factor(px, pz, [-0.5, 0.5], [-0.5, 0.5], h);
         let want = rho * le * f;
         for c in got.0 {
             assert!(
@@ -738,40 +758,22 @@ fn final_gather_penumbra_matches_the_unoccluded_fraction() {
     // umbra every ray is blocked and in full light none is: there the gather
     // is the closed form to 1e-6, the bound of the unshadowed test above.
     let (le, rho, h, half, k) = (2.0, 0.5, 1.0, 0.25, 32u32);
-    let quad = |y: Real, x0: Real, x1: Real, z0: Real, z1: Real, up: bool| {
-        let (a, b, c, d) = (
-            Vec3::new(x0, y, z0),
-            Vec3::new(x0, y, z1),
-            Vec3::new(x1, y, z1),
-            Vec3::new(x1, y, z0),
-        );
-        if up {
-            Polygon::quad(a, b, c, d)
-        } else {
-            Polygon::quad(d, c, b, a)
-        }
-    };
-    let floor = quad(0.0, -2.0, 2.0, -2.0, 2.0, true);
-    let light = quad(h, -half, half, -half, half, false);
-    let blocker = quad(h / 2.0, -2.0, 0.0, -2.0, 2.0, true);
+    let floor = horizontal_quad(0.0, [-2.0, 2.0], [-2.0, 2.0], true);
+    let light = horizontal_quad(h, [-half, half], [-half, half], false);
+    let blocker = horizontal_quad(h / 2.0, [-2.0, 0.0], [-2.0, 2.0], true);
     assert!(floor.normal().y > 0.0 && light.normal().y < 0.0 && blocker.normal().y > 0.0);
-    let patch = |polygon: Polygon, i: u32| radiosity::scene::Patch {
-        polygon,
-        material: i,
-        surface: i,
-    };
-    let surface = |name: &str| radiosity::scene::Surface { name: name.into() };
-    let scene = Scene {
-        name: "penumbra".into(),
-        patches: vec![patch(floor, 0), patch(light, 1), patch(blocker, 2)],
-        materials: vec![
-            radiosity::scene::Material::diffuse("grey", Rgb::splat(rho)),
-            radiosity::scene::Material::emitter("light", Rgb::ZERO, Rgb::splat(le)),
-            radiosity::scene::Material::diffuse("black", Rgb::ZERO),
+    let scene = scene_of(
+        "penumbra",
+        vec![
+            (floor, Material::diffuse("grey", Rgb::splat(rho)), "floor"),
+            (
+                light,
+                Material::emitter("light", Rgb::ZERO, Rgb::splat(le)),
+                "light",
+            ),
+            (blocker, Material::diffuse("black", Rgb::ZERO), "blocker"),
         ],
-        surfaces: vec![surface("floor"), surface("light"), surface("blocker")],
-        camera: None,
-    };
+    );
     let sol = uniform_solution(&scene, 2, Rgb::ZERO);
     let m = mesh::build(&scene, &sol, &MeshOptions::default()).unwrap();
     let gatherer = Gatherer::new(&m, &scene).unwrap();
@@ -779,32 +781,13 @@ fn final_gather_penumbra_matches_the_unoccluded_fraction() {
         rays: 0,
         shadow_side: k,
     };
-    // The form factor from (px, 0, pz) to the rectangle [x0, x1] × [z0, z1]
-    // at height h, by four signed corner rectangles.
-    let rectangle = |px: Real, pz: Real, x0: Real, x1: Real, z0: Real, z1: Real| -> Real {
-        [(x1, z1, 1.0), (x0, z1, -1.0), (x1, z0, -1.0), (x0, z0, 1.0)]
-            .iter()
-            .map(|&(x, z, sign)| sign * corner_rectangle_factor(x - px, z - pz, h))
-            .sum()
-    };
     let pz = 0.05;
     let mut penumbra_points = 0;
     for i in 0..=16 {
         let px = -0.4 + 0.05 * i as Real;
-        let view = Camera {
-            eye: Vec3::new(px, 0.25, pz),
-            look_at: Vec3::new(px, 0.0, pz),
-            up: Vec3::Z,
-            fov_y_degrees: 1e-6,
-        };
-        let cam = PinholeCamera::new(&view, 1, 1).unwrap();
-        let opts = RenderOptions {
-            aa: 1,
-            ..Default::default()
-        };
-        let got = gatherer.render(&cam, &opts, &gather, &Quiet).image.pixels[0];
-        let full = rectangle(px, pz, -half, half, -half, half);
-        let visible = rectangle(px, pz, (-px).clamp(-half, half), half, -half, half);
+        let got = gather_at_floor_point(&gatherer, &gather, px, pz);
+        let full = rectangle_factor(px, pz, [-half, half], [-half, half], h);
+        let visible = rectangle_factor(px, pz, [(-px).clamp(-half, half), half], [-half, half], h);
         let want = rho * le * visible;
         // K = h²/r⁴: largest at the emitter's point nearest the foot of
         // the point, smallest at its farthest corner.
