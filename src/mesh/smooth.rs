@@ -144,11 +144,12 @@ fn join_close_points(
             }
         }
     }
-    let normal = |k: u32| {
-        scene.patches[parts[k as usize].patch as usize]
-            .polygon
-            .normal()
-    };
+    // Each part's normal, worked out once rather than per candidate pair.
+    let normals: Vec<Vec3> = parts
+        .iter()
+        .map(|p| scene.patches[p.patch as usize].polygon.normal())
+        .collect();
+    let normal = |k: u32| normals[k as usize];
     let material = |k: u32| scene.patches[parts[k as usize].patch as usize].material;
     for (k, part) in parts.iter().enumerate() {
         let k = k as u32;
