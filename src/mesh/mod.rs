@@ -72,7 +72,11 @@ pub enum Reconstruction {
     Flat,
 }
 
-/// The default crease angle of [`MeshOptions::crease_angle`], degrees.
+/// The default crease angle of [`MeshOptions::crease_angle`], degrees. A
+/// convention, not fitted to any image error: wide enough that neighbouring
+/// facets of a tessellated curved surface share their values (the tests'
+/// 320-facet icosphere), narrow enough that a box's 90° edges and a 45°
+/// chamfer stay creased.
 pub const DEFAULT_CREASE_ANGLE: Real = 40.0;
 
 /// Options of [`build`].
