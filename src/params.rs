@@ -379,45 +379,46 @@ impl FromStr for IterationKind {
     }
 }
 
-/// Whether the hierarchy clusters its input patches.
+/// A feature switched on or off (the hierarchy's clustering, its source
+/// weights).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
-pub enum Clustering {
-    /// Refinement starts from one self-link on a cluster tree over the patches.
+pub enum Switch {
+    /// The feature is used.
     #[default]
     On,
-    /// Refinement starts from every pair of patches (quadratic in the patches).
+    /// The feature is not used.
     Off,
 }
 
-impl Clustering {
+impl Switch {
     /// The name in specs, on the command line and in JSON.
     pub fn name(self) -> &'static str {
         match self {
-            Clustering::On => "on",
-            Clustering::Off => "off",
+            Switch::On => "on",
+            Switch::Off => "off",
         }
     }
 
-    /// True for [`Clustering::On`].
+    /// True for [`Switch::On`].
     pub fn on(self) -> bool {
-        self == Clustering::On
+        self == Switch::On
     }
 }
 
-impl fmt::Display for Clustering {
+impl fmt::Display for Switch {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         f.write_str(self.name())
     }
 }
 
-impl FromStr for Clustering {
+impl FromStr for Switch {
     type Err = String;
     fn from_str(s: &str) -> Result<Self, Self::Err> {
-        [Clustering::On, Clustering::Off]
+        [Switch::On, Switch::Off]
             .into_iter()
             .find(|k| k.name() == s)
-            .ok_or_else(|| format!("unknown clustering `{s}`; expected on or off"))
+            .ok_or_else(|| format!("unknown switch `{s}`; expected on or off"))
     }
 }
 
@@ -463,7 +464,12 @@ pub struct HierarchyParams {
     /// Clustering: on (refinement starts from one self-link on a cluster
     /// tree over the patches) or off (from every pair of patches).
     #[arg(long, default_value_t = HierarchyParams::default().clustering)]
-    pub clustering: Clustering,
+    pub clustering: Switch,
+    /// Source weights: on (a link from a coarse source reads its radiosity
+    /// through the source's four children, weighted by the share of the
+    /// link's form factor each takes) or off (as the source's mean).
+    #[arg(long, default_value_t = HierarchyParams::default().source_weights)]
+    pub source_weights: Switch,
 }
 
 /// The hierarchy's default smallest element, as a fraction of the scene's
@@ -481,7 +487,8 @@ impl Default for HierarchyParams {
             iteration: IterationKind::GaussSeidel,
             max_links: 50_000_000,
             link_samples: 2,
-            clustering: Clustering::On,
+            clustering: Switch::On,
+            source_weights: Switch::On,
         }
     }
 }

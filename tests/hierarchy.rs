@@ -535,7 +535,7 @@ fn bf_delta_spread_is_tiny_far_away_and_large_at_a_shared_edge() {
         // The child centres sit (±¼, ±¼) off the centroid: r² = d² + ⅛, so the
         // point factor (∝ cos²θ/r² ∝ d²/r⁴ for a small source) differs from
         // the centroid's by 2·⅛/d² = 2.5e-3 relative; 1e-2 is 4× that.
-        assert!(l.f > 0.0 && l.f_spread < 1e-2 * l.f, "{l:?}");
+        assert!(l.f > 0.0 && l.f_spread() < 1e-2 * l.f, "{l:?}");
     }
     // The Cornell box's back wall and floor meet at an edge: the back wall's
     // lower half sees the floor far better than its upper half.
@@ -556,29 +556,31 @@ fn bf_delta_spread_is_tiny_far_away_and_large_at_a_shared_edge() {
         .find(|l| l.receiver.0 == wall && l.source.0 == floor)
         .expect("back wall ← floor link");
     // The spread is the mean |F(c_k) − F(centroid)| over the four child
-    // centres c_k (exact point-to-polygon), computed here independently. The
-    // other two terms that may raise it do not apply: the floor is larger
-    // than the back wall (no reciprocal term) and the wall does not cross the
-    // floor's plane. So they agree to the link's f32 (6e-8 relative; 1e-6).
+    // centres c_k (exact point-to-polygon), or a quarter of |F(p) − F̄| at the
+    // probe p a quarter of the way in from the wall's point nearest the
+    // floor's centroid, if more; computed here independently. The other two
+    // terms that may raise it do not apply: the floor is larger than the back
+    // wall (no reciprocal term) and the wall does not cross the floor's plane.
+    // The link keeps the upper 16 bits of the f32, rounded up: the stored
+    // value is at most 2⁻⁷ above (plus the f32's 6e-8 relative, 1e-6).
     let (r, s) = (h.element(l.receiver), h.element(l.source));
     assert!(s.area > r.area);
     let at = |p| analytic::point_to_polygon(p, r.normal, &s.polygon);
     let centre = at(r.centroid);
-    let want: Real = r
-        .polygon
-        .split4_centres()
-        .iter()
-        .map(|&c| (at(c) - centre).abs())
-        .sum::<Real>()
-        / 4.0;
+    let children = r.polygon.split4_centres().map(at);
+    let mean = children.iter().sum::<Real>() / 4.0;
+    let deviation = children.iter().map(|&f| (f - centre).abs()).sum::<Real>() / 4.0;
+    let near = r.polygon.closest_point(s.centroid);
+    let probe = near + (r.centroid - near) * 0.25;
+    let want = deviation.max((at(probe) - mean).abs() / 4.0);
+    let got = l.f_spread() as Real;
     assert!(
-        (l.f_spread as Real - want).abs() <= 1e-6 * want,
-        "f_spread {} vs mean deviation {want}: {l:?}",
-        l.f_spread
+        got >= want * (1.0 - 1e-6) && got <= want * (1.0 + 1.0 / 128.0 + 1e-6),
+        "f_spread {got} vs {want}: {l:?}"
     );
     // And it is large: above the far pair's bound of 1e-2 of F (the lower
     // children see the floor under wide angles, the upper ones under narrow).
-    assert!(l.f_spread > 1e-2 * l.f, "{l:?}");
+    assert!(l.f_spread() > 1e-2 * l.f, "{l:?}");
 }
 
 #[test]

@@ -379,36 +379,33 @@ macro_rules! per_scene {
 // what fails (issue 13, "defaults that hold everywhere", is open for them);
 // `cargo test --release -- --ignored suite::` runs them and prints the tables.
 per_scene!(hierarchical_defaults:
-    #[ignore = "fails: cabinet_left +7.4 %, cabinet_back +6.0 % (light in narrow gaps)"]
     gap_cabinet,
     contact_stack,
     louvre, white_room, multi_emitter,
     #[ignore = "slow (about 100 s on 2 cores: the element links of its 3 396 patches' near pairs) and fails: table_tops −8.8 %, shelf_boards −7.6 %, books_backs +18 %, back_wall −4.2 %, area-weighted 2.9 % (books 5 mm apart)"]
     clutter,
-    #[ignore = "fails: block_back +5.3 %, slab_back −5.1 % (light in narrow gaps)"]
+    #[ignore = "fails: slab_back −7.8 % (light through a 2 cm slot seen by leaves of 5 cm)"]
     gap_slot,
     thin_legs, checker_tiles, two_rooms,
     rotated_ngons,
     units_mm, units_m,
-    #[ignore = "fails: cabinet_back +9.2 %, cabinet_right +6.2 % (light in narrow gaps)"]
+    #[ignore = "fails: cabinet_back +3.7 % (light in narrow gaps; passes with clustering off)"]
     mixed_room,
 );
 
 // The hierarchy without clustering (every pair of patches linked at the
 // start), held to the same targets: the defaults above cluster.
 per_scene!(hierarchical_clustering_off:
-    #[ignore = "fails: cabinet_left +7.4 %, cabinet_back +6.0 % (light in narrow gaps)"]
     gap_cabinet,
     contact_stack,
     louvre, white_room, multi_emitter,
     #[ignore = "slow (about 2 min on 2 cores) and fails as with clustering"]
     clutter,
-    #[ignore = "fails: block_back +5.3 %, slab_back −5.1 % (light in narrow gaps)"]
+    #[ignore = "fails: slab_back −7.8 % (light through a 2 cm slot seen by leaves of 5 cm)"]
     gap_slot,
     thin_legs, checker_tiles, two_rooms,
     rotated_ngons,
     units_mm, units_m,
-    #[ignore = "fails: cabinet_back +9.2 %, cabinet_right +6.2 % (light in narrow gaps)"]
     mixed_room,
 );
 

@@ -319,8 +319,8 @@ impl Polygon {
     }
 }
 
-/// The distance from `p` to the segment a–b (to `a` when the segment is a point).
-pub fn point_segment_distance(p: Vec3, a: Vec3, b: Vec3) -> Real {
+/// The point of the segment a–b nearest to `p` (`a` when the segment is a point).
+fn closest_on_segment(p: Vec3, a: Vec3, b: Vec3) -> Vec3 {
     let e = b - a;
     let len2 = e.length_squared();
     let t = if len2 > 0.0 {
@@ -328,7 +328,12 @@ pub fn point_segment_distance(p: Vec3, a: Vec3, b: Vec3) -> Real {
     } else {
         0.0
     };
-    (a + e * t - p).length()
+    a + e * t
+}
+
+/// The distance from `p` to the segment a–b (to `a` when the segment is a point).
+pub fn point_segment_distance(p: Vec3, a: Vec3, b: Vec3) -> Real {
+    (closest_on_segment(p, a, b) - p).length()
 }
 
 /// The distance between the segments a0–a1 and b0–b1 (Ericson 2005, §5.1.9).
@@ -361,18 +366,27 @@ fn segment_distance(a0: Vec3, a1: Vec3, b0: Vec3, b1: Vec3) -> Real {
 }
 
 impl Polygon {
+    /// The point of the polygon nearest to `p`: its projection onto the
+    /// plane where that lies inside, else the nearest point of an edge.
+    pub fn closest_point(&self, p: Vec3) -> Vec3 {
+        let n = self.normal();
+        let q = p - n * (p - self.vertices()[0]).dot(n);
+        if self.contains_in_plane(q, 0.0) {
+            return q;
+        }
+        self.edges()
+            .map(|(a, b)| closest_on_segment(p, a, b))
+            .min_by(|x, y| {
+                (*x - p)
+                    .length_squared()
+                    .total_cmp(&(*y - p).length_squared())
+            })
+            .unwrap_or(q)
+    }
+
     /// The distance from `p` to the polygon (0 on it).
     pub fn distance_to_point(&self, p: Vec3) -> Real {
-        let n = self.normal();
-        let h = (p - self.vertices()[0]).dot(n);
-        let q = p - n * h;
-        if self.contains_in_plane(q, 0.0) {
-            h.abs()
-        } else {
-            self.edges()
-                .map(|(a, b)| point_segment_distance(p, a, b))
-                .fold(Real::INFINITY, Real::min)
-        }
+        (self.closest_point(p) - p).length()
     }
 
     /// The distance between two convex polygons: the least over each one's

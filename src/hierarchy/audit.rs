@@ -182,7 +182,8 @@ fn solver_share(h: &Hierarchy, state: &SolveState, b: &[Rgb], r: usize, acc: &mu
                 continue;
             }
             let w = l.fv() as Real * state.path_weight(r, at, l.group() as usize);
-            acc[h.elements[l.source.index()].patch as usize][0] += b[l.source.index()] * w;
+            acc[h.elements[l.source.index()].patch as usize][0] +=
+                l.source_radiosity(&h.elements, b) * w;
         }
         let parent = h.elements[at].parent;
         if !parent.is_some() {

@@ -120,8 +120,10 @@ impl Element {
 /// when the link is handed down, each leaf below gathers it with its own
 /// visibility, `leaf_visibility`).
 ///
-/// 24 bytes: two `u32` ids, three `f32`s, the visibility in 16 bits
-/// ([`Link::vis`]) and 16 bits of flags (verdict, resampled, closure group).
+/// 24 bytes: two `u32` ids, two `f32`s, the spread of F in 16 bits
+/// ([`Link::f_spread`]), the visibility in 16 bits ([`Link::vis`]), and 32
+/// bits of flags (verdict, resampled, closure group) and source weights
+/// ([`Link::source_weights`]).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Link {
     /// The element that gathers.
@@ -137,16 +139,38 @@ pub struct Link {
     /// at the receiver's centroid, or (with [`Link::f_spread`]) the mean of
     /// the exact values at its four would-be children's centres.
     pub f: f32,
-    /// How much that form factor changes over the receiver: the mean of
-    /// |F(child centre) − F(centroid)| over the receiver's four would-be
-    /// children, or, for a source smaller than the receiver, how far F is
-    /// from the reciprocal value at the source's centroid if that is more
-    /// (0 unless the oracle asks for it).
-    pub f_spread: f32,
+    /// [`Link::f_spread`]: the upper 16 bits of its `f32` (sign, exponent and
+    /// seven mantissa bits), rounded up.
+    f_spread: u16,
     /// V in units of 1/65 535 ([`Link::vis`]).
     vis: u16,
-    /// Bits 0–1 the verdict, bit 2 resampled, bits 3–4 the closure group.
-    flags: u16,
+    /// Bits 0–1 the verdict, bit 2 resampled, bits 3–4 the closure group,
+    /// bit 5 set when the source weights are, bits 8–31 the first three
+    /// source weights in units of 1/240 (the fourth is the rest of 240).
+    flags: u32,
+}
+
+/// The bit of [`Link`]'s flags set once its source weights are.
+const WEIGHTED: u32 = 1 << 5;
+
+/// The units of a stored source weight: 1/240. A byte holds 255, but 240 =
+/// 16·15 makes the shares of symmetric configurations (halves, quarters,
+/// eighths, sixteenths, thirds, fifths) whole numbers instead of ties at
+/// x.5, where the rounding would follow the last bits of F and the same
+/// scene in millimetres and in metres would read different weights.
+const WEIGHT_STEPS: u32 = 240;
+
+/// `x ≥ 0` as the upper 16 bits of its `f32`, rounded up, so that the stored
+/// spread is never below the computed one (relative step 2⁻⁷).
+fn spread_bits(x: f32) -> u16 {
+    let bits = x.max(0.0).to_bits();
+    let hi = bits >> 16;
+    let up = if bits & 0xFFFF != 0 && hi < 0x7F7F {
+        hi + 1
+    } else {
+        hi
+    };
+    up as u16
 }
 
 /// The steps of a link's stored visibility: V is kept to 1/65 535, 1.5·10⁻⁵,
@@ -173,15 +197,80 @@ impl Link {
             source,
             ff_estimate,
             f,
-            f_spread,
+            f_spread: spread_bits(f_spread),
             vis: 0,
             flags: 0,
         };
         l.set_vis(vis);
         l.set_verdict(verdict);
         l.set_vis_resampled(vis_resampled);
-        l.flags |= (group as u16) << 3;
+        l.flags |= (group as u32) << 3;
         l
+    }
+
+    /// How much the link's form factor changes over the receiver: the mean of
+    /// |F(child centre) − F(centroid)| over the receiver's four would-be
+    /// children, or more where the reciprocal value at a smaller source's
+    /// centroid or a sample by the receiver's edge nearest the source says
+    /// so (0 unless the oracle asks for it). Kept to 2⁻⁷ relative, rounded up.
+    #[inline]
+    pub fn f_spread(&self) -> f32 {
+        f32::from_bits((self.f_spread as u32) << 16)
+    }
+
+    /// The share of the link's unoccluded form factor that falls on each of
+    /// the source's four children, in units of 1/240 (summing to 240), once
+    /// set ([`Link::set_source_weights`]): the gather reads the source's
+    /// radiosity as Σ w_k·B_k instead of its mean, so that a coarse source
+    /// whose part nearest the receiver is dimmer (a wall by a gap's mouth)
+    /// delivers the light of that part.
+    #[inline]
+    pub fn source_weights(&self) -> Option<[u8; 4]> {
+        (self.flags & WEIGHTED != 0).then(|| {
+            let w = [
+                (self.flags >> 8) as u8,
+                (self.flags >> 16) as u8,
+                (self.flags >> 24) as u8,
+            ];
+            let rest = WEIGHT_STEPS - w.iter().map(|&x| x as u32).sum::<u32>().min(WEIGHT_STEPS);
+            [w[0], w[1], w[2], rest as u8]
+        })
+    }
+
+    /// Sets the source weights from shares `w` ≥ 0 (any scale, not all 0),
+    /// rounded to 1/240 so that they sum to exactly 240: uniform radiosity
+    /// is read back exactly.
+    pub fn set_source_weights(&mut self, w: [Real; 4]) {
+        let total: Real = w.iter().sum();
+        debug_assert!(total > 0.0 && w.iter().all(|&x| x >= 0.0), "weights {w:?}");
+        let mut q = [0u32; 4];
+        let (mut acc, mut prev) = (0.0, 0u32);
+        for k in 0..4 {
+            acc += w[k];
+            let c = ((acc / total * WEIGHT_STEPS as Real).round() as u32).min(WEIGHT_STEPS);
+            q[k] = c.saturating_sub(prev);
+            prev = prev.max(c);
+        }
+        self.flags = (self.flags & 0xFF) | WEIGHTED | q[0] << 8 | q[1] << 16 | q[2] << 24;
+    }
+
+    /// The source's radiosity as the link reads it, from the elements'
+    /// radiosity `b`: Σ w_k·B_k over the source's children where the
+    /// weights are set, else the source's own (its mean).
+    #[inline]
+    pub fn source_radiosity(&self, elements: &[Element], b: &[Rgb]) -> Rgb {
+        let s = self.source.index();
+        match self.source_weights() {
+            Some(w) => {
+                let c = elements[s].first_child.index();
+                let mut sum = Rgb::ZERO;
+                for k in 0..4 {
+                    sum += b[c + k] * w[k] as Real;
+                }
+                sum / WEIGHT_STEPS as Real
+            }
+            None => b[s],
+        }
     }
 
     /// The visibility V ∈ [0, 1]: the kernel-weighted unoccluded fraction of
@@ -211,7 +300,7 @@ impl Link {
     /// Sets the verdict.
     #[inline]
     pub fn set_verdict(&mut self, v: Verdict) {
-        self.flags = (self.flags & !0b11) | v as u16;
+        self.flags = (self.flags & !0b11) | v as u32;
     }
 
     /// True once V has been cast again, with rays of its own, after the
@@ -226,7 +315,7 @@ impl Link {
     /// Sets whether V has been cast again.
     #[inline]
     pub fn set_vis_resampled(&mut self, yes: bool) {
-        self.flags = (self.flags & !0b100) | (u16::from(yes) << 2);
+        self.flags = (self.flags & !0b100) | (u32::from(yes) << 2);
     }
 
     /// Which leaf closure the link's form factor belongs to.
@@ -678,11 +767,18 @@ impl Hierarchy {
                     a as usize + k
                 );
                 assert!(
-                    l.verdict() != Verdict::Pending && l.f_spread.is_finite() && l.f_spread >= 0.0,
+                    l.verdict() != Verdict::Pending
+                        && l.f_spread().is_finite()
+                        && l.f_spread() >= 0.0,
                     "link {}: verdict {:?}, spread {}",
                     a as usize + k,
                     l.verdict(),
-                    l.f_spread
+                    l.f_spread()
+                );
+                assert!(
+                    l.source_weights().is_none() || !self.elements[l.source.index()].is_leaf(),
+                    "link {}: source weights on a leaf source",
+                    a as usize + k
                 );
                 assert!(
                     l.fv().is_finite() && l.fv() >= 0.0 && (0.0..=1.0).contains(&l.vis()),

@@ -22,6 +22,12 @@
 //!   taken at its own receiver) sum to the leaf's exact unoccluded
 //!   form factor to the patches it is linked to. This removes the error of mixing
 //!   levels for uniform radiosity (the furnace is exact) and is 1 on a uniform mesh.
+//! - Source weights (on by default, [`HierarchyConfig::source_weights`]): a
+//!   link from a coarse source reads its radiosity as Σ w_k·B_k over the
+//!   source's four children, w_k the share of the link's unoccluded form
+//!   factor on child k ([`Link::source_weights`]), rather than as its mean,
+//!   which is biased wherever the part the receiver sees best is dimmer or
+//!   brighter than the rest (a wall by a gap's mouth).
 //! - Gauss-Seidel runs patch by patch (block Gauss-Seidel in patch order); one
 //!   patch's receivers gather in parallel, as no link joins a patch to itself.
 //! - Clustering (on by default, [`HierarchyConfig::clustering`]): a cluster
@@ -51,6 +57,7 @@ mod leaf_visibility;
 mod oracle;
 mod refine;
 mod solve;
+mod source_weights;
 mod visibility;
 
 pub use audit::{AuditOptions, GatherAudit, SourceAudit, audit_gather};
@@ -161,6 +168,10 @@ pub struct HierarchyConfig {
     /// Whether refinement starts from one self-link on a cluster tree over
     /// the patches (true) or from every pair of patches.
     pub clustering: bool,
+    /// Whether links from a coarse source read its radiosity through its
+    /// four children, weighted by the share of the link's form factor each
+    /// takes ([`Link::source_weights`]), rather than as its mean.
+    pub source_weights: bool,
 }
 
 /// Refinement without an oracle, for agreement with the dense solve: every
@@ -270,6 +281,7 @@ impl HierarchyConfig {
             seed: params.seed.seed,
             max_links: h.max_links,
             clustering: h.clustering.on(),
+            source_weights: h.source_weights.on(),
         })
     }
 }
@@ -573,12 +585,15 @@ impl<'p> Stages<'p> {
         Ok(split)
     }
 
-    /// The leaves' closure and covered terms, then the leaf links (when a
-    /// split has dropped them), before a solve. Links and leaf links together
+    /// The leaves' closure and covered terms, the links' source weights,
+    /// then the leaf links (when a split has dropped them), before a solve. Links and leaf links together
     /// must stay within the link budget.
     fn update_leaf_terms(&self, h: &mut Hierarchy) -> Result<(), HierarchyError> {
         let kernel = self.kernel(h);
         refine::update_leaf_terms(h, &kernel, self.uniform());
+        if self.config.source_weights && !self.uniform() {
+            source_weights::update_source_weights(h, &self.evals);
+        }
         if h.leaf_links.start.is_empty() {
             let mut cache = self.casts.lock().unwrap_or_else(|e| e.into_inner());
             let before = self.rays.load(Ordering::Relaxed);

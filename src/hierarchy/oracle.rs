@@ -295,15 +295,38 @@ impl BfDeltaOracle {
     }
 
     /// Per channel, in W·m⁻² (irradiance the split would move at the
-    /// receiver): (receiver term B_s·V·ΔF_r, source term F·V·ΔB_s,
-    /// visibility term F·B_s·V_err).
+    /// receiver): (receiver term ΔF_r·max(V·B_s, |V·B_s − H_r|), source term
+    /// F·V·ΔB_s, visibility term F·B_s·V_err).
+    ///
+    /// The receiver term is what a leaf below the receiver gets wrong where
+    /// its own form factor to the source differs from the link's by ΔF_r.
+    /// Without the leaf closure that is ΔF_r·V·B_s. The closure fills (or
+    /// takes back) the difference of F with the leaf's mean incident
+    /// radiance H_r (`solve`), so where it does the error is
+    /// ΔF_r·|V·B_s − H_r|: a dark source (a face inside a gap) seen at
+    /// grazing angles by a coarse receiver in a bright room carries little
+    /// power, but each leaf by the gap's mouth, whose F to it is far above
+    /// the link's mean, has the deficit filled with the room's bright light.
+    /// The larger of the two is taken, since the closure corrects a group's
+    /// sum, not each link. H_r is the receiver's reflected radiosity over its
+    /// reflectance, (B_r − E_r)/ρ_r (0 where ρ_r = 0, or before a solve).
     #[inline]
-    fn terms(&self, link: &Link, source: &Element) -> (Rgb, Rgb, Rgb) {
+    fn terms(&self, link: &Link, receiver: &Element, source: &Element) -> (Rgb, Rgb, Rgb) {
         let v = link.vis() as Real;
         let f = link.ff_estimate as Real;
         let b = source.radiosity;
+        let incident = Rgb(std::array::from_fn(|c| {
+            let rho = receiver.reflectance.0[c];
+            if rho > 0.0 {
+                ((receiver.radiosity.0[c] - receiver.emission.0[c]) / rho).max(0.0)
+            } else {
+                0.0
+            }
+        }));
+        let seen = b * v;
+        let contrast = seen.zip(incident, |s, h| s.max((s - h).abs()));
         (
-            b * (v * link.f_spread as Real),
+            contrast * link.f_spread() as Real,
             source.radiosity_spread * (f * v),
             b * (f * self.v_err(link)),
         )
@@ -332,7 +355,7 @@ impl Oracle for BfDeltaOracle {
     /// a channel where the patch reflects nothing yet.
     #[inline]
     fn error(&self, link: &Link, receiver: &Element, source: &Element, patch: &Element) -> Real {
-        let (r, s, v) = self.terms(link, source);
+        let (r, s, v) = self.terms(link, receiver, source);
         let sum = r + s + v;
         let mut worst: Real = 0.0;
         for c in 0..3 {
@@ -359,7 +382,7 @@ impl Oracle for BfDeltaOracle {
     /// [`SHADOW_SIDE_AREA_RATIO`] times smaller than the other; else the
     /// larger element (HSA91).
     fn split(&self, link: &Link, receiver: &Element, source: &Element) -> Split {
-        let (r, s, v) = self.terms(link, source);
+        let (r, s, v) = self.terms(link, receiver, source);
         let relative = |x: Rgb| (x * self.inv_power).max_channel();
         let (r, s, v) = (relative(r), relative(s), relative(v));
         if v >= r.max(s) {

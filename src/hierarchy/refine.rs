@@ -279,10 +279,20 @@ impl LinkKernel<'_> {
             .polygon
             .split4_centres()
             .map(|c| analytic::point_to_polygon(c, r.normal, &s.polygon));
-        (
-            f.iter().sum::<Real>() * 0.25,
-            f.iter().map(|&x| (x - f_centroid).abs()).sum::<Real>() * 0.25,
-        )
+        let mean = f.iter().sum::<Real>() * 0.25;
+        let spread = f.iter().map(|&x| (x - f_centroid).abs()).sum::<Real>() * 0.25;
+        // The four centres miss a near-field peak at the receiver's edge
+        // nearest the source (a coarse face of a 10 cm gap, opposite a source
+        // beyond its edge, reads F ≈ 0.003 at its centres while its leaves by
+        // that edge see 0.06). Sample F once more where the peak lies: a
+        // quarter of the way in from the receiver's point nearest the
+        // source's centroid (the centre of the would-be grandchild there),
+        // counted as one child's worth of spread.
+        self.evals.fetch_add(1, Ordering::Relaxed);
+        let near = r.polygon.closest_point(s.centroid);
+        let probe = near + (r.centroid - near) * 0.25;
+        let f_near = analytic::point_to_polygon(probe, r.normal, &s.polygon);
+        (mean, spread.max((f_near - mean).abs() * 0.25))
     }
 
     /// V between elements `a` and `b` by k × k rays of `stream`, and its verdict.

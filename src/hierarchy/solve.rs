@@ -74,7 +74,11 @@ fn gather_one(h: &Hierarchy, b: &[Rgb], cluster: &[Rgb], e: usize) -> [Rgb; G] {
         if h.handed_down(lo + i) {
             continue;
         }
-        add(l.group() as usize, l.fv() as Real, b[l.source.index()]);
+        add(
+            l.group() as usize,
+            l.fv() as Real,
+            l.source_radiosity(&h.elements, b),
+        );
     }
     for ll in h.leaf_links.of(e) {
         let l = &h.links[ll.link as usize];
