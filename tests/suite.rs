@@ -382,7 +382,7 @@ per_scene!(hierarchical_defaults:
     gap_cabinet,
     contact_stack,
     louvre, white_room, multi_emitter,
-    #[ignore = "slow (about 100 s on 2 cores: the element links of its 3 396 patches' near pairs) and fails: table_tops −8.8 %, shelf_boards −7.6 %, books_backs +18 %, back_wall −4.2 %, area-weighted 2.9 % (books 5 mm apart)"]
+    #[ignore = "slow (about 100 s on 2 cores: the element links of its 3 396 patches' near pairs) and fails: books_backs +11 %, table_tops −9.0 %, shelf_boards −6.5 %, ceiling −2.7 %, area-weighted 2.3 % (books 5 mm apart)"]
     clutter,
     #[ignore = "fails: slab_back −7.8 % (light through a 2 cm slot seen by leaves of 5 cm)"]
     gap_slot,
