@@ -586,8 +586,8 @@ impl<'p> Stages<'p> {
     }
 
     /// The leaves' closure and covered terms, the links' source weights,
-    /// then the leaf links (when a split has dropped them), before a solve. Links and leaf links together
-    /// must stay within the link budget.
+    /// then the leaf links (when a split has dropped them), before a solve.
+    /// Links and leaf links together must stay within the link budget.
     fn update_leaf_terms(&self, h: &mut Hierarchy) -> Result<(), HierarchyError> {
         let kernel = self.kernel(h);
         refine::update_leaf_terms(h, &kernel, self.uniform());

@@ -58,7 +58,6 @@ fn shares(elements: &[Element], open: &[Real], r: &Element, s: &Element) -> Opti
 fn wants_weights(elements: &[Element], l: &Link) -> bool {
     l.source_weights().is_none()
         && l.group() != ClosureGroup::Touching
-        && l.group() != ClosureGroup::Cluster
         && !elements[l.source.index()].is_leaf()
         && l.fv() > 0.0
 }
