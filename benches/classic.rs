@@ -103,8 +103,7 @@ fn progressive(c: &mut Criterion) {
             max_iterations: shots,
             time_budget: None,
         },
-        error: None,
-        progress: None,
+        ..Default::default()
     };
     let mut g = c.benchmark_group("classic/progressive");
     g.measurement_time(Duration::from_secs(3)).sample_size(10);

@@ -24,6 +24,7 @@ pub mod form_factor;
 pub mod geometry;
 pub mod hierarchy;
 pub mod io;
+pub mod live;
 pub mod math;
 pub mod mesh;
 pub mod output;

@@ -9,6 +9,7 @@ mod experiment;
 mod form_factor;
 mod geometry;
 mod hierarchy;
+mod live;
 mod mesh;
 mod params;
 mod render;

@@ -412,6 +412,13 @@ pub struct ClassicRun {
     pub max_edge: Real,
     /// Things the caller should tell the user (e.g. the solve did not converge).
     pub warnings: Vec<String>,
+    /// The assembled matrix, kept only when the caller's hooks had a watch
+    /// (the live viewer reads its rows as links); None otherwise and for
+    /// progressive refinement, which assembles none.
+    pub matrix: Option<DenseSystem>,
+    /// Progressive refinement's unshot radiosity ΔB per element at the end
+    /// (None for the matrix methods).
+    pub unshot: Option<Vec<Rgb>>,
 }
 
 /// Per-surface mean radiance of per-element radiosity `b` over `elements`.
@@ -460,7 +467,7 @@ pub fn run_evaluated(
         config,
         RunHooks {
             error,
-            progress: None,
+            ..RunHooks::default()
         },
     )
 }
@@ -510,13 +517,24 @@ pub fn run_with(
     // The caller's error measure, of the per-surface radiance.
     let error_fn =
         |b: &[Rgb]| -> Real { error.map_or(0.0, |f| f(&surface_radiance(scene, &elements, b))) };
+    // The watch sees B over the elements' polygons.
+    let layout = match hooks.watch {
+        Some(_) => to_solution(&elements, &vec![Rgb::ZERO; elements.len()]).elements,
+        None => Vec::new(),
+    };
     let opts = SolveOptions {
         stop: config.stop,
         error: error.map(|_| &error_fn as ErrorFn),
         progress: Some(progress),
+        watch: hooks.watch.map(|watch| solve::Watched {
+            watch,
+            layout: &layout,
+        }),
     };
 
     let n = elements.len() as u64;
+    let mut kept = None;
+    let mut unshot = None;
     let (b, mut report, snapshots, setup) = match config.method {
         DenseMethod::Progressive(prog) => {
             let (reflectance, emission) = matrix::element_materials(scene, &elements);
@@ -534,6 +552,7 @@ pub fn run_with(
                 .iter()
                 .map(|(k, b)| (*k, to_solution(&elements, b)))
                 .collect();
+            unshot = Some(out.unshot);
             (out.radiosity, out.report, snapshots, setup)
         }
         method => {
@@ -548,6 +567,7 @@ pub fn run_with(
             report.stats.rays = cost.rays;
             report.stats.links = system.nonzeros() as u64;
             report.stats.link_bytes = matrix::ENTRY_BYTES as u64;
+            kept = hooks.watch.is_some().then_some(system);
             (out.radiosity, report, Vec::new(), setup)
         }
     };
@@ -581,6 +601,8 @@ pub fn run_with(
         snapshots,
         max_edge,
         warnings,
+        matrix: kept,
+        unshot,
     })
 }
 

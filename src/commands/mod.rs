@@ -7,6 +7,7 @@ mod progress_bar;
 pub(crate) mod scene_args;
 pub mod solve;
 mod solve_outputs;
+mod view;
 
 use clap::{Parser, Subcommand};
 
@@ -41,6 +42,9 @@ pub enum Command {
     Reference(reference::ReferenceArgs),
     /// Compare an image or per-surface radiance with a reference.
     Compare(compare::CompareArgs),
+    /// Watch and steer a solve in the browser (a page on localhost), or
+    /// show a saved .ply.
+    View(view::ViewArgs),
     /// Print every method's parameters (key, default, meaning) as Markdown:
     /// the keys of experiment specs, `solve`'s options (kebab-case) and run records.
     Params,
@@ -78,6 +82,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Some(Command::Render(args)) => render::run(&args),
         Some(Command::Reference(args)) => reference::run(&args),
         Some(Command::Compare(args)) => compare::run(&args),
+        Some(Command::View(args)) => view::run(args),
         Some(Command::Params) => {
             print!("{}", radiosity::params::markdown_table());
             Ok(())

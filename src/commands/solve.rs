@@ -8,6 +8,7 @@ use clap::Args;
 use radiosity::classic::{self, ClassicConfig};
 use radiosity::hierarchy::{self, HierarchyConfig, MinArea};
 use radiosity::io::write_atomic;
+use radiosity::live::SnapshotWriter;
 use radiosity::math::Rgb;
 use radiosity::output::RunRecord;
 use radiosity::params::{
@@ -16,7 +17,7 @@ use radiosity::params::{
 };
 use radiosity::scene::Scene;
 use radiosity::solution::{Solution, SurfaceRadiance, surface_error};
-use radiosity::solve::{RunHooks, SolveReport, SurfaceErrorFn};
+use radiosity::solve::{RunHooks, SolveReport, SolveView, SolvedVector, SurfaceErrorFn, Watch};
 use std::path::PathBuf;
 
 /// Options of `radiosity solve`. The method's options are the library's
@@ -59,6 +60,14 @@ pub struct SolveArgs {
     /// The mesh, image and plot to write.
     #[command(flatten)]
     pub outputs: super::solve_outputs::SolveOutputArgs,
+    /// Every N steps (iterations, or shots of progressive refinement), write
+    /// an image from the scene's camera and the per-surface radiance into
+    /// the --snapshots folder (as `step_00000N.png` and `.json`).
+    #[arg(long, value_name = "N", requires = "snapshots")]
+    pub snapshot_every: Option<usize>,
+    /// The folder of the snapshots (created if missing).
+    #[arg(long, value_name = "DIR", requires = "snapshot_every")]
+    pub snapshots: Option<PathBuf>,
 }
 
 impl SolveArgs {
@@ -87,6 +96,9 @@ pub struct Outcome {
     pub report: SolveReport,
     /// Warnings to print.
     pub warnings: Vec<String>,
+    /// The finished solve's state, kept when a watch was given (the live
+    /// viewer answers link queries from it).
+    pub resident: Option<Box<dyn SolveView + Send>>,
 }
 
 /// Per-surface reference radiance from a run record, matched to the scene's
@@ -124,7 +136,11 @@ fn load_reference(scene: &Scene, path: &std::path::Path) -> anyhow::Result<Vec<R
 /// Solves `scene` with the method and parameters the command line gives.
 /// The record's parameters are the method's keys, with the values the solve
 /// resolved (ε, the smallest area, the longest edge, the shot cap) filled in.
-fn solve_with(scene: &Scene, args: &SolveArgs) -> anyhow::Result<Outcome> {
+pub(crate) fn solve_with(
+    scene: &Scene,
+    args: &SolveArgs,
+    watch: Option<&dyn Watch>,
+) -> anyhow::Result<Outcome> {
     let kind = args.method;
     let params = args.params();
     let reference = args
@@ -139,6 +155,7 @@ fn solve_with(scene: &Scene, args: &SolveArgs) -> anyhow::Result<Outcome> {
     let hooks = RunHooks {
         error,
         progress: Some(&bar),
+        watch,
     };
     let mut record = params.to_json(kind);
     match kind {
@@ -154,12 +171,17 @@ fn solve_with(scene: &Scene, args: &SolveArgs) -> anyhow::Result<Outcome> {
             let run = hierarchy::run_with(scene, &config, hooks);
             bar.finish();
             let run = run.with_context(|| format!("hierarchical solve of `{}`", scene.name))?;
+            let resident = watch.map(|_| {
+                Box::new(hierarchy::SolvedHierarchy::new(run.hierarchy))
+                    as Box<dyn SolveView + Send>
+            });
             Ok(Outcome {
                 method: kind.name().to_string(),
                 params: record,
                 solution: run.solution,
                 report: run.report,
                 warnings: Vec::new(),
+                resident,
             })
         }
         MethodKind::FormFactor => anyhow::bail!(
@@ -175,37 +197,91 @@ fn solve_with(scene: &Scene, args: &SolveArgs) -> anyhow::Result<Outcome> {
             if kind == MethodKind::Sor {
                 record.insert("omega".into(), params.relaxation.omega().into());
             }
+            let resident = watch.map(|_| {
+                Box::new(SolvedVector {
+                    solution: run.solution.clone(),
+                    system: run.matrix,
+                    unshot: run.unshot,
+                }) as Box<dyn SolveView + Send>
+            });
             Ok(Outcome {
                 method: kind.name().to_string(),
                 params: record,
                 solution: run.solution,
                 report: run.report,
                 warnings: run.warnings,
+                resident,
             })
         }
     }
 }
 
+/// The snapshot writer `--snapshot-every N --snapshots DIR` asks for.
+pub(crate) fn snapshot_writer<'a>(
+    scene: &'a Scene,
+    args: &SolveArgs,
+) -> anyhow::Result<Option<SnapshotWriter<'a>>> {
+    let (Some(every), Some(dir)) = (args.snapshot_every, &args.snapshots) else {
+        return Ok(None);
+    };
+    let Some(camera) = scene.camera else {
+        anyhow::bail!(
+            "scene `{}` has no camera, and snapshots are images from it: add a camera to the \
+             scene, or watch the solve with `radiosity view`",
+            scene.name
+        );
+    };
+    let image = super::solve_outputs::snapshot_image(&args.outputs, camera)?;
+    Ok(Some(SnapshotWriter::new(
+        scene,
+        args.method.name(),
+        every,
+        dir,
+        image,
+    )?))
+}
+
+/// Writes the run record of `outcome` (DESIGN.md's JSON schema) to `path`.
+pub(crate) fn write_record(
+    scene: &Scene,
+    outcome: &Outcome,
+    path: &std::path::Path,
+) -> anyhow::Result<()> {
+    let record = RunRecord {
+        scene: scene.name.clone(),
+        method: outcome.method.clone(),
+        params: outcome.params.clone(),
+        stats: outcome.report.stats,
+        surfaces: outcome.solution.surface_radiance(scene),
+        history: outcome.report.history.clone(),
+    };
+    let bytes = serde_json::to_vec_pretty(&record)?;
+    write_atomic(path, &bytes).with_context(|| format!("writing {}", path.display()))
+}
+
 /// Runs `radiosity solve`.
 pub fn run(args: SolveArgs) -> anyhow::Result<()> {
     let scene = args.scene.load()?;
-    let outcome = solve_with(&scene, &args)?;
+    let snapshots = snapshot_writer(&scene, &args)?;
+    let outcome = solve_with(&scene, &args, snapshots.as_ref().map(|w| w as &dyn Watch))?;
+    if let Some(w) = snapshots {
+        let files = w.finish()?;
+        println!(
+            "wrote {} snapshots into {}",
+            files.len() / 2,
+            args.snapshots
+                .as_deref()
+                .unwrap_or(std::path::Path::new("."))
+                .display()
+        );
+    }
     for w in &outcome.warnings {
         eprintln!("warning: {w}");
     }
     let surfaces = outcome.solution.surface_radiance(&scene);
     print_table(&scene, &outcome, &surfaces);
     if let Some(path) = &args.json {
-        let record = RunRecord {
-            scene: scene.name.clone(),
-            method: outcome.method.clone(),
-            params: outcome.params.clone(),
-            stats: outcome.report.stats,
-            surfaces,
-            history: outcome.report.history.clone(),
-        };
-        let bytes = serde_json::to_vec_pretty(&record)?;
-        write_atomic(path, &bytes).with_context(|| format!("writing {}", path.display()))?;
+        write_record(&scene, &outcome, path)?;
         println!("wrote {}", path.display());
     }
     super::solve_outputs::write(

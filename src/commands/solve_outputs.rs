@@ -6,6 +6,7 @@ use super::render::{GatherArgs, parse_size};
 use anyhow::{Context, bail};
 use clap::Args;
 use radiosity::experiment::plot;
+use radiosity::live::SnapshotImage;
 use radiosity::math::Real;
 use radiosity::mesh::{self, MeshOptions, Reconstruction, SaveOptions};
 use radiosity::render::{self, RenderOptions, ToneMap};
@@ -50,6 +51,49 @@ pub struct SolveOutputArgs {
     pub plot: Option<PathBuf>,
 }
 
+/// The image settings of snapshots: the same size, samples, reconstruction,
+/// exposure and gather as `--image`, from `camera`, as PNG.
+pub fn snapshot_image(
+    args: &SolveOutputArgs,
+    camera: radiosity::scene::Camera,
+) -> anyhow::Result<SnapshotImage> {
+    if args.aa == 0 {
+        bail!("--aa 0 takes no samples: pass --aa 1 or more");
+    }
+    Ok(SnapshotImage {
+        camera,
+        size: args.size,
+        render: RenderOptions {
+            aa: args.aa,
+            ..RenderOptions::default()
+        },
+        mesh: mesh_options(args)?,
+        tone: ToneMap {
+            exposure: args.exposure,
+        },
+        gather: args.gather.options()?,
+        extension: "png".to_string(),
+    })
+}
+
+/// The mesh reconstruction `--flat` and `--crease-angle` ask for.
+fn mesh_options(args: &SolveOutputArgs) -> anyhow::Result<MeshOptions> {
+    if !(0.0..=180.0).contains(&args.crease_angle) {
+        bail!(
+            "--crease-angle {} is not an angle in [0, 180] degrees",
+            args.crease_angle
+        );
+    }
+    Ok(MeshOptions {
+        reconstruction: if args.flat {
+            Reconstruction::Flat
+        } else {
+            Reconstruction::Smooth
+        },
+        crease_angle: args.crease_angle,
+    })
+}
+
 /// Writes the outputs asked for, printing one line per file.
 pub fn write(
     scene: &Scene,
@@ -61,20 +105,7 @@ pub fn write(
     if args.aa == 0 {
         bail!("--aa 0 takes no samples: pass --aa 1 or more");
     }
-    if !(0.0..=180.0).contains(&args.crease_angle) {
-        bail!(
-            "--crease-angle {} is not an angle in [0, 180] degrees",
-            args.crease_angle
-        );
-    }
-    let mesh_options = MeshOptions {
-        reconstruction: if args.flat {
-            Reconstruction::Flat
-        } else {
-            Reconstruction::Smooth
-        },
-        crease_angle: args.crease_angle,
-    };
+    let mesh_options = mesh_options(args)?;
     let needs_mesh = args.save.is_some() || args.image.is_some();
     let mesh = if needs_mesh {
         Some(mesh::build(scene, solution, &mesh_options)?)

@@ -171,25 +171,10 @@ pub fn audit_gather(
 /// every element on its path that it does not hand down, and its own leaf
 /// links, each weighted as the solve's push weighs it.
 fn solver_share(h: &Hierarchy, state: &SolveState, b: &[Rgb], r: usize, acc: &mut [[Rgb; 3]]) {
-    let mut at = r;
-    loop {
-        let lo = h.link_start[at] as usize;
-        for (i, l) in h.links[lo..h.link_start[at + 1] as usize]
-            .iter()
-            .enumerate()
-        {
-            if h.handed_down(lo + i) {
-                continue;
-            }
-            let w = l.fv() as Real * state.path_weight(r, at, l.group() as usize);
-            acc[h.elements[l.source.index()].patch as usize][0] +=
-                l.source_radiosity(&h.elements, b) * w;
-        }
-        let parent = h.elements[at].parent;
-        if !parent.is_some() {
-            break;
-        }
-        at = parent.index();
+    for (at, l) in h.links_along_path(r) {
+        let w = l.fv() as Real * state.path_weight(r, at, l.group() as usize);
+        acc[h.elements[l.source.index()].patch as usize][0] +=
+            l.source_radiosity(&h.elements, b) * w;
     }
     for ll in h.leaf_links.of(r) {
         let l = &h.links[ll.link as usize];

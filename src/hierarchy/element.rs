@@ -547,6 +547,24 @@ impl Hierarchy {
         self.leaf_links.handed_down.get(i).copied().unwrap_or(false)
     }
 
+    /// The element links whose gather reaches element `e`: those of `e` and
+    /// of each of its ancestors that are not handed down to leaf links, each
+    /// with the element holding it (nearest first).
+    pub(crate) fn links_along_path(&self, e: usize) -> impl Iterator<Item = (usize, &Link)> + '_ {
+        std::iter::successors(Some(e), |&at| {
+            let parent = self.elements[at].parent;
+            parent.is_some().then(|| parent.index())
+        })
+        .flat_map(move |at| {
+            let lo = self.link_start[at] as usize;
+            self.links[lo..self.link_start[at + 1] as usize]
+                .iter()
+                .enumerate()
+                .filter(move |(i, _)| !self.handed_down(lo + i))
+                .map(move |(_, l)| (at, l))
+        })
+    }
+
     /// Per element: its open area, the part not inside a closed solid
     /// ([`Element::covered`]), summed from its leaves (children come after
     /// their parent in the arena, so one backward pass does it).

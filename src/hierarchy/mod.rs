@@ -59,6 +59,7 @@ mod refine;
 mod solve;
 mod source_weights;
 mod visibility;
+mod watch_view;
 
 pub use audit::{AuditOptions, GatherAudit, SourceAudit, audit_gather};
 pub use cluster::{Cluster, ClusterTree, LEAF_MEMBERS, Node, PatchInfo};
@@ -70,6 +71,7 @@ pub use oracle::{
     SHADOW_SIDE_AREA_RATIO, Split, UnknownOracle, relative_spread,
 };
 pub use refine::MAX_ELEMENTS;
+pub use watch_view::SolvedHierarchy;
 
 use crate::form_factor::Cost;
 use crate::geometry::Bvh;
@@ -82,7 +84,10 @@ use crate::progress::Progress;
 use crate::scene::Scene;
 use crate::solution::Solution;
 use crate::solve::driver::{Run, drive};
-use crate::solve::{RunHooks, Seconds, SolveReport, Stats, StopRule, SurfaceErrorFn};
+use crate::solve::{
+    Control, IterationRecord, RunHooks, Seconds, SolveReport, Stats, StopRule, SurfaceErrorFn,
+    Watch,
+};
 use refine::{Criterion, LinkKernel};
 use solve::SolveState;
 use std::sync::Mutex;
@@ -652,7 +657,7 @@ pub fn run_evaluated(
         config,
         RunHooks {
             error: Some(error),
-            progress: None,
+            ..RunHooks::default()
         },
     )
 }
@@ -669,6 +674,7 @@ pub fn run_with(
         Hooks {
             error: hooks.error,
             progress: hooks.progress,
+            watch: hooks.watch,
             ..Hooks::default()
         },
     )
@@ -713,6 +719,7 @@ pub fn run_observed(
 struct Hooks<'a> {
     error: Option<SurfaceErrorFn<'a>>,
     progress: Option<&'a dyn Progress>,
+    watch: Option<&'a dyn Watch>,
     uniform: Option<Uniform>,
     observer: Option<&'a mut dyn FnMut(&Hierarchy)>,
 }
@@ -724,6 +731,7 @@ struct HierarchySweep<'a> {
     scene: &'a Scene,
     iteration: Iteration,
     error: Option<SurfaceErrorFn<'a>>,
+    watch: Option<&'a dyn Watch>,
 }
 
 impl crate::solve::driver::Sweep for HierarchySweep<'_> {
@@ -743,6 +751,19 @@ impl crate::solve::driver::Sweep for HierarchySweep<'_> {
         let f = self.error?;
         Some(f(&self.state.surface_radiance(self.h, self.scene)))
     }
+
+    fn watched(&self, record: &IterationRecord) -> Control {
+        match self.watch {
+            Some(w) => w.step(
+                record,
+                &watch_view::HierarchyView {
+                    h: self.h,
+                    b: &self.state.b,
+                },
+            ),
+            None => Control::Continue,
+        }
+    }
 }
 
 fn solve_hierarchy(
@@ -753,6 +774,7 @@ fn solve_hierarchy(
     let Hooks {
         error,
         progress,
+        watch,
         uniform,
         mut observer,
     } = hooks;
@@ -811,6 +833,7 @@ fn solve_hierarchy(
             scene,
             iteration: config.iteration,
             error,
+            watch,
         };
         let residual = drive(&mut system, &config.stop, tolerance, &mut run);
         let state = system.state;

@@ -9,7 +9,8 @@ use std::time::Instant;
 
 /// Solves (I − ρF) B = E by LU: one factorisation for all three channels when
 /// every reflectance is grey (the same in each channel), else one per channel.
-/// Records one [`IterationRecord`] (iteration 1) with the solution's residual;
+/// Records one [`IterationRecord`] (iteration 1) with the solution's residual,
+/// shown to the watch;
 /// the stopping rule is only validated (a direct solve has no iterations to stop).
 pub fn direct(system: &DenseSystem, opts: &SolveOptions) -> Result<DenseSolution, SolveError> {
     system.check_shape()?;
@@ -45,14 +46,17 @@ pub fn direct(system: &DenseSystem, opts: &SolveOptions) -> Result<DenseSolution
         }
     }
     let residual = system.residual(&b);
+    let record = IterationRecord {
+        iteration: 1,
+        seconds: start.elapsed().as_secs_f64(),
+        residual,
+        error: opts.error.map(|f| f(&b)),
+        unshot: None,
+    };
+    // The watch sees the one step; there is nothing left for it to stop.
+    super::watch::tell(opts.watch.as_ref(), &record, &b, None, Some(system));
     let mut report = super::SolveReport {
-        history: vec![IterationRecord {
-            iteration: 1,
-            seconds: start.elapsed().as_secs_f64(),
-            residual,
-            error: opts.error.map(|f| f(&b)),
-            unshot: None,
-        }],
+        history: vec![record],
         converged: true,
         ..Default::default()
     };

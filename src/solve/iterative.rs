@@ -66,6 +66,7 @@ struct DenseSweep<'a, F> {
     b: Vec<Rgb>,
     sweep: F,
     error: Option<super::ErrorFn<'a>>,
+    watch: Option<super::Watched<'a>>,
 }
 
 impl<F: FnMut(&mut [Rgb])> Sweep for DenseSweep<'_, F> {
@@ -79,6 +80,16 @@ impl<F: FnMut(&mut [Rgb])> Sweep for DenseSweep<'_, F> {
 
     fn error(&mut self) -> Option<Real> {
         self.error.map(|f| f(&self.b))
+    }
+
+    fn watched(&self, record: &super::IterationRecord) -> super::Control {
+        super::watch::tell(
+            self.watch.as_ref(),
+            record,
+            &self.b,
+            None,
+            Some(self.system),
+        )
     }
 }
 
@@ -95,6 +106,7 @@ fn iterate<'a>(
         b: system.emission.clone(),
         sweep,
         error: opts.error,
+        watch: opts.watch,
     };
     let residual = drive(&mut state, &opts.stop, opts.stop.tolerance, &mut run);
     let mut report = super::SolveReport {

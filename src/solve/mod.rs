@@ -13,6 +13,7 @@ pub mod driver;
 pub mod iterative;
 pub mod progressive;
 pub mod report;
+pub mod watch;
 
 pub use dense::{DenseSystem, ShapeError};
 pub use direct::direct;
@@ -22,6 +23,9 @@ pub use progressive::{
     progressive_dense,
 };
 pub use report::{IterationRecord, Seconds, SolveReport, Stats, StopRule};
+pub use watch::{
+    ClusterBox, Control, LinkView, SolveView, SolvedVector, TreeElement, Watch, Watched,
+};
 
 use crate::math::{Real, Rgb};
 use crate::progress::Progress;
@@ -46,6 +50,8 @@ pub struct SolveOptions<'a> {
     pub error: Option<ErrorFn<'a>>,
     /// Told each iteration or shot (default: nobody).
     pub progress: Option<&'a dyn Progress>,
+    /// Shown each step's state, and asked whether to go on (default: nobody).
+    pub watch: Option<Watched<'a>>,
 }
 
 /// What a caller adds to a whole run (`classic::run_with`,
@@ -57,6 +63,9 @@ pub struct RunHooks<'a> {
     pub error: Option<SurfaceErrorFn<'a>>,
     /// Told each stage, step and iteration.
     pub progress: Option<&'a dyn Progress>,
+    /// Shown the state after each iteration or shot, and asked whether to go
+    /// on: the live viewer and batch snapshots.
+    pub watch: Option<&'a dyn Watch>,
 }
 
 impl RunHooks<'_> {
@@ -71,6 +80,7 @@ impl std::fmt::Debug for SolveOptions<'_> {
         f.debug_struct("SolveOptions")
             .field("stop", &self.stop)
             .field("error", &self.error.map(|_| "fn"))
+            .field("watch", &self.watch)
             .finish()
     }
 }

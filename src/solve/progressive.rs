@@ -112,8 +112,8 @@ pub fn progressive_dense(
     progressive(&problem, system, opts, prog)
 }
 
-/// Shoots until the unshot power fraction is ≤ `opts.stop.tolerance`, or the
-/// shot cap (`max_iterations`) or time budget is reached. Each shot: pick the
+/// Shoots until the unshot power fraction is ≤ `opts.stop.tolerance`, the
+/// shot cap (`max_iterations`) or time budget is reached, or the watch stops it. Each shot: pick the
 /// element with the most unshot power (lowest index on ties), ask `columns`
 /// for its column, add ΔB_j = ρ_j F_ji ΔB_i to B_j and to ΔB_j, set ΔB_i = 0.
 pub fn progressive(
@@ -182,22 +182,35 @@ pub fn progressive(
             if e_norm > 0.0 { r / e_norm } else { r },
         )
     };
-    let record = |shot: usize, b: &[Rgb], fraction: Real, residual: Real| IterationRecord {
-        iteration: shot,
-        seconds: start.elapsed().as_secs_f64(),
-        residual,
-        error: opts.error.map(|f| f(b)),
-        unshot: Some(fraction),
-    };
+    // Seconds the watch held the solver (a pause): not counted.
+    let mut held = 0.0;
+    let record =
+        |shot: usize, b: &[Rgb], fraction: Real, residual: Real, held: Real| IterationRecord {
+            iteration: shot,
+            seconds: start.elapsed().as_secs_f64() - held,
+            residual,
+            error: opts.error.map(|f| f(b)),
+            unshot: Some(fraction),
+        };
 
+    let watched = opts.watch.as_ref();
     let (mut fraction, residual) = measures(&unshot);
-    let mut history = vec![record(0, &b, fraction, residual)];
+    let first = record(0, &b, fraction, residual, held);
+    let t = Instant::now();
+    let mut stopped =
+        super::watch::tell(watched, &first, &b, Some(&unshot), None) == super::Control::Stop;
+    held += t.elapsed().as_secs_f64();
+    let mut history = vec![first];
     let mut snapshots = Vec::new();
     let mut shots = 0;
-    while fraction > stop.tolerance && fraction.is_finite() && shots < stop.max_iterations {
+    while !stopped
+        && fraction > stop.tolerance
+        && fraction.is_finite()
+        && shots < stop.max_iterations
+    {
         if stop
             .time_budget
-            .is_some_and(|t| start.elapsed().as_secs_f64() >= t)
+            .is_some_and(|t| start.elapsed().as_secs_f64() - held >= t)
         {
             break;
         }
@@ -237,7 +250,12 @@ pub fn progressive(
                 p.note(&format!("unshot {f:.2e}"));
             }
         }
-        history.push(record(shots, &b, f, r));
+        let step = record(shots, &b, f, r, held);
+        let t = Instant::now();
+        stopped =
+            super::watch::tell(watched, &step, &b, Some(&unshot), None) == super::Control::Stop;
+        held += t.elapsed().as_secs_f64();
+        history.push(step);
         if prog.snapshot_every > 0 && shots % prog.snapshot_every == 0 {
             let snap = if prog.ambient {
                 let amb = ambient_of(&unshot);

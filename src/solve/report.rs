@@ -24,7 +24,7 @@ impl Default for StopRule {
 }
 
 /// One iteration of a solver (one sweep, one shot, or one refine-solve round).
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct IterationRecord {
     /// Iteration number, from 0 (the state before the first sweep) or 1.
     pub iteration: usize,

@@ -1,0 +1,7 @@
+//! The live viewer and batch snapshots.
+
+mod browser;
+mod endpoints;
+mod snapshots;
+mod support;
+mod watch;
