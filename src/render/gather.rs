@@ -15,8 +15,9 @@
 //! - **indirect**: one bounce gathered from the solution, the mean over
 //!   cosine-distributed rays of the reflected radiance L_r = L_mesh − Le at
 //!   their nearest hit on the solution's mesh (interpolated vertex radiance);
-//!   back faces give 0, and the first k² of the rays are stratified over
-//!   k × k cells of the unit square. Cosine sampling makes ρ·⟨L_r⟩ the unbiased estimate of
+//!   back faces give 0. The rays are stratified over a × b cells of the
+//!   unit square (a·b rays), each cell again over the pixel's camera samples,
+//!   so that a pixel's samples together stratify (a·aa) × (b·aa) cells. Cosine sampling makes ρ·⟨L_r⟩ the unbiased estimate of
 //!   ρ/π ∫ L_r cos θ dω.
 //!
 //! Emission is counted once: at the visible point, and in the direct term; the
@@ -26,11 +27,11 @@
 //! draws from its own stream ([`MeshRenderer::render_with`]).
 
 use super::camera::PinholeCamera;
-use super::raycast::{MeshRenderer, RenderOptions, Rendering};
+use super::raycast::{MeshRenderer, PixelSample, RenderOptions, Rendering};
 use crate::form_factor::analytic::point_to_polygon;
 use crate::form_factor::point_visibility;
 use crate::geometry::sampling::cosine_direction_at;
-use crate::geometry::{Bvh, NO_PRIMITIVE, Rng, cosine_direction};
+use crate::geometry::{Bvh, NO_PRIMITIVE, Rng};
 use crate::math::{PI, Real, Rgb, Vec3};
 use crate::mesh::Mesh;
 use crate::progress::Progress;
@@ -39,22 +40,71 @@ use crate::scene::Scene;
 /// Sample counts of the gather.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct GatherOptions {
-    /// Cosine-distributed rays per camera sample for the indirect light
-    /// (default: 16; 0 leaves indirect light out).
+    /// Cosine-distributed rays per camera sample for the indirect light,
+    /// stratified jointly over the pixel's samples (default: 8; 0 leaves
+    /// indirect light out).
     pub rays: u32,
     /// k: k × k stratified shadow rays per emitter per camera sample
-    /// (default: 2; 0 turns visibility off, V = 1, right only where nothing
+    /// (default: 3; 0 turns visibility off, V = 1, right only where nothing
     /// stands between a point and the emitters).
     pub shadow_side: u32,
 }
 
 impl Default for GatherOptions {
     fn default() -> Self {
+        // Chosen on the suite's tuning half (README, "Final gather").
         GatherOptions {
-            rays: 16,
-            shadow_side: 2,
+            rays: 8,
+            shadow_side: 3,
         }
     }
+}
+
+/// Where one camera sample's gather rays go: ray r in cell
+/// [`Strata::cell`]`(r)` of a grid of (a·aa) × (b·aa) cells of the unit square.
+struct Strata {
+    a: u32,
+    side: u32,
+    /// The sample's sub-cell within each of the a × b cells.
+    sub: (u32, u32),
+    /// A cell's width and height.
+    size: (Real, Real),
+}
+
+impl Strata {
+    fn new(rays: u32, sample: PixelSample) -> Strata {
+        let (a, b) = grid(rays);
+        let side = sample.side.max(1);
+        let sub = (sample.index * (2 * side + 1)) % (side * side);
+        Strata {
+            a,
+            side,
+            sub: (sub % side, sub / side),
+            size: (
+                1.0 / (a as Real * side as Real),
+                1.0 / (b as Real * side as Real),
+            ),
+        }
+    }
+
+    /// The cell (column, row) of ray `r`.
+    fn cell(&self, r: u32) -> (u32, u32) {
+        (
+            (r % self.a) * self.side + self.sub.0,
+            (r / self.a) * self.side + self.sub.1,
+        )
+    }
+}
+
+/// The a × b stratification grid of `rays` directions: a·b = rays, a the
+/// largest divisor of `rays` at most √rays (a square grid when rays is one).
+fn grid(rays: u32) -> (u32, u32) {
+    let a = (1..=rays.max(1))
+        .take_while(|a| a * a <= rays)
+        .filter(|a| rays % a == 0)
+        .last()
+        .unwrap_or(1);
+    (a, rays.max(1) / a)
 }
 
 /// Why a gather cannot run on a mesh and a scene.
@@ -142,7 +192,7 @@ impl<'a> Gatherer<'a> {
         progress: &dyn Progress,
     ) -> Rendering {
         self.renderer
-            .render_with(camera, opts, progress, &|dir, rng| {
+            .render_with(camera, opts, progress, &|dir, sample, rng| {
                 let (tri, t, _) = self.renderer.hit(camera.eye, dir, 0.0, NO_PRIMITIVE)?;
                 let patch = self.mesh.triangle_patch[tri as usize];
                 let n = self.normals[patch as usize];
@@ -150,12 +200,21 @@ impl<'a> Gatherer<'a> {
                     // One-sided, as the solution: a back face is black.
                     return Some(Rgb::ZERO);
                 }
-                Some(self.radiance(camera.eye + dir * t, tri, patch, gather, rng))
+                Some(self.radiance(camera.eye + dir * t, tri, patch, gather, sample, rng))
             })
     }
 
-    /// The radiance leaving point `x` of mesh triangle `tri` on `patch`.
-    fn radiance(&self, x: Vec3, tri: u32, patch: u32, opts: &GatherOptions, rng: &mut Rng) -> Rgb {
+    /// The radiance leaving point `x` of mesh triangle `tri` on `patch`, for
+    /// camera sample `sample` of its pixel.
+    fn radiance(
+        &self,
+        x: Vec3,
+        tri: u32,
+        patch: u32,
+        opts: &GatherOptions,
+        sample: PixelSample,
+        rng: &mut Rng,
+    ) -> Rgb {
         let le = self.scene.material_of(patch as usize).emission;
         let rho = self.scene.reflectance(patch as usize);
         if rho.is_black() {
@@ -176,19 +235,22 @@ impl<'a> Gatherer<'a> {
             let v = self.visible_share(x, n, patch, e, opts.shadow_side, rng);
             direct += self.scene.material_of(e as usize).emission * (PI * f * v);
         }
-        // Indirect: the mean reflected radiance over cosine-distributed rays.
-        // The first k² rays stratified over k × k cells of the unit square.
+        // Indirect: the mean reflected radiance over cosine-distributed rays,
+        // stratified over a × b cells of the unit square (a·b = the rays, a
+        // the largest divisor at most √rays), and each cell over the pixel's
+        // aa × aa samples: sample s takes sub-cell σ(s) of every cell, so
+        // that each sample alone is stratified a × b (right where a pixel's
+        // samples see different surfaces) and the pixel's samples together
+        // (a·aa) × (b·aa). σ(s) = s·(2·aa + 1) mod aa² is a bijection (2·aa + 1
+        // is prime to aa²) that keeps a sample's sub-cell apart from its
+        // place in the pixel.
         let mut indirect = Rgb::ZERO;
-        let k = (opts.rays as Real).sqrt().floor() as u32;
+        let strata = Strata::new(opts.rays, sample);
         for r in 0..opts.rays {
-            let d = if r < k * k {
-                let (i, j) = (r % k, r / k);
-                let u1 = (i as Real + rng.next_real()) / k as Real;
-                let u2 = (j as Real + rng.next_real()) / k as Real;
-                cosine_direction_at(n, u1, u2)
-            } else {
-                cosine_direction(n, rng)
-            };
+            let ((i, j), (du, dv)) = (strata.cell(r), strata.size);
+            let u1 = (i as Real + rng.next_real()) * du;
+            let u2 = (j as Real + rng.next_real()) * dv;
+            let d = cosine_direction_at(n, u1, u2);
             let Some((hit, _, l)) = self.renderer.hit(x, d, self.t_min, tri) else {
                 continue;
             };
@@ -222,5 +284,36 @@ impl<'a> Gatherer<'a> {
             k as usize,
             rng,
         )
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_pixels_samples_share_out_every_gather_stratum_once() {
+        for (rays, side) in [(8, 4), (16, 4), (6, 3), (7, 2), (1, 1), (9, 1)] {
+            let (a, b) = grid(rays);
+            assert_eq!(a * b, rays);
+            assert!(a <= b && a * a <= rays);
+            let mut seen = vec![0u32; (rays * side * side) as usize];
+            for index in 0..side * side {
+                let strata = Strata::new(rays, PixelSample { index, side });
+                let mut coarse = vec![false; rays as usize];
+                for r in 0..rays {
+                    let (i, j) = strata.cell(r);
+                    assert!(i < a * side && j < b * side);
+                    seen[(j * a * side + i) as usize] += 1;
+                    // Each sample alone visits every one of the a × b cells.
+                    coarse[((j / side) * a + i / side) as usize] = true;
+                }
+                assert!(coarse.iter().all(|&c| c), "{rays} rays, sample {index}");
+            }
+            assert!(
+                seen.iter().all(|&n| n == 1),
+                "{rays} rays, aa {side}: {seen:?}"
+            );
+        }
     }
 }

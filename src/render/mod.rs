@@ -15,7 +15,7 @@ pub mod raycast;
 pub use camera::{CameraError, PinholeCamera};
 pub use gather::{GatherError, GatherOptions, Gatherer};
 pub use image::{HdrImage, ImageError, ToneMap};
-pub use raycast::{MeshRenderer, RenderOptions, Rendering};
+pub use raycast::{MeshRenderer, PixelSample, RenderOptions, Rendering};
 
 use crate::math::Real;
 use crate::mesh::Mesh;

@@ -49,6 +49,15 @@ impl Rendering {
     }
 }
 
+/// Which of its pixel's `side`² camera samples a shading call is for.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct PixelSample {
+    /// The sample's index, 0 ≤ index < side².
+    pub index: u32,
+    /// The pixel's samples per side (`RenderOptions::aa`).
+    pub side: u32,
+}
+
 /// A mesh with its BVH, ready to render any number of views.
 #[derive(Clone, Debug)]
 pub struct MeshRenderer<'a> {
@@ -78,22 +87,23 @@ impl<'a> MeshRenderer<'a> {
         opts: &RenderOptions,
         progress: &dyn Progress,
     ) -> Rendering {
-        self.render_with(camera, opts, progress, &|dir, _| {
+        self.render_with(camera, opts, progress, &|dir, _, _| {
             self.trace(camera, dir, opts.cull_back)
         })
     }
 
-    /// The view of `camera` with `shade(dir, rng)` giving the radiance seen
-    /// along each sample's direction (`None`: the background): `opts.aa`²
-    /// stratified, jittered samples per pixel, rows in parallel, each pixel
-    /// drawing from its own stream of `opts.seed` (the same bits on any
-    /// thread count).
+    /// The view of `camera` with `shade(dir, sample, rng)` giving the
+    /// radiance seen along each sample's direction (`None`: the background):
+    /// `opts.aa`² stratified, jittered samples per pixel, rows in parallel,
+    /// each pixel drawing from its own stream of `opts.seed` (the same bits
+    /// on any thread count). `sample` says which of its pixel's samples a
+    /// call shades, so that shading can stratify over the whole pixel.
     pub fn render_with(
         &self,
         camera: &PinholeCamera,
         opts: &RenderOptions,
         progress: &dyn Progress,
-        shade: &(dyn Fn(Vec3, &mut Rng) -> Option<Rgb> + Sync),
+        shade: &(dyn Fn(Vec3, PixelSample, &mut Rng) -> Option<Rgb> + Sync),
     ) -> Rendering {
         let (w, h) = (camera.width as usize, camera.height as usize);
         let n = opts.aa.max(1);
@@ -113,7 +123,8 @@ impl<'a> MeshRenderer<'a> {
                             let px = x as Real + (i as Real + rng.next_real()) * inv;
                             let py = y as Real + (j as Real + rng.next_real()) * inv;
                             let dir = camera.direction(px, py);
-                            if let Some(l) = shade(dir, &mut rng) {
+                            let sample = PixelSample { index: s, side: n };
+                            if let Some(l) = shade(dir, sample, &mut rng) {
                                 sum += l;
                                 hits += 1;
                             }
