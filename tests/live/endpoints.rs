@@ -20,8 +20,10 @@ fn a_paused_progressive_view_steps_answers_bad_requests_and_saves() {
         "100",
         "--paused",
     ]);
-    let s = view.wait_state("the first step", |s| s["steps"] == 1);
-    assert_eq!(s["status"]["state"], "paused");
+    // Held at step 0 once the solver reaches it.
+    let s = view.wait_state("the first step", |s| {
+        s["steps"] == 1 && s["status"]["state"] == "paused"
+    });
     assert_eq!(s["frame"], 1);
     assert_eq!(s["has_unshot"], true);
 
