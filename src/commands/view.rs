@@ -17,7 +17,9 @@ use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
-/// Options of `radiosity view`: those of `solve`, and the server's.
+/// Options of `radiosity view`: those of `solve` (whose outputs, `--json`,
+/// `--save`, `--image` and `--plot`, are written when the solve ends), and
+/// the server's.
 #[derive(Debug, Args)]
 pub struct ViewArgs {
     /// The solve to watch; SCENE may also be a saved `.ply`, shown without solving.
@@ -260,6 +262,10 @@ fn solve_thread(scene: &Scene, args: &SolveArgs, live: &Arc<Live>, finished: &Mu
                 st.leaves,
                 st.seconds.total
             );
+            // What `solve` would write, where asked: the record, mesh, image and plot.
+            if let Err(e) = write_outputs(scene, args, &outcome) {
+                eprintln!("warning: {e:#}");
+            }
             let last = outcome.report.history.last().copied().unwrap_or_default();
             let resident = outcome.resident.take().unwrap_or_else(|| {
                 Box::new(SolvedVector {
@@ -277,6 +283,21 @@ fn solve_thread(scene: &Scene, args: &SolveArgs, live: &Arc<Live>, finished: &Mu
             done.failed = Some(message);
         }
     }
+}
+
+/// The files `solve` writes at its end, where the options ask for them.
+fn write_outputs(scene: &Scene, args: &SolveArgs, outcome: &Outcome) -> anyhow::Result<()> {
+    if let Some(path) = &args.json {
+        write_record(scene, outcome, path)?;
+        println!("wrote {}", path.display());
+    }
+    super::solve_outputs::write(
+        scene,
+        &outcome.method,
+        &outcome.solution,
+        &outcome.report,
+        &args.outputs,
+    )
 }
 
 /// "Stop and save": stops a running solve, waits for it to return (at most

@@ -214,8 +214,12 @@ fn a_saved_ply_is_shown_without_solving() {
 
 #[test]
 fn a_hierarchical_view_shows_levels_clusters_and_the_links_of_a_leaf() {
-    let view = View::start(&["cornell", "--method", "hierarchical"]);
+    let view = View::start(&["cornell", "--method", "hierarchical", "--json", "h.json"]);
     let s = view.wait_state("the end", |s| s["status"]["state"] == "done");
+    // The outputs `solve` would write are written when the solve ends.
+    let record: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(view.dir.path().join("h.json")).unwrap()).unwrap();
+    assert_eq!(record["method"], "hierarchical");
     let max_level = s["max_level"].as_u64().expect("a hierarchy has levels");
     assert!(max_level >= 3, "{s}");
     // Level 0 is the input patches themselves: one polygon each.
