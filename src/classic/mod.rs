@@ -575,7 +575,8 @@ pub fn run_with(
     report.stats.elements = n;
     report.stats.leaves = n;
     report.stats.seconds.setup = setup;
-    report.stats.seconds.total = start.elapsed().as_secs_f64();
+    // Setup and solve (without the time a watch held the solver).
+    report.stats.seconds.total = setup + report.stats.seconds.solve;
     let mut warnings = Vec::new();
     if !report.converged {
         warnings.push(format!(

@@ -96,17 +96,18 @@ pub fn run(args: ViewArgs) -> anyhow::Result<()> {
     let is_ply = Path::new(&args.solve.scene.scene)
         .extension()
         .is_some_and(|e| e.eq_ignore_ascii_case("ply"));
-    let state = if is_ply {
-        saved_file(&args, &live)?
+    let (state, solver) = if is_ply {
+        (saved_file(&args, &live)?, None)
     } else {
-        start_solve(args.solve, live.clone())?
+        let (state, solver) = start_solve(args.solve, live.clone())?;
+        (state, Some(solver))
     };
     let runtime = tokio::runtime::Builder::new_multi_thread()
         .worker_threads(2)
         .enable_all()
         .build()
         .context("starting the server's runtime")?;
-    runtime.block_on(async move {
+    let served = runtime.block_on(async move {
         let address = SocketAddr::new(args.host, args.port);
         let listener = tokio::net::TcpListener::bind(address)
             .await
@@ -124,8 +125,27 @@ pub fn run(args: ViewArgs) -> anyhow::Result<()> {
         server::serve(listener, state, shutdown)
             .await
             .context("serving the viewer")
-    })
+    });
+    // A save waiting for the solve does not hold the exit up.
+    runtime.shutdown_timeout(Duration::from_secs(1));
+    // The solve stops at its next step and writes what `solve` would.
+    if let Some(solver) = solver {
+        let deadline = Instant::now() + SOLVER_EXIT_WAIT;
+        while !solver.is_finished() && Instant::now() < deadline {
+            std::thread::sleep(Duration::from_millis(20));
+        }
+        if !solver.is_finished() {
+            eprintln!(
+                "warning: the solve did not stop within {} s; its outputs are not written",
+                SOLVER_EXIT_WAIT.as_secs()
+            );
+        }
+    }
+    served
 }
+
+/// How long Ctrl-C waits for the solve to reach its next step and end.
+const SOLVER_EXIT_WAIT: Duration = Duration::from_secs(10);
 
 /// A saved mesh: its triangles as the solution (flat radiance their
 /// vertices' mean), finished at once.
@@ -188,7 +208,10 @@ struct Finished {
 }
 
 /// Starts the solve on its own thread, watched by `live`.
-fn start_solve(args: SolveArgs, live: Arc<Live>) -> anyhow::Result<AppState> {
+fn start_solve(
+    args: SolveArgs,
+    live: Arc<Live>,
+) -> anyhow::Result<(AppState, std::thread::JoinHandle<()>)> {
     let scene = Arc::new(args.scene.load()?);
     // Check the snapshot options before serving anything.
     drop(snapshot_writer(&scene, &args)?);
@@ -208,24 +231,25 @@ fn start_solve(args: SolveArgs, live: Arc<Live>) -> anyhow::Result<AppState> {
     let (ply, json) = save_paths(&args);
     let finished = Arc::new(Mutex::new(Finished::default()));
     let args = Arc::new(args);
-    {
+    let solver = {
         let (scene, live, finished, args) =
             (scene.clone(), live.clone(), finished.clone(), args.clone());
         std::thread::Builder::new()
             .name("solve".into())
             .spawn(move || solve_thread(&scene, &args, &live, &finished))
-            .context("starting the solving thread")?;
-    }
+            .context("starting the solving thread")?
+    };
     let save: Arc<SaveFn> = {
         let (scene, live, finished) = (scene.clone(), live.clone(), finished.clone());
         Arc::new(move || save_when_done(&scene, &live, &finished, &ply, &json))
     };
-    Ok(AppState {
+    let state = AppState {
         live,
         info: Arc::new(info),
         content: Content::Solve(scene),
         save: Some(save),
-    })
+    };
+    Ok((state, solver))
 }
 
 fn solve_thread(scene: &Scene, args: &SolveArgs, live: &Arc<Live>, finished: &Mutex<Finished>) {
@@ -238,11 +262,20 @@ fn solve_thread(scene: &Scene, args: &SolveArgs, live: &Arc<Live>, finished: &Mu
     };
     let watch: &dyn Watch = live.as_ref();
     let both = snapshots.as_ref().map(|w| Both(watch, w));
-    let result = solve_with(
-        scene,
-        args,
-        Some(both.as_ref().map_or(watch, |b| b as &dyn Watch)),
-    );
+    let watch = both.as_ref().map_or(watch, |b| b as &dyn Watch);
+    // A panic in the solver is reported to the page, not left as a solve
+    // that never ends.
+    let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        solve_with(scene, args, Some(watch))
+    }))
+    .unwrap_or_else(|panic| {
+        let what = panic
+            .downcast_ref::<&str>()
+            .map(|s| s.to_string())
+            .or_else(|| panic.downcast_ref::<String>().cloned())
+            .unwrap_or_default();
+        Err(anyhow::anyhow!("the solver panicked: {what}"))
+    });
     let snapshot_result = snapshots.map(|w| w.finish());
     let mut done = finished.lock().unwrap_or_else(|e| e.into_inner());
     match result {
@@ -262,10 +295,6 @@ fn solve_thread(scene: &Scene, args: &SolveArgs, live: &Arc<Live>, finished: &Mu
                 st.leaves,
                 st.seconds.total
             );
-            // What `solve` would write, where asked: the record, mesh, image and plot.
-            if let Err(e) = write_outputs(scene, args, &outcome) {
-                eprintln!("warning: {e:#}");
-            }
             let last = outcome.report.history.last().copied().unwrap_or_default();
             let resident = outcome.resident.take().unwrap_or_else(|| {
                 Box::new(SolvedVector {
@@ -274,6 +303,11 @@ fn solve_thread(scene: &Scene, args: &SolveArgs, live: &Arc<Live>, finished: &Mu
                 })
             });
             live.finish(last, resident);
+            // Then what `solve` would write, where asked: the record, mesh,
+            // image and plot (a gathered image may take a while).
+            if let Err(e) = write_outputs(scene, args, &outcome) {
+                eprintln!("warning: {e:#}");
+            }
             done.outcome = Some(outcome);
         }
         Err(e) => {

@@ -835,16 +835,18 @@ fn solve_hierarchy(
             error,
             watch,
         };
+        let held = run.held;
         let residual = drive(&mut system, &config.stop, tolerance, &mut run);
         let state = system.state;
         state.store(&mut h);
-        seconds.solve += t.elapsed().as_secs_f64();
+        // The time a watch held the solver (a pause) is not solving.
+        seconds.solve += t.elapsed().as_secs_f64() - (run.held - held);
         converged = residual <= config.stop.tolerance;
         if last || run.exhausted(&config.stop) || !residual.is_finite() {
             break;
         }
     }
-    seconds.total = start.elapsed().as_secs_f64();
+    seconds.total = start.elapsed().as_secs_f64() - run.held;
 
     let stats = Stats {
         patches: h.roots as u64,

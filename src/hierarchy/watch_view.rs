@@ -79,6 +79,10 @@ impl SolveView for HierarchyView<'_> {
         )
     }
 
+    fn has_links(&self) -> bool {
+        true
+    }
+
     /// The element links of the leaf and of its ancestors (the irradiance
     /// they gather is pushed down to it), and the leaf links it gathers
     /// itself. Cluster links are not listed.
@@ -144,6 +148,10 @@ impl SolveView for SolvedHierarchy {
 
     fn clusters(&self) -> Option<Vec<ClusterBox>> {
         self.view().clusters()
+    }
+
+    fn has_links(&self) -> bool {
+        true
     }
 
     fn links(&self, leaf: usize) -> Vec<LinkView> {

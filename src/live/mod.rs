@@ -15,5 +15,8 @@ pub mod snapshots;
 
 pub use frame::DisplayMode;
 pub use server::{AppState, CameraInfo, Content, SceneInfo};
-pub use session::{Frame, Live, LiveOptions, Mode, Pick, PickedLink, StateSummary, Status};
+pub use session::{
+    Frame, Live, LiveOptions, MAX_PICKED_LINKS, Mode, Pick, PickError, PickedLink, StateSummary,
+    Status,
+};
 pub use snapshots::{SnapshotError, SnapshotImage, SnapshotRecord, SnapshotWriter};

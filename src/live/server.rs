@@ -18,7 +18,7 @@
 //! instead; the solve is never touched by one.
 
 use super::frame::{self, DisplayMode};
-use super::session::{Live, Mode};
+use super::session::{Live, Mode, PickError};
 use crate::math::Vec3;
 use crate::mesh::Mesh;
 use crate::scene::Scene;
@@ -231,6 +231,7 @@ async fn frame(
     let encoded = tokio::task::spawn_blocking(move || match (&content, mode) {
         (Content::Saved(mesh), DisplayMode::Smooth) => Ok(frame::encode_mesh(mesh, latest.number)),
         (Content::Saved(_), DisplayMode::Flat) => frame::encode(None, &latest, DisplayMode::Flat),
+        (Content::Saved(_), DisplayMode::Unshot) => Err(frame::FrameError::NoUnshot),
         (Content::Saved(_), _) => Err(frame::FrameError::NoTree),
         (Content::Solve(scene), mode) => frame::encode(Some(scene), &latest, mode),
     })
@@ -347,8 +348,9 @@ async fn pick(State(s): State<AppState>, body: Bytes) -> Response {
     }
     let live = s.live.clone();
     match tokio::task::spawn_blocking(move || live.pick(origin, dir, PICK_TIMEOUT)).await {
-        Ok(Some(p)) => axum::Json(p).into_response(),
-        Ok(None) => error(StatusCode::NOT_FOUND, "the ray hits no element"),
+        Ok(Ok(p)) => axum::Json(p).into_response(),
+        Ok(Err(e @ PickError::Miss)) => error(StatusCode::NOT_FOUND, e.to_string()),
+        Ok(Err(e @ PickError::Busy)) => error(StatusCode::SERVICE_UNAVAILABLE, e.to_string()),
         Err(e) => error(StatusCode::INTERNAL_SERVER_ERROR, e.to_string()),
     }
 }

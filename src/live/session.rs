@@ -59,6 +59,8 @@ pub struct Frame {
     pub unshot: Option<Vec<Rgb>>,
     /// The whole element tree (the hierarchy).
     pub tree: Option<Vec<TreeElement>>,
+    /// The tree's deepest level.
+    pub max_level: Option<u32>,
 }
 
 /// What the viewer learns about a clicked point.
@@ -72,8 +74,8 @@ pub struct Pick {
     pub radiance: [f32; 3],
     /// The links it gathers through, largest gathered power first.
     pub links: Vec<PickedLink>,
-    /// Whether the links come from the solver's state (false: the method
-    /// keeps none, or the solve's state is gone).
+    /// Whether the method keeps links (false for progressive refinement
+    /// and a saved file: `links` is then empty).
     pub links_known: bool,
 }
 
@@ -86,6 +88,17 @@ pub struct PickedLink {
     pub transport: f32,
     /// F·V·B_s per channel, W·m⁻².
     pub gathered: [f32; 3],
+}
+
+/// Why a pick has no answer.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum PickError {
+    /// The ray hits no element.
+    #[error("the ray hits no element")]
+    Miss,
+    /// The solver did not reach a step in time (setting up, or a long step).
+    #[error("the solver is busy (setting up or in a long step); click again in a moment")]
+    Busy,
 }
 
 /// Pacing of a live solve.
@@ -111,10 +124,25 @@ impl Default for LiveOptions {
 
 /// A pending link query: the leaf, and where the answer goes.
 struct LinkQuery {
-    leaf: usize,
-    answer: Option<Vec<LinkView>>,
+    origin: Vec3,
+    dir: Vec3,
+    /// Once answered: the leaf hit with its links (None: the ray hits nothing).
+    answer: Option<Option<Answer>>,
     id: u64,
 }
+
+/// A leaf under a ray and its links, from one view of the solve.
+struct Answer {
+    leaf: usize,
+    polygon: Polygon,
+    radiosity: Rgb,
+    links: Vec<LinkView>,
+    links_known: bool,
+}
+
+/// The most links a pick returns (the largest carriers): a matrix method's
+/// row holds one per element.
+pub const MAX_PICKED_LINKS: usize = 2000;
 
 struct Inner {
     mode: Mode,
@@ -216,9 +244,7 @@ impl Live {
             last: inner.history.last().cloned(),
             leaves: frame.map_or(0, |f| f.solution.elements.len()),
             has_unshot: frame.is_some_and(|f| f.unshot.is_some()),
-            max_level: frame
-                .and_then(|f| f.tree.as_ref())
-                .map(|t| t.iter().map(|e| e.level).max().unwrap_or(0)),
+            max_level: frame.and_then(|f| f.max_level),
             clusters: inner.clusters.as_ref().map_or(0, |c| c.len()),
         }
     }
@@ -246,7 +272,8 @@ impl Live {
             return;
         }
         inner.mode = mode;
-        // Paused once the solver holds (at its next step), running at once.
+        // Paused once the solver holds (it says so, at its next step);
+        // running as soon as it is let go.
         if inner.status == Status::Paused && mode != Mode::Paused {
             inner.status = Status::Running;
         }
@@ -281,46 +308,62 @@ impl Live {
     /// state, else with nothing known.
     fn answer_queries(inner: &mut Inner, view: Option<&dyn SolveView>) {
         let resident = inner.resident.as_deref().map(|r| r as &dyn SolveView);
-        let source = view.or(resident);
+        let Some(source) = view.or(resident) else {
+            return;
+        };
+        if inner.queries.iter().all(|q| q.answer.is_some()) {
+            return;
+        }
+        // The leaf is found in the same state whose links are read: the
+        // published frame may be older than a refinement.
+        let solution = source.solution();
         for q in inner.queries.iter_mut().filter(|q| q.answer.is_none()) {
-            q.answer = Some(source.map_or_else(Vec::new, |v| v.links(q.leaf)));
+            q.answer = Some(
+                nearest_hit(&solution, q.origin, q.dir).map(|(leaf, polygon)| {
+                    let mut links = source.links(leaf);
+                    links.sort_by(|a, b| b.gathered.sum().total_cmp(&a.gathered.sum()));
+                    links.truncate(MAX_PICKED_LINKS);
+                    Answer {
+                        leaf,
+                        polygon,
+                        radiosity: solution.elements[leaf].radiosity,
+                        links,
+                        links_known: source.has_links(),
+                    }
+                }),
+            );
         }
     }
 
-    /// The leaf under a ray from `origin` along `dir` in the latest frame,
-    /// with its links: asked of the solver at its next step (at once while
-    /// it is paused) or of the finished solve's state. Waits at most
-    /// `timeout` for the solver.
-    pub fn pick(&self, origin: Vec3, dir: Vec3, timeout: Duration) -> Option<Pick> {
-        let frame = self.frame()?;
-        let (leaf, polygon) = nearest_hit(&frame.solution, origin, dir)?;
-        let radiosity = frame.solution.elements[leaf].radiosity;
+    /// The leaf under a ray from `origin` along `dir`, with its links (the
+    /// [`MAX_PICKED_LINKS`] that carry most, largest first): asked of the
+    /// solver at its next step (at once while it is paused) or of the
+    /// finished solve's state. Waits at most `timeout` for the solver.
+    pub fn pick(&self, origin: Vec3, dir: Vec3, timeout: Duration) -> Result<Pick, PickError> {
         let mut inner = self.lock();
         let id = inner.next_query;
         inner.next_query += 1;
         inner.queries.push(LinkQuery {
-            leaf,
+            origin,
+            dir,
             answer: None,
             id,
         });
-        let solving = !matches!(inner.status, Status::Done | Status::Failed(_));
-        if !solving {
-            Self::answer_queries(&mut inner, None);
-        }
+        Self::answer_queries(&mut inner, None);
         self.wake.notify_all();
         let deadline = Instant::now() + timeout;
-        let links = loop {
+        let answer = loop {
             if let Some(i) = inner
                 .queries
                 .iter()
                 .position(|q| q.id == id && q.answer.is_some())
             {
-                break inner.queries.swap_remove(i).answer;
+                break inner.queries.swap_remove(i).answer.flatten();
             }
             let now = Instant::now();
             if now >= deadline {
                 inner.queries.retain(|q| q.id != id);
-                break None;
+                return Err(PickError::Busy);
             }
             inner = self
                 .wake
@@ -328,14 +371,13 @@ impl Live {
                 .unwrap_or_else(|e| e.into_inner())
                 .0;
         };
-        let links_known = links.as_ref().is_some_and(|l| !l.is_empty());
-        let mut links = links.unwrap_or_default();
-        links.sort_by(|a, b| b.gathered.sum().total_cmp(&a.gathered.sum()));
-        Some(Pick {
-            leaf,
-            polygon: vertices(&polygon),
-            radiance: rgb32(radiosity * (1.0 / std::f64::consts::PI)),
-            links: links
+        let a = answer.ok_or(PickError::Miss)?;
+        Ok(Pick {
+            leaf: a.leaf,
+            polygon: vertices(&a.polygon),
+            radiance: rgb32(a.radiosity * (1.0 / std::f64::consts::PI)),
+            links: a
+                .links
                 .iter()
                 .map(|l| PickedLink {
                     source: vertices(&l.source),
@@ -343,18 +385,22 @@ impl Live {
                     gathered: rgb32(l.gathered),
                 })
                 .collect(),
-            links_known,
+            links_known: a.links_known,
         })
     }
 
     /// Makes a frame of `view` at `record`.
     fn make_frame(number: u64, record: &IterationRecord, view: &dyn SolveView) -> Frame {
+        let tree = view.tree();
         Frame {
             number,
             record: *record,
             solution: view.solution(),
             unshot: view.unshot(),
-            tree: view.tree(),
+            max_level: tree
+                .as_ref()
+                .map(|t| t.iter().map(|e| e.level).max().unwrap_or(0)),
+            tree,
         }
     }
 }
@@ -411,11 +457,12 @@ impl Watch for Live {
         if inner.mode == Mode::Step {
             inner.mode = Mode::Paused;
         }
-        if inner.mode == Mode::Paused {
-            inner.status = Status::Paused;
-            self.changed(&mut inner);
-        }
         while inner.mode == Mode::Paused {
+            // Held (again, should a resume and a pause have come in between).
+            if inner.status != Status::Paused {
+                inner.status = Status::Paused;
+                self.changed(&mut inner);
+            }
             inner = self
                 .wake
                 .wait_timeout(inner, Duration::from_millis(200))

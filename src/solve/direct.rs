@@ -54,14 +54,16 @@ pub fn direct(system: &DenseSystem, opts: &SolveOptions) -> Result<DenseSolution
         unshot: None,
     };
     // The watch sees the one step; there is nothing left for it to stop.
+    let t = Instant::now();
     super::watch::tell(opts.watch.as_ref(), &record, &b, None, Some(system));
+    let held = t.elapsed().as_secs_f64();
     let mut report = super::SolveReport {
         history: vec![record],
         converged: true,
         ..Default::default()
     };
     report.stats.iterations = 1;
-    report.stats.seconds.solve = start.elapsed().as_secs_f64();
+    report.stats.seconds.solve = start.elapsed().as_secs_f64() - held;
     Ok(DenseSolution {
         radiosity: b,
         report,

@@ -115,7 +115,7 @@ fn iterate<'a>(
         ..Default::default()
     };
     report.stats.iterations = run.iterations as u64;
-    report.stats.seconds.solve = start.elapsed().as_secs_f64();
+    report.stats.seconds.solve = start.elapsed().as_secs_f64() - run.held;
     DenseSolution {
         radiosity: state.b,
         report,

@@ -275,7 +275,7 @@ pub fn progressive(
     report.stats.iterations = shots as u64;
     report.stats.form_factor_evals = cost.form_factor_evals;
     report.stats.rays = cost.rays;
-    report.stats.seconds.solve = start.elapsed().as_secs_f64();
+    report.stats.seconds.solve = start.elapsed().as_secs_f64() - held;
     Ok(ProgressiveSolution {
         radiosity: b,
         unshot,

@@ -9,7 +9,7 @@
 //! A view is only valid during the call: it borrows the solver's state. It
 //! builds nothing until asked, so a watch that looks rarely costs nothing.
 //! The time a watch holds the solver (a pause) is left out of the history's
-//! seconds and of the time budget.
+//! seconds, the statistics' seconds and the time budget.
 
 use super::IterationRecord;
 use crate::geometry::Polygon;
@@ -47,7 +47,8 @@ pub struct TreeElement {
     pub level: u32,
     /// Whether it has no children.
     pub leaf: bool,
-    /// Its radiosity B (at an interior element, the area mean of its leaves').
+    /// Its radiosity B (at an interior element, the mean over the open
+    /// area of its leaves, as the push-pull keeps it).
     pub radiosity: Rgb,
 }
 
@@ -85,6 +86,11 @@ pub trait SolveView {
     /// The cluster tree's boxes, parents first (a clustered hierarchy only).
     fn clusters(&self) -> Option<Vec<ClusterBox>> {
         None
+    }
+
+    /// Whether [`SolveView::links`] lists anything for this method.
+    fn has_links(&self) -> bool {
+        false
     }
 
     /// The links through which leaf `leaf` (an index into
@@ -155,6 +161,10 @@ impl SolveView for VectorView<'_> {
         self.unshot.map(<[Rgb]>::to_vec)
     }
 
+    fn has_links(&self) -> bool {
+        self.system.is_some()
+    }
+
     fn links(&self, leaf: usize) -> Vec<LinkView> {
         let Some(system) = self.system else {
             return Vec::new();
@@ -218,6 +228,10 @@ impl SolveView for SolvedVector {
 
     fn unshot(&self) -> Option<Vec<Rgb>> {
         self.unshot.clone()
+    }
+
+    fn has_links(&self) -> bool {
+        self.system.is_some()
     }
 
     fn links(&self, leaf: usize) -> Vec<LinkView> {

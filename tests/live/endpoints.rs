@@ -217,8 +217,17 @@ fn a_hierarchical_view_shows_levels_clusters_and_the_links_of_a_leaf() {
     let view = View::start(&["cornell", "--method", "hierarchical", "--json", "h.json"]);
     let s = view.wait_state("the end", |s| s["status"]["state"] == "done");
     // The outputs `solve` would write are written when the solve ends.
-    let record: serde_json::Value =
-        serde_json::from_slice(&std::fs::read(view.dir.path().join("h.json")).unwrap()).unwrap();
+    let path = view.dir.path().join("h.json");
+    let t = std::time::Instant::now();
+    while !path.exists() {
+        assert!(
+            t.elapsed() < Duration::from_secs(30),
+            "no {}",
+            path.display()
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let record: serde_json::Value = serde_json::from_slice(&std::fs::read(&path).unwrap()).unwrap();
     assert_eq!(record["method"], "hierarchical");
     let max_level = s["max_level"].as_u64().expect("a hierarchy has levels");
     assert!(max_level >= 3, "{s}");

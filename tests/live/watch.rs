@@ -5,7 +5,7 @@
 
 use radiosity::classic::{self, ClassicConfig, DenseMethod};
 use radiosity::hierarchy::{self, HierarchyConfig};
-use radiosity::live::{Live, LiveOptions, Mode, Status};
+use radiosity::live::{Live, LiveOptions, Mode, PickError, Status};
 use radiosity::math::Vec3;
 use radiosity::scene::{Scene, presets};
 use radiosity::solution::Solution;
@@ -149,10 +149,12 @@ fn a_paused_live_solve_holds_steps_once_per_step_and_answers_link_queries() {
         })
     };
     // Held at the first record (iteration 0), which is published as frame 1.
-    wait_for("the first step", || live.summary().steps == 1);
-    std::thread::sleep(Duration::from_millis(300));
+    wait_for("the hold at step 0", || {
+        live.summary().status == Status::Paused
+    });
+    let held_from = std::time::Instant::now();
     let s = live.summary();
-    assert_eq!((s.steps, s.frame, s.status), (1, 1, Status::Paused));
+    assert_eq!((s.steps, s.frame), (1, 1));
     // While held, a click is answered from the solver's state: the floor
     // below the camera gathers from the light among others.
     let camera = scene.camera.unwrap();
@@ -164,17 +166,22 @@ fn a_paused_live_solve_holds_steps_once_per_step_and_answers_link_queries() {
         )
         .expect("the camera's centre ray hits the box");
     assert!(pick.links_known && !pick.links.is_empty());
+    // Held for over a second in all before the next step.
+    std::thread::sleep(Duration::from_millis(1200).saturating_sub(held_from.elapsed()));
     // One step, then held again.
     live.set_mode(Mode::Step);
-    wait_for("one step", || live.summary().steps == 2);
+    wait_for("one step, then the hold", || {
+        let s = live.summary();
+        s.steps == 2 && s.status == Status::Paused
+    });
     std::thread::sleep(Duration::from_millis(300));
     assert_eq!(live.summary().steps, 2);
-    assert_eq!(live.summary().status, Status::Paused);
-    // The held time is not counted in the history's seconds.
+    // The 1.2 s held is not counted in the history's seconds: between the
+    // two records lies one sweep.
     let history = live.history(0);
     assert!(
-        history[1].seconds - history[0].seconds < 0.6,
-        "{history:?} counts the 0.6 s held"
+        history[1].seconds - history[0].seconds < 1.0,
+        "{history:?} counts the 1.2 s held"
     );
     live.set_mode(Mode::Running);
     let run = solver.join().unwrap();
@@ -190,8 +197,9 @@ fn a_paused_live_solve_holds_steps_once_per_step_and_answers_link_queries() {
         .unwrap();
     assert!(after.links_known);
     let nothing = live.pick(camera.eye, -Vec3::Z, Duration::from_secs(1));
-    assert!(
-        nothing.is_none(),
+    assert_eq!(
+        nothing.err(),
+        Some(PickError::Miss),
         "a ray out of the open front hits nothing"
     );
 }

@@ -192,7 +192,10 @@ function autoExposure(colours) {
   for (let i = 0; i < colours.length; i += 9) lum.push(Math.max(colours[i], colours[i + 1], colours[i + 2]));
   lum.sort((a, b) => a - b);
   const p = lum[Math.floor(0.9 * (lum.length - 1))] || 0;
-  if (p > 0) setExposure(Math.round(4 * Math.log2(0.8 / p)) / 4);
+  // The first frames may show only the emitters: try again on the next.
+  if (!(p > 0)) return false;
+  setExposure(Math.round(4 * Math.log2(0.8 / p)) / 4);
+  return true;
 }
 
 function setExposure(stops) {
@@ -282,13 +285,15 @@ async function fetchFrame() {
     const f = parseFrame(await r.arrayBuffer());
     replace("tris", buffers(f.positions, f.colours));
     replace("lines", buffers(f.lines, uniformColour(f.lines.length / 3, [0.05, 0.05, 0.05])));
-    if (!autoExposed && f.colours.length) { autoExposed = true; autoExposure(f.colours); }
+    if (!autoExposed) autoExposed = autoExposure(f.colours);
     shown = { frame: f.number, mode: query };
     draw();
     window.viewer.framesDrawn += 1;
     window.viewer.frame = f.number;
   } catch (e) {
     fail(`frame: ${e.message}`);
+    // Not again for this frame: the next state event retries.
+    shown = { frame: state.frame, mode: query };
   } finally {
     fetching = false;
     // A newer frame may have arrived meanwhile.
@@ -299,18 +304,34 @@ async function fetchFrame() {
 // ---------------------------------------------------------------- state, history, plot
 
 const history = [];
+let fetchingHistory = false;
 
 async function fetchHistory() {
-  const r = await fetch(`/api/history?from=${history.length}`);
-  if (r.ok) { history.push(...(await r.json())); plot(); }
+  if (fetchingHistory) return;
+  fetchingHistory = true;
+  try {
+    const from = history.length;
+    const r = await fetch(`/api/history?from=${from}`);
+    if (r.ok) {
+      const records = await r.json();
+      history.length = from;
+      for (const h of records) history.push(h);
+      plot();
+    }
+  } finally {
+    fetchingHistory = false;
+    if (state && state.steps > history.length) setTimeout(fetchHistory, 50);
+  }
 }
 
 function describe(s) {
   const last = s.last;
   const lines = [`${s.status.state}${s.status.message ? ": " + s.status.message : ""} · frame ${s.frame} · ${s.leaves} leaves`];
   if (last) {
+    // serde_json writes a non-finite number as null.
+    const num = (x) => (x == null ? "—" : x.toExponential(3));
     lines.push(`step ${last.iteration} · ${last.seconds.toFixed(2)} s`);
-    lines.push(`residual ${last.residual.toExponential(3)}` + (last.unshot != null ? ` · unshot ${last.unshot.toExponential(3)}` : ""));
+    lines.push(`residual ${num(last.residual)}` + (last.unshot != null ? ` · unshot ${num(last.unshot)}` : ""));
   }
   return lines.join("\n");
 }
@@ -337,9 +358,11 @@ function plot() {
     .map(([key, colour]) => [key, colour, history.filter((h) => h[key] != null && h[key] > 0).map((h) => [h[axis], Math.log10(h[key])])])
     .filter((s) => s[2].length);
   if (!series.length) { g.fillText("no history yet", L, H / 2); return; }
-  const xs = series.flatMap((s) => s[2].map((p) => p[0])), ys = series.flatMap((s) => s[2].map((p) => p[1]));
-  const x0 = Math.min(...xs), x1 = Math.max(...xs, x0 + 1e-9);
-  const y0 = Math.floor(Math.min(...ys)), y1 = Math.max(Math.ceil(Math.max(...ys)), y0 + 1);
+  // Loops, not spreads: a long run has more points than arguments fit.
+  let [x0, x1, ya, yb] = [Infinity, -Infinity, Infinity, -Infinity];
+  for (const s of series) for (const [x, y] of s[2]) { x0 = Math.min(x0, x); x1 = Math.max(x1, x); ya = Math.min(ya, y); yb = Math.max(yb, y); }
+  x1 = Math.max(x1, x0 + 1e-9);
+  const y0 = Math.floor(ya), y1 = Math.max(Math.ceil(yb), y0 + 1);
   const px = (x) => L + ((x - x0) / (x1 - x0)) * (W - L - R);
   const py = (y) => T + ((y1 - y) / (y1 - y0)) * (H - T - B);
   g.strokeStyle = "#555";
@@ -365,7 +388,7 @@ async function fetchClusters() {
   const r = await fetch("/api/clusters");
   if (!r.ok) return;
   clusterBoxes = await r.json();
-  $("depth").max = Math.max(0, ...clusterBoxes.map((c) => c.depth));
+  $("depth").max = clusterBoxes.reduce((m, c) => Math.max(m, c.depth), 0);
   showClusters();
 }
 
@@ -392,7 +415,7 @@ function heat(t) {
 
 function showPick(p) {
   const tri = [], col = [];
-  const max = Math.max(1e-30, ...p.links.map((l) => l.gathered[0] + l.gathered[1] + l.gathered[2]));
+  const max = p.links.reduce((m, l) => Math.max(m, l.gathered[0] + l.gathered[1] + l.gathered[2]), 1e-30);
   for (const l of p.links) {
     const c = heat(Math.pow((l.gathered[0] + l.gathered[1] + l.gathered[2]) / max, 0.35));
     const v = l.source;
