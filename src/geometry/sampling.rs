@@ -160,10 +160,18 @@ pub fn cosine_direction(n: Vec3, rng: &mut Rng) -> Vec3 {
 /// coordinates (u1, u2) (Malley's method: the unit disk's uniform point
 /// (√u1, 2π·u2) lifted to the hemisphere), for stratified sampling.
 pub fn cosine_direction_at(n: Vec3, u1: Real, u2: Real) -> Vec3 {
-    let r = u1.sqrt();
-    let phi = 2.0 * PI * u2;
     let (t, b) = n.any_orthonormal_pair();
-    (t * (r * phi.cos()) + b * (r * phi.sin()) + n * (1.0 - u1).max(0.0).sqrt()).normalize()
+    cosine_direction_in((t, b, n), u1, u2)
+}
+
+/// [`cosine_direction_at`] in a given orthonormal frame (t, b, n), for many
+/// directions about one normal (`n.any_orthonormal_pair()` gives the frame
+/// `cosine_direction_at` uses).
+#[inline]
+pub fn cosine_direction_in((t, b, n): (Vec3, Vec3, Vec3), u1: Real, u2: Real) -> Vec3 {
+    let r = u1.sqrt();
+    let (sin, cos) = (2.0 * PI * u2).sin_cos();
+    (t * (r * cos) + b * (r * sin) + n * (1.0 - u1).max(0.0).sqrt()).normalize()
 }
 
 #[cfg(test)]

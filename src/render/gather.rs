@@ -27,10 +27,11 @@
 //! draws from its own stream ([`MeshRenderer::render_with`]).
 
 use super::camera::PinholeCamera;
+use super::locate::MeshLocator;
 use super::raycast::{MeshRenderer, PixelSample, RenderOptions, Rendering};
 use crate::form_factor::analytic::point_to_polygon;
 use crate::form_factor::point_visibility;
-use crate::geometry::sampling::cosine_direction_at;
+use crate::geometry::sampling::cosine_direction_in;
 use crate::geometry::{Bvh, NO_PRIMITIVE, Rng};
 use crate::math::{PI, Real, Rgb, Vec3};
 use crate::mesh::Mesh;
@@ -135,8 +136,10 @@ pub struct Gatherer<'a> {
     mesh: &'a Mesh,
     scene: &'a Scene,
     renderer: MeshRenderer<'a>,
-    /// The scene's polygons, for shadow rays (ids are patch indices).
+    /// The scene's polygons, for shadow and gather rays (ids are patch indices).
     shadows: Bvh,
+    /// Where a gather ray's hit lies among its patch's mesh triangles.
+    locator: MeshLocator<'a>,
     normals: Vec<Vec3>,
     emitters: Vec<u32>,
     /// Offset of gather rays from their surface (scene scale × 1e-9).
@@ -171,12 +174,14 @@ impl<'a> Gatherer<'a> {
                 });
             }
         }
+        let normals: Vec<Vec3> = scene.patches.iter().map(|p| p.polygon.normal()).collect();
         Ok(Gatherer {
             mesh,
             scene,
             renderer: MeshRenderer::new(mesh),
             shadows: Bvh::build(&scene.polygons()),
-            normals: scene.patches.iter().map(|p| p.polygon.normal()).collect(),
+            locator: MeshLocator::new(mesh, &normals),
+            normals,
             emitters: scene.emitters().map(|i| i as u32).collect(),
             t_min: 1e-9 * scene.bbox().diagonal(),
         })
@@ -200,16 +205,15 @@ impl<'a> Gatherer<'a> {
                     // One-sided, as the solution: a back face is black.
                     return Some(Rgb::ZERO);
                 }
-                Some(self.radiance(camera.eye + dir * t, tri, patch, gather, sample, rng))
+                Some(self.radiance(camera.eye + dir * t, patch, gather, sample, rng))
             })
     }
 
-    /// The radiance leaving point `x` of mesh triangle `tri` on `patch`, for
-    /// camera sample `sample` of its pixel.
+    /// The radiance leaving point `x` of `patch`, for camera sample `sample`
+    /// of its pixel.
     fn radiance(
         &self,
         x: Vec3,
-        tri: u32,
         patch: u32,
         opts: &GatherOptions,
         sample: PixelSample,
@@ -246,18 +250,27 @@ impl<'a> Gatherer<'a> {
         // place in the pixel.
         let mut indirect = Rgb::ZERO;
         let strata = Strata::new(opts.rays, sample);
+        let (t, b) = n.any_orthonormal_pair();
         for r in 0..opts.rays {
             let ((i, j), (du, dv)) = (strata.cell(r), strata.size);
             let u1 = (i as Real + rng.next_real()) * du;
             let u2 = (j as Real + rng.next_real()) * dv;
-            let d = cosine_direction_at(n, u1, u2);
-            let Some((hit, _, l)) = self.renderer.hit(x, d, self.t_min, tri) else {
+            let d = cosine_direction_in((t, b, n), u1, u2);
+            // The nearest patch along the ray (few polygons), then the
+            // mesh's radiance at that point of it.
+            let Some(hit) = self
+                .shadows
+                .closest_hit(x, d, self.t_min, Real::INFINITY, patch)
+            else {
                 continue;
             };
-            let q = self.mesh.triangle_patch[hit as usize];
+            let q = hit.primitive;
             if self.normals[q as usize].dot(d) >= 0.0 {
                 continue;
             }
+            let Some(l) = self.locator.radiance(q, x + d * hit.t) else {
+                continue;
+            };
             let reflected = l - self.scene.material_of(q as usize).emission;
             indirect += reflected.map(|c| c.max(0.0));
         }

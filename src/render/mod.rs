@@ -9,6 +9,7 @@ pub mod camera;
 pub mod compare;
 pub mod gather;
 pub mod image;
+pub mod locate;
 pub mod path_tracer;
 pub mod raycast;
 
