@@ -57,22 +57,27 @@ pub fn snapshot_image(
     args: &SolveOutputArgs,
     camera: radiosity::scene::Camera,
 ) -> anyhow::Result<SnapshotImage> {
-    if args.aa == 0 {
-        bail!("--aa 0 takes no samples: pass --aa 1 or more");
-    }
     Ok(SnapshotImage {
         camera,
         size: args.size,
-        render: RenderOptions {
-            aa: args.aa,
-            ..RenderOptions::default()
-        },
+        render: render_options(args)?,
         mesh: mesh_options(args)?,
         tone: ToneMap {
             exposure: args.exposure,
         },
         gather: args.gather.options()?,
         extension: "png".to_string(),
+    })
+}
+
+/// The ray casting `--aa` asks for.
+fn render_options(args: &SolveOutputArgs) -> anyhow::Result<RenderOptions> {
+    if args.aa == 0 {
+        bail!("--aa 0 takes no samples: pass --aa 1 or more");
+    }
+    Ok(RenderOptions {
+        aa: args.aa,
+        ..RenderOptions::default()
     })
 }
 
@@ -102,9 +107,7 @@ pub fn write(
     report: &SolveReport,
     args: &SolveOutputArgs,
 ) -> anyhow::Result<()> {
-    if args.aa == 0 {
-        bail!("--aa 0 takes no samples: pass --aa 1 or more");
-    }
+    let opts = render_options(args)?;
     let mesh_options = mesh_options(args)?;
     let needs_mesh = args.save.is_some() || args.image.is_some();
     let mesh = if needs_mesh {
@@ -142,10 +145,6 @@ pub fn write(
                  `radiosity render FILE.ply --eye X,Y,Z --look-at X,Y,Z`",
                 scene.name
             );
-        };
-        let opts = RenderOptions {
-            aa: args.aa,
-            ..RenderOptions::default()
         };
         let tone = ToneMap {
             exposure: args.exposure,

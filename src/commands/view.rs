@@ -4,10 +4,10 @@
 use super::solve::{Outcome, SolveArgs, snapshot_writer, solve_with, write_record};
 use anyhow::{Context, bail};
 use clap::Args;
-use radiosity::geometry::Polygon;
+use radiosity::geometry::{Aabb, Polygon};
 use radiosity::live::server::{self, SaveFn};
 use radiosity::live::{AppState, CameraInfo, Content, Live, LiveOptions, Mode, SceneInfo};
-use radiosity::math::{PI, Real, Rgb, Vec3};
+use radiosity::math::{PI, Real, Rgb};
 use radiosity::mesh::{self, Mesh, SaveOptions};
 use radiosity::scene::Scene;
 use radiosity::solution::{Solution, SolvedElement};
@@ -71,19 +71,12 @@ fn save_paths(args: &SolveArgs) -> (PathBuf, PathBuf) {
     )
 }
 
-fn bounds_of<'a>(points: impl Iterator<Item = &'a Vec3>) -> [[f32; 3]; 2] {
-    let mut lo = [f32::INFINITY; 3];
-    let mut hi = [f32::NEG_INFINITY; 3];
-    for p in points {
-        for k in 0..3 {
-            lo[k] = lo[k].min(p[k] as f32);
-            hi[k] = hi[k].max(p[k] as f32);
-        }
-    }
-    if lo[0] > hi[0] {
+/// A box as the page reads it (the unit cube for an empty one).
+fn bounds_of(b: Aabb) -> [[f32; 3]; 2] {
+    if b.is_empty() {
         return [[0.0; 3], [1.0; 3]];
     }
-    [lo, hi]
+    [b.min, b.max].map(|v| v.to_array().map(|x| x as f32))
 }
 
 /// Runs `radiosity view`.
@@ -190,7 +183,7 @@ fn saved_file(args: &ViewArgs, live: &Arc<Live>) -> anyhow::Result<AppState> {
         name: path.display().to_string(),
         method: "saved".into(),
         camera: file.camera.as_ref().map(CameraInfo::of),
-        bounds: bounds_of(mesh.positions.iter()),
+        bounds: bounds_of(Aabb::from_points(&mesh.positions)),
     };
     Ok(AppState {
         live: live.clone(),
@@ -219,14 +212,7 @@ fn start_solve(
         name: scene.name.clone(),
         method: args.method.name().to_string(),
         camera: scene.camera.as_ref().map(CameraInfo::of),
-        bounds: bounds_of(
-            scene
-                .polygons()
-                .iter()
-                .flat_map(|p| p.vertices().to_vec())
-                .collect::<Vec<_>>()
-                .iter(),
-        ),
+        bounds: bounds_of(scene.bbox()),
     };
     let (ply, json) = save_paths(&args);
     let finished = Arc::new(Mutex::new(Finished::default()));

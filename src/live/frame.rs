@@ -84,6 +84,20 @@ impl Buffers {
         self.outline(poly);
     }
 
+    /// A mesh's triangles with their vertex radiance, and, when asked,
+    /// each triangle's edges as outlines.
+    fn mesh(&mut self, mesh: &crate::mesh::Mesh, outlines: bool) {
+        for t in &mesh.triangles {
+            for &i in t {
+                self.vertex(mesh.positions[i as usize], mesh.radiance[i as usize]);
+            }
+            if outlines {
+                let [a, b, c] = t.map(|i| mesh.positions[i as usize]);
+                self.outline(&crate::geometry::Polygon::triangle(a, b, c));
+            }
+        }
+    }
+
     fn outline(&mut self, poly: &crate::geometry::Polygon) {
         for (a, b) in poly.edges() {
             self.lines
@@ -155,13 +169,7 @@ pub fn encode(
 /// triangles' edges as its outlines.
 pub fn encode_mesh(mesh: &crate::mesh::Mesh, number: u64) -> Vec<u8> {
     let mut buf = Buffers::default();
-    for t in &mesh.triangles {
-        for &i in t {
-            buf.vertex(mesh.positions[i as usize], mesh.radiance[i as usize]);
-        }
-        let [a, b, c] = t.map(|i| mesh.positions[i as usize]);
-        buf.outline(&crate::geometry::Polygon::triangle(a, b, c));
-    }
+    buf.mesh(mesh, true);
     buf.encode(number)
 }
 
@@ -174,10 +182,6 @@ fn append_smooth(buf: &mut Buffers, scene: &Scene, solution: &Solution) -> Resul
             ..MeshOptions::default()
         },
     )?;
-    for t in &m.triangles {
-        for &i in t {
-            buf.vertex(m.positions[i as usize], m.radiance[i as usize]);
-        }
-    }
+    buf.mesh(&m, false);
     Ok(())
 }

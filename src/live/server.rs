@@ -142,6 +142,34 @@ fn error(status: StatusCode, message: impl Into<String>) -> Response {
         .into_response()
 }
 
+/// A query, or a 400 that names the rejection and shows the right form.
+fn parse_query<T>(
+    q: Result<Query<T>, QueryRejection>,
+    what: &str,
+    usage: &str,
+) -> Result<T, Response> {
+    q.map(|Query(q)| q).map_err(|e| {
+        error(
+            StatusCode::BAD_REQUEST,
+            format!("bad {what} query ({e}): {usage}"),
+        )
+    })
+}
+
+/// A JSON body, or a 400 that names the parse error and shows the right form.
+fn parse_body<T: serde::de::DeserializeOwned>(
+    body: &[u8],
+    what: &str,
+    usage: &str,
+) -> Result<T, Response> {
+    serde_json::from_slice(body).map_err(|e| {
+        error(
+            StatusCode::BAD_REQUEST,
+            format!("malformed {what} ({e}): {usage}"),
+        )
+    })
+}
+
 async fn not_found(uri: axum::http::Uri) -> Response {
     error(
         StatusCode::NOT_FOUND,
@@ -184,14 +212,13 @@ async fn history(
     State(s): State<AppState>,
     q: Result<Query<HistoryQuery>, QueryRejection>,
 ) -> Response {
-    let q = match q {
-        Ok(Query(q)) => q,
-        Err(e) => {
-            return error(
-                StatusCode::BAD_REQUEST,
-                format!("bad history query ({e}): use /api/history?from=K with K a step index ≥ 0"),
-            );
-        }
+    let q = match parse_query(
+        q,
+        "history",
+        "use /api/history?from=K with K a step index ≥ 0",
+    ) {
+        Ok(q) => q,
+        Err(e) => return e,
     };
     axum::Json(s.live.history(q.from.unwrap_or(0))).into_response()
 }
@@ -206,16 +233,10 @@ async fn frame(
     State(s): State<AppState>,
     q: Result<Query<FrameQuery>, QueryRejection>,
 ) -> Response {
-    let q = match q {
-        Ok(Query(q)) => q,
-        Err(e) => {
-            return error(
-                StatusCode::BAD_REQUEST,
-                format!(
-                    "bad frame query ({e}): use /api/frame?mode=smooth|flat|unshot|level&level=N"
-                ),
-            );
-        }
+    let usage = "use /api/frame?mode=smooth|flat|unshot|level&level=N";
+    let q = match parse_query(q, "frame", usage) {
+        Ok(q) => q,
+        Err(e) => return e,
     };
     let mode = match DisplayMode::parse(q.mode.as_deref().unwrap_or("smooth"), q.level) {
         Ok(m) => m,
@@ -279,14 +300,9 @@ const CONTROL_HELP: &str =
     r#"send {"action": "pause" | "resume" | "step" | "stop" | "save"} as JSON"#;
 
 async fn control(State(s): State<AppState>, body: Bytes) -> Response {
-    let request: ControlRequest = match serde_json::from_slice(&body) {
+    let request: ControlRequest = match parse_body(&body, "control message", CONTROL_HELP) {
         Ok(r) => r,
-        Err(e) => {
-            return error(
-                StatusCode::BAD_REQUEST,
-                format!("malformed control message ({e}): {CONTROL_HELP}"),
-            );
-        }
+        Err(e) => return e,
     };
     let mode = match request.action.as_str() {
         "pause" => Mode::Paused,
@@ -327,16 +343,10 @@ struct PickRequest {
 }
 
 async fn pick(State(s): State<AppState>, body: Bytes) -> Response {
-    let request: PickRequest = match serde_json::from_slice(&body) {
+    let usage = r#"send {"origin": [x, y, z], "direction": [x, y, z]}"#;
+    let request: PickRequest = match parse_body(&body, "pick", usage) {
         Ok(r) => r,
-        Err(e) => {
-            return error(
-                StatusCode::BAD_REQUEST,
-                format!(
-                    r#"malformed pick ({e}): send {{"origin": [x, y, z], "direction": [x, y, z]}}"#
-                ),
-            );
-        }
+        Err(e) => return e,
     };
     let origin = Vec3::from_array(request.origin);
     let dir = Vec3::from_array(request.direction);
