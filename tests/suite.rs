@@ -382,14 +382,13 @@ per_scene!(hierarchical_defaults:
     gap_cabinet,
     contact_stack,
     louvre, white_room, multi_emitter,
-    #[ignore = "slow (about 100 s on 2 cores: the element links of its 3 396 patches' near pairs) and fails: books_backs +11 %, table_tops −9.0 %, shelf_boards −6.5 %, ceiling −2.7 %, area-weighted 2.3 % (books 5 mm apart)"]
+    #[ignore = "slow (about 40 s on 2 cores) and fails: books_backs +9.4 %, table_tops −9.1 %, books_tops −4.8 %, books_fronts −4.3 %, boxes_sides −3.5 %, area-weighted 2.3 % (books 5 mm apart)"]
     clutter,
-    #[ignore = "fails: slab_back −7.8 % (light through a 2 cm slot seen by leaves of 5 cm)"]
+    #[ignore = "fails: slab_back −11.3 % (light through a 2 cm slot seen by leaves of 5 cm)"]
     gap_slot,
     thin_legs, checker_tiles, two_rooms,
     rotated_ngons,
     units_mm, units_m,
-    #[ignore = "fails: cabinet_back +3.7 % (light in narrow gaps; passes with clustering off)"]
     mixed_room,
 );
 
@@ -401,7 +400,7 @@ per_scene!(hierarchical_clustering_off:
     louvre, white_room, multi_emitter,
     #[ignore = "slow (about 2 min on 2 cores) and fails as with clustering"]
     clutter,
-    #[ignore = "fails: slab_back −7.8 % (light through a 2 cm slot seen by leaves of 5 cm)"]
+    #[ignore = "fails: slab_back −11.3 % (light through a 2 cm slot seen by leaves of 5 cm)"]
     gap_slot,
     thin_legs, checker_tiles, two_rooms,
     rotated_ngons,

@@ -31,7 +31,7 @@
 
 use super::cluster::{ClusterTree, Node};
 use super::element::{Hierarchy, Verdict};
-use super::oracle::{OracleKind, PATCH_EPS_RATIO, VERDICT_UNCERTAINTY_RAYS};
+use super::oracle::{OracleKind, SURFACE_EPS_RATIO, VERDICT_UNCERTAINTY_RAYS};
 use super::visibility::Occluders;
 use crate::geometry::sampling::PolygonWarp;
 use crate::geometry::{Polygon, Rng};
@@ -113,16 +113,20 @@ pub(crate) struct NodeState {
     pub lo: Rgb,
     /// See `lo`.
     pub hi: Rgb,
-    /// Reflected power Σ (B − E)·A of the node's patches.
-    pub reflected: Rgb,
+    /// Per channel, the area-weighted mean over the node's patches of the
+    /// weight of an error in each one's reflected power
+    /// (`surface_weight::patch_error_weights`): the weight of power moved
+    /// onto the node, if it lands by area.
+    pub weight: Rgb,
     /// The node's area.
     pub area: Real,
     /// Its area-weighted mean reflectance.
     pub reflectance: Rgb,
 }
 
-/// The radiosity of every node (by [`Node::slot`]) from the roots' current solution.
-pub(crate) fn node_states(tree: &ClusterTree, h: &Hierarchy) -> Vec<NodeState> {
+/// The radiosity of every node (by [`Node::slot`]) from the roots' current
+/// solution, with `weights` per patch (`surface_weight::patch_error_weights`).
+pub(crate) fn node_states(tree: &ClusterTree, h: &Hierarchy, weights: &[Rgb]) -> Vec<NodeState> {
     let n = tree.patches();
     let mut s = vec![NodeState::default(); n + tree.clusters.len()];
     for (p, st) in s.iter_mut().enumerate().take(n) {
@@ -131,7 +135,7 @@ pub(crate) fn node_states(tree: &ClusterTree, h: &Hierarchy) -> Vec<NodeState> {
             mean: e.radiosity,
             lo: e.radiosity_min,
             hi: e.radiosity_min + e.radiosity_spread,
-            reflected: (e.radiosity - e.emission) * e.area,
+            weight: weights[p],
             area: e.area,
             reflectance: e.reflectance,
         };
@@ -151,10 +155,11 @@ pub(crate) fn node_states(tree: &ClusterTree, h: &Hierarchy) -> Vec<NodeState> {
             st.mean += k.mean * k.area;
             st.lo = st.lo.min(k.lo);
             st.hi = st.hi.max(k.hi);
-            st.reflected += k.reflected;
+            st.weight += k.weight * k.area;
         }
         if cl.area > 0.0 {
             st.mean = st.mean / cl.area;
+            st.weight = st.weight / cl.area;
         }
         s[n + c] = st;
     }
@@ -358,7 +363,7 @@ impl ClusterCriterion {
     /// (K + ΔK)/min(A_a, A_b); for the others, the largest over both
     /// directions and the channels of the power a split would move,
     /// B_s·(ΔK·V + K·V_err) + ΔB_s·K·V, over the emitted power, and over
-    /// the receiver's reflected power times [`PATCH_EPS_RATIO`], as
+    /// times the receiver's weight ([`NodeState::weight`]) over [`SURFACE_EPS_RATIO`], as
     /// `bf-delta` weighs an element link. Infinite for a link that must split
     /// (a self-link, spheres not [`SEPARATION`] apart).
     pub fn error(&self, l: &ClusterLink, tree: &ClusterTree, states: &[NodeState]) -> Real {
@@ -388,11 +393,8 @@ impl ClusterCriterion {
             let moved = src.mean * geo + (src.hi - src.lo).max(Rgb::ZERO) * (k * v);
             for c in 0..3 {
                 worst = worst.max(moved.0[c] * self.inv_power.0[c]);
-                let reflected = recv.reflected.0[c];
-                if reflected > 0.0 {
-                    let m = recv.reflectance.0[c] * moved.0[c];
-                    worst = worst.max(m / (reflected * PATCH_EPS_RATIO));
-                }
+                let m = recv.reflectance.0[c] * moved.0[c];
+                worst = worst.max(m * recv.weight.0[c] / SURFACE_EPS_RATIO);
             }
         }
         worst

@@ -58,6 +58,7 @@ mod oracle;
 mod refine;
 mod solve;
 mod source_weights;
+mod surface_weight;
 mod visibility;
 mod watch_view;
 
@@ -67,8 +68,8 @@ pub use cluster_gather::{Clusters, Receiver};
 pub use cluster_link::{ClusterLink, RAY_FACTOR};
 pub use element::{ClosureGroup, Element, ElementId, Hierarchy, Link, Verdict};
 pub use oracle::{
-    BfDeltaOracle, BfOracle, BfVisOracle, FfOracle, Oracle, OracleKind, PATCH_EPS_RATIO,
-    SHADOW_SIDE_AREA_RATIO, Split, UnknownOracle, relative_spread,
+    BfDeltaOracle, BfOracle, BfVisOracle, FfOracle, Oracle, OracleKind, SHADOW_SIDE_AREA_RATIO,
+    SURFACE_EPS_RATIO, Split, UnknownOracle, relative_spread,
 };
 pub use refine::MAX_ELEMENTS;
 pub use watch_view::SolvedHierarchy;
@@ -379,6 +380,10 @@ pub struct Stages<'p> {
     casts: Mutex<leaf_visibility::CastCache>,
     /// With clustering: what the cluster links read of the patches.
     cluster_geometry: Option<ClusterGeometry>,
+    /// Each patch's surface, and how many surfaces there are: the oracles
+    /// weigh a link's error against the reflected power of its receiver's surface.
+    patch_surface: Vec<u32>,
+    surfaces: usize,
 }
 
 /// What the cluster links need besides the occluders' polygons and normals:
@@ -440,11 +445,19 @@ impl<'p> Stages<'p> {
             evals: AtomicU64::new(0),
             rays: AtomicU64::new(0),
             casts: Mutex::new(Default::default()),
+            patch_surface: scene.patches.iter().map(|p| p.surface).collect(),
+            surfaces: scene.surfaces.len(),
         })
     }
 
     fn uniform(&self) -> bool {
         self.uniform.is_some()
+    }
+
+    /// Per patch, the weight of an error in its reflected power
+    /// (`surface_weight`), from `h`'s roots and links.
+    fn patch_error_weights(&self, h: &Hierarchy) -> Vec<crate::math::Rgb> {
+        surface_weight::patch_error_weights(h, &self.patch_surface, self.surfaces)
     }
 
     fn kernel(&self, h: &Hierarchy) -> LinkKernel<'_> {
@@ -502,7 +515,8 @@ impl<'p> Stages<'p> {
             return Ok(0);
         };
         self.progress.stage("refining cluster links", 0);
-        let states = cluster_link::node_states(&clusters.tree, h);
+        let weights = self.patch_error_weights(h);
+        let states = cluster_link::node_states(&clusters.tree, h, &weights);
         let kernel = cluster_link::ClusterKernel {
             tree: &clusters.tree,
             polygons: self.occluders.polygons(),
@@ -553,6 +567,7 @@ impl<'p> Stages<'p> {
         observe: &mut dyn FnMut(&Hierarchy),
     ) -> Result<u64, HierarchyError> {
         let cluster_split = self.refine_clusters(h)?;
+        let weights = self.patch_error_weights(h);
         let criterion = match self.uniform {
             Some(Uniform::Level(level)) => Criterion::Uniform(level),
             Some(Uniform::MaxEdge(edge)) => Criterion::UniformEdge(edge),
@@ -560,6 +575,7 @@ impl<'p> Stages<'p> {
                 oracle: self.oracle.as_ref(),
                 eps: self.config.eps,
                 min_area: self.min_area,
+                weights: &weights,
             },
         };
         let kernel = self.kernel(h);

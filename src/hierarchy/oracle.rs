@@ -36,7 +36,8 @@ pub enum OracleKind {
     /// worth for an all-or-nothing verdict of k × k rays, 8 for a partial one).
     /// ε shrinks on receivers dimmer than the scene's mean emitted radiosity
     /// (down to a quarter), and the same terms are also weighed against the
-    /// reflected power of the receiver's patch ([`PATCH_EPS_RATIO`]). A link
+    /// reflected power of the receiver's surface and of the surfaces it
+    /// lights (`surface_weight`, [`SURFACE_EPS_RATIO`]). A link
     /// far away or evenly lit is left coarse however much power it carries;
     /// the element whose term dominates is split. The link's form factor is
     /// the mean over the receiver's four child centres. The default.
@@ -121,9 +122,10 @@ impl FromStr for OracleKind {
 /// A refinement criterion: the link is split while `error` exceeds ε.
 pub trait Oracle: Sync + Send {
     /// The link's error estimate, given its receiver and source elements (whose
-    /// `radiosity` is the current solution) and the root of the receiver's
-    /// patch (its radiosity the patch's mean).
-    fn error(&self, link: &Link, receiver: &Element, source: &Element, patch: &Element) -> Real;
+    /// `radiosity` is the current solution) and, per channel, the weight of
+    /// an error in the receiver patch's reflected power
+    /// (`surface_weight::patch_error_weights`, per W).
+    fn error(&self, link: &Link, receiver: &Element, source: &Element, weight: Rgb) -> Real;
 
     /// Which element a link whose error exceeds ε should split; by default the
     /// larger (HSA91).
@@ -150,7 +152,7 @@ pub struct FfOracle;
 
 impl Oracle for FfOracle {
     #[inline]
-    fn error(&self, link: &Link, receiver: &Element, source: &Element, _: &Element) -> Real {
+    fn error(&self, link: &Link, receiver: &Element, source: &Element, _: Rgb) -> Real {
         link.ff_estimate as Real * (receiver.area / source.area).max(1.0)
     }
 }
@@ -164,7 +166,7 @@ pub struct BfOracle {
 
 impl Oracle for BfOracle {
     #[inline]
-    fn error(&self, link: &Link, receiver: &Element, source: &Element, _: &Element) -> Real {
+    fn error(&self, link: &Link, receiver: &Element, source: &Element, _: Rgb) -> Real {
         source.radiosity.max_channel() * link.ff_estimate as Real * receiver.area * self.inv_power
     }
 }
@@ -181,7 +183,7 @@ pub struct BfVisOracle {
 
 impl Oracle for BfVisOracle {
     #[inline]
-    fn error(&self, link: &Link, receiver: &Element, source: &Element, _: &Element) -> Real {
+    fn error(&self, link: &Link, receiver: &Element, source: &Element, _: Rgb) -> Real {
         let v = link.vis() as Real;
         // A partially visible link may be anything; an all-or-nothing verdict of
         // n = k² rays is uncertain by about 1/n.
@@ -213,15 +215,18 @@ pub const PARTIAL_VISIBILITY_WEIGHT: Real = 8.0;
 /// rays' worth.
 pub const VERDICT_UNCERTAINTY_RAYS: Real = 2.0;
 
-/// How much larger than ε `bf-delta` lets a link's error be relative to
-/// the reflected power of the receiver's own patch: at the default ε
-/// (8·10⁻⁵) a link may move 10⁻³ of that. The power-relative error alone
-/// leaves a small or dim patch coarse however wrong it is, since all it
-/// reflects is a sliver of the scene's power; the suite's targets are per
-/// surface. Chosen on the suite's tuning half among ε_patch = 10⁻²,
-/// 3·10⁻³ and 10⁻³ by the worst surfaces of gap_cabinet, contact_stack,
-/// louvre, white_room and multi_emitter.
-pub const PATCH_EPS_RATIO: Real = 12.5;
+/// How much larger than ε `bf-delta` (and the cluster criterion) lets a
+/// link's error be relative to the reflected power of the surfaces it
+/// lands on (`surface_weight`): at the default ε (8·10⁻⁵) a link may move
+/// 3·10⁻⁴ of the receiver's surface's reflected power, or the equivalent
+/// one bounce on. The power-relative error alone leaves a small or dim
+/// surface coarse however wrong it is, since all it reflects is a sliver of
+/// the scene's power; the suite's targets are per surface. Chosen on the
+/// suite's tuning half among ε_surface = 10⁻³, 3·10⁻⁴ and 10⁻⁴ as the
+/// cheapest whose worst surface over gap_cabinet, contact_stack, louvre,
+/// white_room and multi_emitter comes within 5 % of the least: 2.87 %,
+/// 2.16 % and 2.09 % (the suite's 13 scenes in 26 s, 26 s and 48 s).
+pub const SURFACE_EPS_RATIO: Real = 3.75;
 
 /// The smallest factor by which `bf-delta` scales ε on receivers dimmer than
 /// the scene's mean emitted radiosity Φ/A (see [`BfDeltaOracle::error`]).
@@ -257,8 +262,9 @@ pub fn relative_spread(e: &Element) -> Real {
 
 /// The `bf-delta` oracle: the power a split would move, per channel c,
 /// A_r·[B_s·V·ΔF_r + F·V·ΔB_s + F·B_s·V_err]_c / Φ_c, against ε scaled down
-/// on receivers dim in that channel, and relative to the reflected power of
-/// the receiver's own patch against [`PATCH_EPS_RATIO`]·ε.
+/// on receivers dim in that channel, and weighted by what the error does to
+/// the surfaces' reflected power (`surface_weight`) against
+/// [`SURFACE_EPS_RATIO`]·ε.
 #[derive(Clone, Copy, Debug)]
 pub struct BfDeltaOracle {
     /// 1 / the scene's emitted power per channel (0 for a dark channel).
@@ -349,12 +355,14 @@ impl Oracle for BfDeltaOracle {
     /// solve, or truly black) counts as bright there, so that nothing is
     /// refined on a guess.
     ///
-    /// Relative to the receiver's patch: the power the split would move in
-    /// the receiver's reflected light, ρ_r·A_r·(terms), over the patch's
-    /// reflected power (B_p − E_p)·A_p, divided by [`PATCH_EPS_RATIO`]; 0 in
-    /// a channel where the patch reflects nothing yet.
+    /// Relative to the surfaces: the power the split would move in the
+    /// receiver's reflected light, ρ_r·A_r·(terms), times the weight of its
+    /// patch (`weight`: 1 / its surface's reflected power, plus what one
+    /// bounce on carries to the surfaces it lights), divided by
+    /// [`SURFACE_EPS_RATIO`]; 0 in a channel where no surface reflects
+    /// anything yet.
     #[inline]
-    fn error(&self, link: &Link, receiver: &Element, source: &Element, patch: &Element) -> Real {
+    fn error(&self, link: &Link, receiver: &Element, source: &Element, weight: Rgb) -> Real {
         let (r, s, v) = self.terms(link, receiver, source);
         let sum = r + s + v;
         let mut worst: Real = 0.0;
@@ -366,11 +374,8 @@ impl Oracle for BfDeltaOracle {
                 1.0
             };
             worst = worst.max(sum.0[c] * self.inv_power.0[c] * receiver.area / dimness);
-            let reflected = (patch.radiosity.0[c] - patch.emission.0[c]) * patch.area;
-            if reflected > 0.0 {
-                let moved = receiver.reflectance.0[c] * sum.0[c] * receiver.area;
-                worst = worst.max(moved / (reflected * PATCH_EPS_RATIO));
-            }
+            let moved = receiver.reflectance.0[c] * sum.0[c] * receiver.area;
+            worst = worst.max(moved * weight.0[c] / SURFACE_EPS_RATIO);
         }
         worst
     }

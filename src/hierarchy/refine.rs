@@ -14,7 +14,7 @@ use super::oracle::{Oracle, Split};
 use super::visibility::{Occluders, Side};
 use crate::form_factor::analytic;
 use crate::geometry::Rng;
-use crate::math::{PI, Real};
+use crate::math::{PI, Real, Rgb};
 use crate::progress::Progress;
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicU64, Ordering};
@@ -587,6 +587,9 @@ pub(crate) enum Criterion<'a> {
         oracle: &'a dyn Oracle,
         eps: Real,
         min_area: Real,
+        /// Per patch, the weight of an error in its reflected power
+        /// (`surface_weight::patch_error_weights`).
+        weights: &'a [Rgb],
     },
     /// Split every link until both ends are at this level.
     Uniform(u32),
@@ -596,9 +599,8 @@ pub(crate) enum Criterion<'a> {
 
 impl Criterion<'_> {
     #[inline]
-    /// The decision on link `l` from `r` (receiver, whose patch's root is
-    /// `patch`) to `s`.
-    fn decide(&self, l: &Link, r: &Element, s: &Element, patch: &Element) -> Decision {
+    /// The decision on link `l` from `r` (receiver) to `s`.
+    fn decide(&self, l: &Link, r: &Element, s: &Element) -> Decision {
         match *self {
             Criterion::Uniform(level) => {
                 if r.level < level && (r.area >= s.area || s.level >= level) {
@@ -623,8 +625,9 @@ impl Criterion<'_> {
                 oracle,
                 eps,
                 min_area,
+                weights,
             } => {
-                if oracle.error(l, r, s, patch) <= eps {
+                if oracle.error(l, r, s, weights[r.patch as usize]) <= eps {
                     return Decision::Keep;
                 }
                 // An element is split only if its children keep at least A_ε.
@@ -694,7 +697,6 @@ pub(crate) fn refine(
                         l,
                         &elements[l.receiver.index()],
                         &elements[l.source.index()],
-                        &elements[elements[l.receiver.index()].patch as usize],
                     )
                 })
                 .collect()
