@@ -402,6 +402,55 @@ fn bvh_matches_brute_force_on_soup() {
     assert!(hits > 500, "soup: only {hits} hits");
 }
 
+/// `Bvh::any_in_box` offers every polygon whose box overlaps the query
+/// (brute force over all of them), and stops at the first one accepted.
+#[test]
+fn bvh_box_query_offers_every_overlapping_polygon() {
+    let polys = soup(5_000, 11);
+    let bvh = Bvh::build(&polys);
+    let mut rng = Rng::new(12);
+    let mut nonempty = 0;
+    for _ in 0..500 {
+        let c = Vec3::new(rng.next_real(), rng.next_real(), rng.next_real());
+        let h = Vec3::new(rng.next_real(), rng.next_real(), rng.next_real()) * 0.03;
+        let query = radiosity::geometry::Aabb {
+            min: c - h,
+            max: c + h,
+        };
+        let tol = 1e-9;
+        let mut offered = vec![false; polys.len()];
+        let found = bvh.any_in_box(&query, tol, |id| {
+            offered[id as usize] = true;
+            false
+        });
+        assert!(!found, "nothing was accepted");
+        let mut any = false;
+        for (i, p) in polys.iter().enumerate() {
+            if p.bbox().overlaps(&query, tol) {
+                any = true;
+                assert!(
+                    offered[i],
+                    "polygon {i} overlaps the query but was not offered"
+                );
+            }
+        }
+        nonempty += any as usize;
+        // Accepting the first offered stops there, and says so.
+        let mut calls = 0;
+        let first = bvh.any_in_box(&query, tol, |_| {
+            calls += 1;
+            true
+        });
+        assert_eq!(first, offered.iter().any(|&o| o));
+        assert!(calls <= 1);
+    }
+    // The test must see both empty and occupied boxes.
+    assert!(
+        nonempty > 50 && nonempty < 500,
+        "{nonempty} of 500 boxes hold a polygon"
+    );
+}
+
 /// A tilted plane tiled by a 16 × 16 grid of quads and triangles: every segment
 /// between two tiles lies in the plane up to rounding, the case where
 /// Möller–Trumbore's determinant is noise and only exact agreement with the

@@ -382,7 +382,7 @@ per_scene!(hierarchical_defaults:
     gap_cabinet,
     contact_stack,
     louvre, white_room, multi_emitter,
-    #[ignore = "slow (about 40 s on 2 cores) and fails: books_backs +9.4 %, table_tops −9.1 %, books_tops −4.8 %, books_fronts −4.3 %, boxes_sides −3.5 %, area-weighted 2.3 % (books 5 mm apart)"]
+    #[ignore = "slow (about 40 s on 2 cores) and fails: table_tops −9.1 %, books_backs +8.6 %, books_tops −4.7 %, books_fronts −4.2 %, boxes_sides −3.6 %, area-weighted 2.2 % (books 5 mm apart)"]
     clutter,
     #[ignore = "fails: slab_back −11.3 % (light through a 2 cm slot seen by leaves of 5 cm)"]
     gap_slot,
@@ -398,7 +398,7 @@ per_scene!(hierarchical_clustering_off:
     gap_cabinet,
     contact_stack,
     louvre, white_room, multi_emitter,
-    #[ignore = "slow (about 2 min on 2 cores) and fails as with clustering"]
+    #[ignore = "slow (about 45 s on 2 cores) and fails as with clustering: table_tops −8.9 %, books_backs +8.4 %, area-weighted 2.1 %"]
     clutter,
     #[ignore = "fails: slab_back −11.3 % (light through a 2 cm slot seen by leaves of 5 cm)"]
     gap_slot,

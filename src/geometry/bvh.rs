@@ -1197,6 +1197,47 @@ impl Bvh {
         }
     }
 
+    /// True when `accept` holds for the id of some polygon whose box may
+    /// overlap `query` widened by `tol` on every side (the tree's boxes are
+    /// conservative, so every polygon whose own box overlaps is offered; a
+    /// few whose box does not may be too). Stops at the first accepted.
+    pub fn any_in_box(&self, query: &Aabb, tol: Real, mut accept: impl FnMut(u32) -> bool) -> bool {
+        if self.nodes.is_empty() {
+            return false;
+        }
+        let lo = query.min - Vec3::splat(tol);
+        let hi = query.max + Vec3::splat(tol);
+        let mut stack: Vec<u32> = Vec::with_capacity(64);
+        let mut idx = 0usize;
+        loop {
+            let node = &self.nodes[idx];
+            for k in 0..4 {
+                let overlaps = (0..3).all(|a| {
+                    Real::from(node.b[a][k]) <= hi[a] && Real::from(node.b[3 + a][k]) >= lo[a]
+                });
+                if !overlaps {
+                    continue;
+                }
+                let count = node.count(k) as usize;
+                if count == 0 {
+                    stack.push(node.child[k]);
+                    continue;
+                }
+                let first = node.child[k] as usize;
+                if self.prims[first..first + count]
+                    .iter()
+                    .any(|p| accept(p.id))
+                {
+                    return true;
+                }
+            }
+            match stack.pop() {
+                Some(next) => idx = next as usize,
+                None => return false,
+            }
+        }
+    }
+
     /// [`Bvh::occluded`] for each segment, in order, on the calling thread.
     pub fn occluded_batch(&self, segments: &[Segment], out: &mut Vec<bool>) {
         out.clear();

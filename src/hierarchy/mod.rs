@@ -420,7 +420,6 @@ impl<'p> Stages<'p> {
         }
         let polygons = scene.polygons();
         let normals: Vec<_> = polygons.iter().map(|p| p.normal()).collect();
-        let centroids: Vec<_> = polygons.iter().map(|p| p.centroid()).collect();
         let bvh = Bvh::build(&polygons);
         let cluster_geometry = (config.clustering && uniform.is_none()).then(|| ClusterGeometry {
             areas: polygons.iter().map(|p| p.area()).collect(),
@@ -439,7 +438,7 @@ impl<'p> Stages<'p> {
             config: config.clone(),
             uniform,
             progress,
-            occluders: visibility::Occluders::new(bvh, polygons, &normals, &centroids),
+            occluders: visibility::Occluders::new(bvh, polygons, &normals),
             oracle: config.oracle.build(scene, config.link_samples),
             min_area: config.min_area.resolve(scene),
             evals: AtomicU64::new(0),

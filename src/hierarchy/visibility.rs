@@ -2,20 +2,18 @@
 //! k × k jittered segments by [`form_factor::visibility`](crate::form_factor::visibility),
 //! cast only when some polygon may block the pair.
 //!
-//! Each pair of input polygons keeps the list of polygons that may block it
-//! (those overlapping the pair's bounding box and not behind either plane). A
-//! link between their elements filters that list again by its own box and
-//! planes; when nothing is left, V = 1 without a ray. Culling only drops
-//! polygons that cannot meet a segment, so V is what the segments would give.
-//! Scenes with more than [`PAIR_TABLE_MAX`] patches skip the lists.
+//! A link asks the scene's BVH for the polygons whose boxes overlap the
+//! link's shaft box (the two elements' joint bounding box), and keeps those
+//! not wholly behind either element's plane; when none is left, V = 1
+//! without a ray. Culling only drops polygons that cannot meet a segment, so
+//! V is what the segments would give. The query is local (it visits the
+//! tree's nodes near the shaft and stops at the first candidate), so no
+//! table over pairs of patches is built, whatever the scene's size.
 
 use crate::form_factor::Cost;
 use crate::form_factor::visibility::{VisibilityOptions, visibility};
 use crate::geometry::{Aabb, Bvh, Polygon};
 use crate::math::{Real, Vec3};
-
-/// The most patches for which candidate lists per pair are kept (n² table, n³ build).
-pub(crate) const PAIR_TABLE_MAX: usize = 256;
 
 /// The covered test's directions, ring by ring: (polar angle from the normal
 /// in degrees, azimuths, azimuth offset in steps). The normal comes first, so
@@ -32,16 +30,13 @@ pub(crate) struct Side<'a> {
     pub normal: Vec3,
 }
 
-/// Candidate occluders of every pair of input polygons, and the scene's BVH.
+/// The scene's BVH with its polygons, their normals and boxes: shaft culling
+/// and visibility rays.
 pub(crate) struct Occluders {
     bvh: Bvh,
     polygons: Vec<Polygon>,
     normals: Vec<Vec3>,
     boxes: Vec<Aabb>,
-    /// For patches (i, j), i < j: the range of `list` holding their candidates.
-    table: Vec<(u32, u32)>,
-    list: Vec<u32>,
-    n: usize,
 }
 
 /// True when `o` (with box `ob`) may meet a segment from `a` to `b`: it overlaps
@@ -79,51 +74,14 @@ fn shaft_box(a: &Polygon, b: &Polygon) -> (Aabb, Real) {
 }
 
 impl Occluders {
-    /// The candidate lists for `polygons` (empty table for a large scene).
-    pub fn new(bvh: Bvh, polygons: Vec<Polygon>, normals: &[Vec3], centroids: &[Vec3]) -> Self {
-        let n = polygons.len();
+    /// The occluders of `polygons` (with their `bvh` and unit `normals`).
+    pub fn new(bvh: Bvh, polygons: Vec<Polygon>, normals: &[Vec3]) -> Self {
         let boxes: Vec<Aabb> = polygons.iter().map(|p| p.bbox()).collect();
-        let mut table = Vec::new();
-        let mut list = Vec::new();
-        if n <= PAIR_TABLE_MAX {
-            table = vec![(0u32, 0u32); n * n];
-            for i in 0..n {
-                for j in i + 1..n {
-                    let a = Side {
-                        polygon: &polygons[i],
-                        patch: i as u32,
-                        centroid: centroids[i],
-                        normal: normals[i],
-                    };
-                    let b = Side {
-                        polygon: &polygons[j],
-                        patch: j as u32,
-                        centroid: centroids[j],
-                        normal: normals[j],
-                    };
-                    let (shaft, tol) = shaft_box(a.polygon, b.polygon);
-                    let planes = !crosses(&a, &b, tol);
-                    let lo = list.len() as u32;
-                    for k in 0..n {
-                        if k != i
-                            && k != j
-                            && may_block(&polygons[k], &boxes[k], &shaft, tol, &a, &b, planes)
-                        {
-                            list.push(k as u32);
-                        }
-                    }
-                    table[i * n + j] = (lo, list.len() as u32);
-                }
-            }
-        }
         Occluders {
             bvh,
             polygons,
             normals: normals.to_vec(),
             boxes,
-            table,
-            list,
-            n,
         }
     }
 
@@ -131,18 +89,16 @@ impl Occluders {
     /// no candidate occluder meets the pair's shaft, otherwise
     /// [`form_factor::visibility::visibility`](visibility) with k × k segments and `seed`.
     pub fn visibility(&self, a: &Side, b: &Side, k: usize, seed: u64) -> (Real, u64) {
-        if !self.table.is_empty() {
-            let (i, j) = (a.patch.min(b.patch) as usize, a.patch.max(b.patch) as usize);
-            let (lo, hi) = self.table[i * self.n + j];
-            let (shaft, tol) = shaft_box(a.polygon, b.polygon);
-            let planes = !crosses(a, b, tol);
-            let blocked = self.list[lo as usize..hi as usize].iter().any(|&c| {
+        let (shaft, tol) = shaft_box(a.polygon, b.polygon);
+        let planes = !crosses(a, b, tol);
+        let blocked = self.bvh.any_in_box(&shaft, tol, |c| {
+            c != a.patch && c != b.patch && {
                 let c = c as usize;
                 may_block(&self.polygons[c], &self.boxes[c], &shaft, tol, a, b, planes)
-            });
-            if !blocked {
-                return (1.0, 0);
             }
+        });
+        if !blocked {
+            return (1.0, 0);
         }
         let mut cost = Cost::default();
         let opts = VisibilityOptions { samples: k, seed };
