@@ -132,10 +132,10 @@ fn assert_meets_targets_against_path_tracer(scene: &Scene, got: &[SurfaceRadianc
 #[test]
 fn default_cornell_against_fine_classical() {
     // Reference: Gauss-Seidel on 28 mm elements (9 152), 3 × 3 rays per pair.
-    // Bounds: AGAINST_CLASSICAL. (For the record: 0.61 % at most on the big
-    // surfaces, the ceiling; 1.79 % on short_block_right, the worst: the dim
-    // faces that look at shadowed floor, 1.5–2.1 % over seeds 0–3, under 1 %
-    // at ε = 3·10⁻⁶; 0.22 % area-weighted.)
+    // Bounds: AGAINST_CLASSICAL. (For the record: 0.66 % at most on the big
+    // surfaces, the ceiling; 1.66 % on short_block_left, the worst: the dim
+    // faces that look at shadowed floor, 1.5–2.1 % over seeds 0–3 before the
+    // surface weights, under 1 % at ε = 3·10⁻⁶; 0.23 % area-weighted.)
     let scene = presets::cornell();
     let got = default_solve(&scene);
     let file = "cornell_classical_28mm.json";
@@ -148,8 +148,8 @@ fn default_cornell_against_fine_classical() {
 fn default_cornell_against_path_traced_ground_truth() {
     // Reference: the path tracer, 400 000 points per surface (standard errors
     // 0.1–0.3 % on the big surfaces, 0.65 % on short_block_front). For the
-    // record: 0.31 % area-weighted, big surfaces within 0.68 %, worst 2.6 % on
-    // short_block_front, where the fine classical solve is 0.8 % high itself.
+    // record: 0.18 % area-weighted, big surfaces within 0.48 %, worst 0.89 % on
+    // short_block_front (σ 0.59 %).
     let scene = presets::cornell();
     let got = default_solve(&scene);
     assert_meets_targets_against_path_tracer(&scene, &got, "cornell_path_traced.json");
