@@ -56,3 +56,57 @@ pub(crate) fn patch_error_weights(
     }
     weights
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::hierarchy::element::{ClosureGroup, ElementId, Link, Verdict};
+    use crate::scene::presets::{PlatesParams, plates};
+
+    /// Two unit squares 1 apart, F = 0.19982 each way (Howell's C-11), ρ = 0.5
+    /// both: the lower one emits, and reflects R = 0.1 W, the upper one
+    /// reflects R = 0.4 W. With one link each way, each plate's weight is
+    /// 1/R of its own surface plus F·ρ of the other over the other's R:
+    /// 10 + 1.25·F and 2.5 + 5·F. The only rounding is F's and V's storage in
+    /// f32 and 16 bits (V = 1 is exact), so 1e-6 relative.
+    #[test]
+    fn each_plate_weighs_its_own_surface_and_the_other_one_bounce_on() {
+        let f = 0.19982_f32;
+        let scene = plates(PlatesParams::default());
+        let mut h = Hierarchy::roots_of(&scene);
+        let (lower, upper) = (ElementId(0), ElementId(1));
+        let (a_lower, a_upper) = (h.elements[0].area, h.elements[1].area);
+        h.elements[0].radiosity = h.elements[0].emission + Rgb::splat(0.1 / a_lower);
+        h.elements[1].radiosity = Rgb::splat(0.4 / a_upper);
+        let link = |pair| {
+            Link::new(
+                pair,
+                f,
+                f,
+                0.0,
+                1.0,
+                Verdict::Exact,
+                true,
+                ClosureGroup::Far,
+            )
+        };
+        h.links = vec![link((lower, upper)), link((upper, lower))];
+        let weights = patch_error_weights(&h, &[0, 1], 2);
+        let f = f as Real;
+        for (got, want) in weights.iter().zip([10.0 + 1.25 * f, 2.5 + 5.0 * f]) {
+            for c in 0..3 {
+                assert!(
+                    (got.0[c] - want).abs() <= 1e-6 * want,
+                    "{got:?} against {want}"
+                );
+            }
+        }
+        // Before a solve nothing reflects, and nothing is weighed.
+        let unsolved = Hierarchy::roots_of(&scene);
+        assert!(
+            patch_error_weights(&unsolved, &[0, 1], 2)
+                .iter()
+                .all(|w| *w == Rgb::ZERO)
+        );
+    }
+}
