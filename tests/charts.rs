@@ -56,6 +56,13 @@ name = "forced_linear"
 x = "seconds_total"
 y = "error"
 log_x = false
+
+[[plot]]
+name = "guided"
+x = "iterations"
+y = "seconds_total"
+facet = "scene"
+guides = ["n", "n log n"]
 "#;
 
 /// The spec, and one result per cell: seconds 0.01 … 10 across the grid,
@@ -216,6 +223,50 @@ fn a_legend_moves_beside_the_chart_when_every_corner_holds_data() {
 }
 
 #[test]
+fn guides_run_through_each_panels_lowest_point_in_proportion() {
+    let (spec, results) = results(None);
+    let chart = chart_for(&spec, plot(&spec, "guided"), &results, &[]);
+    for facet in 0..chart.facets.len() {
+        let data: Vec<(f64, f64)> = chart
+            .series
+            .iter()
+            .filter(|s| s.facet == facet && !s.dashed)
+            .flat_map(|s| s.points.iter().copied())
+            .collect();
+        let (x0, y0) = data
+            .iter()
+            .copied()
+            .min_by(|a, b| a.0.total_cmp(&b.0))
+            .unwrap();
+        let guides: Vec<_> = chart
+            .series
+            .iter()
+            .filter(|s| s.facet == facet && s.dashed)
+            .collect();
+        assert_eq!(
+            guides.iter().map(|g| g.label.as_str()).collect::<Vec<_>>(),
+            ["∝ n", "∝ n log n"]
+        );
+        // Every data x, and y₀ at x₀; y/y₀ = x/x₀ and (x ln x)/(x₀ ln x₀),
+        // to rounding (x is 10 + the cell's index, so x ln x > 0).
+        assert_eq!(guides[0].points.len(), data.len());
+        for &(x, y) in &guides[0].points {
+            assert!((y / y0 - x / x0).abs() <= 1e-12 * (x / x0), "{x} {y}");
+        }
+        let shape = |x: f64| x * x.ln();
+        for &(x, y) in &guides[1].points {
+            let want = y0 * shape(x) / shape(x0);
+            assert!((y - want).abs() <= 1e-12 * want.abs(), "{x} {y} {want}");
+        }
+    }
+    let svg = plot::render_svg(&chart).unwrap();
+    assert!(
+        svg.contains("∝ n log n"),
+        "the guides' legend entries are drawn"
+    );
+}
+
+#[test]
 fn malformed_panels_and_filters_are_refused_with_line_and_key() {
     use radiosity::experiment::ExperimentError;
     let cases = [
@@ -238,6 +289,11 @@ fn malformed_panels_and_filters_are_refused_with_line_and_key() {
             "scenes = [\"huge\"]",
             "plot[0].scenes[0]",
             "no scene is named `huge`",
+        ),
+        (
+            "guides = [\"n\", \"n squared\"]",
+            "plot[0].guides[1]",
+            "unknown guide `n squared`",
         ),
     ];
     let head = SPEC.split("[[plot]]").next().unwrap();

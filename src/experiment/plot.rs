@@ -42,6 +42,9 @@ pub struct Series {
     /// The panel it is drawn in (an index into [`Chart::facets`]; 0 when the
     /// chart has one panel).
     pub facet: usize,
+    /// Drawn dashed and without point marks: a guide line, not data
+    /// (default: false).
+    pub dashed: bool,
 }
 
 /// A dashed level a chart marks: below it the data are the reference's noise.
@@ -247,6 +250,7 @@ fn legend_entries(chart: &Chart) -> Vec<(String, RGBColor, Swatch)> {
     let mut entries: Vec<(String, RGBColor, Swatch)> = Vec::new();
     for (i, s) in chart.series.iter().enumerate() {
         if !entries.iter().any(|e| e.0 == s.label) {
+            let swatch = if s.dashed { Swatch::Dash } else { swatch };
             entries.push((s.label.clone(), colour_of(chart, i), swatch));
         }
     }
@@ -452,6 +456,36 @@ where
     for &i in data.series {
         let (label, pts) = &data.points[i];
         let color = colour_of(chart, i);
+        if chart.series[i].dashed {
+            // A guide: eight dashes per segment, even in log axes.
+            let at = |a: f64, b: f64, t: f64, log: bool| {
+                if log {
+                    (a.ln() + t * (b.ln() - a.ln())).exp()
+                } else {
+                    a + t * (b - a)
+                }
+            };
+            let dashes = pts.windows(2).flat_map(|w| {
+                let ((x0, y0), (x1, y1)) = (w[0], w[1]);
+                (0..8).map(move |d| {
+                    let (t0, t1) = (d as f64 / 8.0, (d as f64 + 0.5) / 8.0);
+                    PathElement::new(
+                        vec![
+                            (at(x0, x1, t0, log_x), at(y0, y1, t0, log_y)),
+                            (at(x0, x1, t1, log_x), at(y0, y1, t1, log_y)),
+                        ],
+                        color.stroke_width(2),
+                    )
+                })
+            });
+            ctx.draw_series(dashes)
+                .map_err(e)?
+                .label(label)
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 8, y)], color.stroke_width(2))
+                });
+            continue;
+        }
         if chart.points_only {
             // Points only: the legend shows a point too.
             ctx.draw_series(pts.iter().map(|&p| Circle::new(p, 4, color.filled())))

@@ -353,6 +353,44 @@ fn wide(values: &[Real]) -> bool {
 /// Most notes a chart lists under it; the rest are counted.
 const MAX_NOTES: usize = 6;
 
+/// Appends, per panel, one dashed series per guide through the panel's
+/// lowest-x point (the lowest y among ties), at every x of the panel's data:
+/// y = y₀·g(x)/g(x₀). Only positive points count; an n log n guide needs
+/// x₀ > 1.
+fn add_guides(chart: &mut Chart, guides: &[crate::experiment::spec::Guide], panels: usize) {
+    for facet in 0..panels {
+        let points: Vec<(Real, Real)> = chart
+            .series
+            .iter()
+            .filter(|s| s.facet == facet && !s.dashed)
+            .flat_map(|s| s.points.iter().copied())
+            .filter(|&(x, y)| x > 0.0 && y > 0.0)
+            .collect();
+        let Some(&(x0, y0)) = points
+            .iter()
+            .min_by(|a, b| a.0.total_cmp(&b.0).then(a.1.total_cmp(&b.1)))
+        else {
+            continue;
+        };
+        let mut xs: Vec<Real> = points.iter().map(|q| q.0).collect();
+        xs.sort_by(Real::total_cmp);
+        xs.dedup();
+        for &g in guides {
+            let base = g.shape(x0);
+            if !base.is_finite() || base <= 0.0 {
+                continue;
+            }
+            chart.series.push(Series {
+                label: format!("∝ {}", g.name()),
+                points: xs.iter().map(|&x| (x, y0 * g.shape(x) / base)).collect(),
+                facet,
+                dashed: true,
+                ..Series::default()
+            });
+        }
+    }
+}
+
 /// The chart `p` asks for, drawn from `results`.
 pub fn chart_for(
     spec: &Spec,
@@ -510,6 +548,7 @@ pub fn chart_for(
             }
         }
     }
+    add_guides(&mut chart, &p.guides, facets.len().max(1));
     if !facets.is_empty() {
         let cols = (facets.len() as f64).sqrt().ceil() as u32;
         let rows = (facets.len() as u32).div_ceil(cols);

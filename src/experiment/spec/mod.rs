@@ -232,6 +232,43 @@ pub enum PlotTable {
     History,
 }
 
+/// A reference line a runs chart draws through its data's lowest-x point, to
+/// read growth rates off it (log-log axes make both straight).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Guide {
+    /// y ∝ x, written `"n"`.
+    #[serde(rename = "n")]
+    Linear,
+    /// y ∝ x·ln x, written `"n log n"`.
+    #[serde(rename = "n log n")]
+    NLogN,
+}
+
+impl Guide {
+    /// The spelling in specs.
+    pub fn name(self) -> &'static str {
+        match self {
+            Guide::Linear => "n",
+            Guide::NLogN => "n log n",
+        }
+    }
+
+    /// The growth the line follows, at x (up to a constant).
+    pub fn shape(self, x: Real) -> Real {
+        match self {
+            Guide::Linear => x,
+            Guide::NLogN => x * x.ln(),
+        }
+    }
+
+    /// The guide named `name`, if any.
+    pub fn from_name(name: &str) -> Option<Guide> {
+        [Guide::Linear, Guide::NLogN]
+            .into_iter()
+            .find(|g| g.name() == name)
+    }
+}
+
 /// A chart.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct PlotSpec {
@@ -275,6 +312,10 @@ pub struct PlotSpec {
     pub x_label: Option<String>,
     /// y axis label (default: the column's name with its unit).
     pub y_label: Option<String>,
+    /// Reference lines through each panel's lowest-x point (runs charts with
+    /// a numeric x; default: none).
+    #[serde(default)]
+    pub guides: Vec<Guide>,
 }
 
 /// The numeric columns of `runs.csv` a chart may use besides the parameters:

@@ -91,6 +91,7 @@ struct PlotFile {
     points: Option<bool>,
     x_label: Option<String>,
     y_label: Option<String>,
+    guides: Option<Vec<Spanned<String>>>,
 }
 
 /// A filter's values as TOML: one, or an array.
@@ -754,6 +755,30 @@ fn read_plot(
         }
         None => None,
     };
+    let mut guides = Vec::new();
+    for (j, g) in f.guides.into_iter().flatten().enumerate() {
+        let at = key(&format!("guides[{j}]"));
+        if table != PlotTable::Runs || x == "scene" {
+            return Err(src.err(
+                &g.span(),
+                &at,
+                "guides need a runs chart with a numeric x; remove guides",
+            ));
+        }
+        match Guide::from_name(g.get_ref()) {
+            Some(guide) => guides.push(guide),
+            None => {
+                return Err(src.err(
+                    &g.span(),
+                    &at,
+                    format!(
+                        "unknown guide `{}`; expected \"n\" or \"n log n\"",
+                        g.get_ref()
+                    ),
+                ));
+            }
+        }
+    }
     let name = f.name.into_inner();
     Ok(PlotSpec {
         title: f.title.unwrap_or_else(|| name.replace('_', " ")),
@@ -775,5 +800,6 @@ fn read_plot(
         log_y: f.log_y,
         x_label: f.x_label,
         y_label: f.y_label,
+        guides,
     })
 }
