@@ -147,9 +147,12 @@ impl Chart {
     }
 }
 
+/// How many colours [`Colour::Palette`] indexes before it wraps.
+pub const PALETTE_LEN: usize = 20;
+
 /// Twenty distinguishable colours (the "tab10" palette, then its darker
 /// variants), cycled.
-const PALETTE: [RGBColor; 20] = [
+const PALETTE: [RGBColor; PALETTE_LEN] = [
     RGBColor(31, 119, 180),
     RGBColor(255, 127, 14),
     RGBColor(44, 160, 44),

@@ -10,7 +10,7 @@
 use super::ExperimentError;
 use super::cell::{CellResult, Reference};
 use super::plot::{self, Chart, Colour, Series};
-use super::spec::{HISTORY_COLUMNS, MethodKind, MethodSpec, PlotSpec, PlotTable, Spec};
+use super::spec::{Guide, HISTORY_COLUMNS, MethodKind, MethodSpec, PlotSpec, PlotTable, Spec};
 use crate::io::write_atomic;
 use crate::math::Real;
 use crate::solve::{IterationRecord, Seconds};
@@ -357,7 +357,7 @@ const MAX_NOTES: usize = 6;
 /// lowest-x point (the lowest y among ties), at every x of the panel's data:
 /// y = y₀·g(x)/g(x₀). Only positive points count; an n log n guide needs
 /// x₀ > 1.
-fn add_guides(chart: &mut Chart, guides: &[crate::experiment::spec::Guide], panels: usize) {
+fn add_guides(chart: &mut Chart, guides: &[Guide], panels: usize) {
     for facet in 0..panels {
         let points: Vec<(Real, Real)> = chart
             .series
@@ -375,7 +375,7 @@ fn add_guides(chart: &mut Chart, guides: &[crate::experiment::spec::Guide], pane
         let mut xs: Vec<Real> = points.iter().map(|q| q.0).collect();
         xs.sort_by(Real::total_cmp);
         xs.dedup();
-        for &g in guides {
+        for (k, &g) in guides.iter().enumerate() {
             let base = g.shape(x0);
             if !base.is_finite() || base <= 0.0 {
                 continue;
@@ -385,6 +385,9 @@ fn add_guides(chart: &mut Chart, guides: &[crate::experiment::spec::Guide], pane
                 points: xs.iter().map(|&x| (x, y0 * g.shape(x) / base)).collect(),
                 facet,
                 dashed: true,
+                // The same colour in every panel, from the palette's far end
+                // (methods take its first entries).
+                colour: Colour::Palette(plot::PALETTE_LEN - 1 - k),
                 ..Series::default()
             });
         }
@@ -548,7 +551,6 @@ pub fn chart_for(
             }
         }
     }
-    add_guides(&mut chart, &p.guides, facets.len().max(1));
     if !facets.is_empty() {
         let cols = (facets.len() as f64).sqrt().ceil() as u32;
         let rows = (facets.len() as u32).div_ceil(cols);
@@ -567,6 +569,9 @@ pub fn chart_for(
         .collect();
     chart.log_x = p.x != "scene" && p.log_x.unwrap_or_else(|| wide(&xs));
     chart.log_y = p.log_y.unwrap_or_else(|| wide(&ys));
+    // Guides after the axes are chosen: they follow the data, not lead it.
+    let panels = chart.facets.len().max(1);
+    add_guides(&mut chart, &p.guides, panels);
     // The cells that failed are said under the chart, not silently left out.
     let failed: Vec<&CellResult> = results
         .iter()

@@ -1207,7 +1207,9 @@ impl Bvh {
         }
         let lo = query.min - Vec3::splat(tol);
         let hi = query.max + Vec3::splat(tol);
-        let mut stack: Vec<u32> = Vec::with_capacity(64);
+        // 256 ≥ STACK + 4 entries, as in the ray traversals: no allocation.
+        let mut stack = [0u32; 256];
+        let mut sp = 0usize;
         let mut idx = 0usize;
         loop {
             let node = &self.nodes[idx];
@@ -1220,7 +1222,8 @@ impl Bvh {
                 }
                 let count = node.count(k) as usize;
                 if count == 0 {
-                    stack.push(node.child[k]);
+                    stack[sp & 255] = node.child[k];
+                    sp += 1;
                     continue;
                 }
                 let first = node.child[k] as usize;
@@ -1231,10 +1234,11 @@ impl Bvh {
                     return true;
                 }
             }
-            match stack.pop() {
-                Some(next) => idx = next as usize,
-                None => return false,
+            if sp == 0 {
+                return false;
             }
+            sp -= 1;
+            idx = stack[sp & 255] as usize;
         }
     }
 

@@ -113,15 +113,13 @@ pub(crate) struct NodeState {
     pub lo: Rgb,
     /// See `lo`.
     pub hi: Rgb,
-    /// Per channel, the area-weighted mean over the node's patches of the
-    /// weight of an error in each one's reflected power
-    /// (`surface_weight::patch_error_weights`): the weight of power moved
-    /// onto the node, if it lands by area.
+    /// Per channel, the area-weighted mean over the node's patches of ρ_p·G_p,
+    /// each one's reflectance times the weight of an error in its reflected
+    /// power (`surface_weight::patch_error_weights`): the weight of power
+    /// arriving at the node, if it lands by area.
     pub weight: Rgb,
     /// The node's area.
     pub area: Real,
-    /// Its area-weighted mean reflectance.
-    pub reflectance: Rgb,
 }
 
 /// The radiosity of every node (by [`Node::slot`]) from the roots' current
@@ -135,9 +133,8 @@ pub(crate) fn node_states(tree: &ClusterTree, h: &Hierarchy, weights: &[Rgb]) ->
             mean: e.radiosity,
             lo: e.radiosity_min,
             hi: e.radiosity_min + e.radiosity_spread,
-            weight: weights[p],
+            weight: e.reflectance * weights[p],
             area: e.area,
-            reflectance: e.reflectance,
         };
     }
     // Children after parents: the clusters in reverse.
@@ -147,7 +144,6 @@ pub(crate) fn node_states(tree: &ClusterTree, h: &Hierarchy, weights: &[Rgb]) ->
             lo: Rgb([Real::INFINITY; 3]),
             hi: Rgb([Real::NEG_INFINITY; 3]),
             area: cl.area,
-            reflectance: cl.reflectance,
             ..NodeState::default()
         };
         for &child in tree.children(c) {
@@ -362,9 +358,9 @@ impl ClusterCriterion {
     /// The link's error, in ε's units: for `ff` the larger form factor
     /// (K + ΔK)/min(A_a, A_b); for the others, the largest over both
     /// directions and the channels of the power a split would move,
-    /// B_s·(ΔK·V + K·V_err) + ΔB_s·K·V, over the emitted power, and over
-    /// times the receiver's weight ([`NodeState::weight`]) over [`SURFACE_EPS_RATIO`], as
-    /// `bf-delta` weighs an element link. Infinite for a link that must split
+    /// B_s·(ΔK·V + K·V_err) + ΔB_s·K·V, over the emitted power, and times
+    /// the receiver's weight ([`NodeState::weight`], ρ·G by area) over
+    /// [`SURFACE_EPS_RATIO`], as `bf-delta` weighs an element link. Infinite for a link that must split
     /// (a self-link, spheres not [`SEPARATION`] apart).
     pub fn error(&self, l: &ClusterLink, tree: &ClusterTree, states: &[NodeState]) -> Real {
         if l.a == l.b || l.verdict == Verdict::Pending {
@@ -393,8 +389,7 @@ impl ClusterCriterion {
             let moved = src.mean * geo + (src.hi - src.lo).max(Rgb::ZERO) * (k * v);
             for c in 0..3 {
                 worst = worst.max(moved.0[c] * self.inv_power.0[c]);
-                let m = recv.reflectance.0[c] * moved.0[c];
-                worst = worst.max(m * recv.weight.0[c] / SURFACE_EPS_RATIO);
+                worst = worst.max(moved.0[c] * recv.weight.0[c] / SURFACE_EPS_RATIO);
             }
         }
         worst

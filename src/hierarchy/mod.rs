@@ -381,7 +381,8 @@ pub struct Stages<'p> {
     /// With clustering: what the cluster links read of the patches.
     cluster_geometry: Option<ClusterGeometry>,
     /// Each patch's surface, and how many surfaces there are: the oracles
-    /// weigh a link's error against the reflected power of its receiver's surface.
+    /// weigh a link's error by the reflected power of its receiver's surface
+    /// and of the surfaces that one lights (`surface_weight`).
     patch_surface: Vec<u32>,
     surfaces: usize,
 }

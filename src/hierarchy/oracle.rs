@@ -225,7 +225,8 @@ pub const VERDICT_UNCERTAINTY_RAYS: Real = 2.0;
 /// suite's tuning half among ε_surface = 10⁻³, 3·10⁻⁴ and 10⁻⁴ as the
 /// cheapest whose worst surface over gap_cabinet, contact_stack, louvre,
 /// white_room and multi_emitter comes within 5 % of the least: 2.87 %,
-/// 2.16 % and 2.09 % (the suite's 13 scenes in 26 s, 26 s and 48 s).
+/// 2.16 % and 2.09 % (the suite's 13 scenes other than clutter in 26 s,
+/// 26 s and 48 s).
 pub const SURFACE_EPS_RATIO: Real = 3.75;
 
 /// The smallest factor by which `bf-delta` scales ε on receivers dimmer than
