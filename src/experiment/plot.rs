@@ -263,6 +263,31 @@ fn legend_entries(chart: &Chart) -> Vec<(String, RGBColor, Swatch)> {
     entries
 }
 
+/// `count` dashes along the segment from `p` to `q`, each `duty` of its
+/// share of the segment, evenly spaced in the axes' own scale (`log`: x, y).
+fn dashes(
+    p: (f64, f64),
+    q: (f64, f64),
+    count: usize,
+    duty: f64,
+    log: (bool, bool),
+    style: ShapeStyle,
+) -> impl Iterator<Item = PathElement<(f64, f64)>> {
+    let lerp = |a: f64, b: f64, t: f64, log: bool| {
+        if log {
+            (a.ln() + t * (b.ln() - a.ln())).exp()
+        } else {
+            a + t * (b - a)
+        }
+    };
+    let at = move |t: f64| (lerp(p.0, q.0, t, log.0), lerp(p.1, q.1, t, log.1));
+    let n = count as f64;
+    (0..count).map(move |d| {
+        let t = d as f64 / n;
+        PathElement::new(vec![at(t), at(t + duty / n)], style)
+    })
+}
+
 /// The dashed level's colour.
 const LEVEL_GREY: RGBColor = RGBColor(90, 90, 90);
 
@@ -461,27 +486,10 @@ where
         let color = colour_of(chart, i);
         if chart.series[i].dashed {
             // A guide: eight dashes per segment, even in log axes.
-            let at = |a: f64, b: f64, t: f64, log: bool| {
-                if log {
-                    (a.ln() + t * (b.ln() - a.ln())).exp()
-                } else {
-                    a + t * (b - a)
-                }
-            };
-            let dashes = pts.windows(2).flat_map(|w| {
-                let ((x0, y0), (x1, y1)) = (w[0], w[1]);
-                (0..8).map(move |d| {
-                    let (t0, t1) = (d as f64 / 8.0, (d as f64 + 0.5) / 8.0);
-                    PathElement::new(
-                        vec![
-                            (at(x0, x1, t0, log_x), at(y0, y1, t0, log_y)),
-                            (at(x0, x1, t1, log_x), at(y0, y1, t1, log_y)),
-                        ],
-                        color.stroke_width(2),
-                    )
-                })
-            });
-            ctx.draw_series(dashes)
+            let strokes = pts
+                .windows(2)
+                .flat_map(|w| dashes(w[0], w[1], 8, 0.5, (log_x, log_y), color.stroke_width(2)));
+            ctx.draw_series(strokes)
                 .map_err(e)?
                 .label(label)
                 .legend(move |(x, y)| {
@@ -529,22 +537,16 @@ where
             .filter(|&&(x0, x1, y)| chart.drawable(x0, y) && chart.drawable(x1, y))
             .collect();
         for (k, &&(x0, x1, y)) in segments.iter().enumerate() {
-            // Dashes: ten strokes along the segment (in log x where the axis is).
-            let at = |t: f64| {
-                if log_x {
-                    (x0.ln() + t * (x1.ln() - x0.ln())).exp()
-                } else {
-                    x0 + t * (x1 - x0)
-                }
-            };
-            let dashes = (0..10).map(move |d| {
-                let t = d as f64 / 10.0;
-                PathElement::new(
-                    vec![(at(t), y), (at(t + 0.06), y)],
-                    LEVEL_GREY.stroke_width(2),
-                )
-            });
-            let drawn = ctx.draw_series(dashes).map_err(e)?;
+            // Ten strokes along the segment (in log x where the axis is).
+            let strokes = dashes(
+                (x0, y),
+                (x1, y),
+                10,
+                0.6,
+                (log_x, false),
+                LEVEL_GREY.stroke_width(2),
+            );
+            let drawn = ctx.draw_series(strokes).map_err(e)?;
             if k == 0 {
                 drawn.label(&level.label).legend(move |(x, y)| {
                     PathElement::new(vec![(x, y), (x + 8, y)], LEVEL_GREY.stroke_width(2))

@@ -567,7 +567,13 @@ impl<'p> Stages<'p> {
         observe: &mut dyn FnMut(&Hierarchy),
     ) -> Result<u64, HierarchyError> {
         let cluster_split = self.refine_clusters(h)?;
-        let weights = self.patch_error_weights(h);
+        // After the cluster links, whose input pairs add element links to
+        // read F from; a uniform mesh asks no oracle and needs none.
+        let weights = if self.uniform() {
+            Vec::new()
+        } else {
+            self.patch_error_weights(h)
+        };
         let criterion = match self.uniform {
             Some(Uniform::Level(level)) => Criterion::Uniform(level),
             Some(Uniform::MaxEdge(edge)) => Criterion::UniformEdge(edge),
