@@ -50,14 +50,14 @@ fn assembly(c: &mut Criterion) {
     g.measurement_time(Duration::from_secs(3)).sample_size(10);
     g.throughput(Throughput::Elements(n as u64));
     for k in [1usize, 2] {
-        let ff = FormFactors::new(&els, &bvh, ClassicKernel::Exact, k, 0);
+        let ff = FormFactors::new(&els, &bvh, ClassicKernel::Exact, k, 0).unwrap();
         let mut out = vec![0.0; n];
         let mut i = 0;
         g.bench_function(BenchmarkId::new(format!("cornell_n{n}_vis{k}"), n), |b| {
             b.iter(|| {
                 // Cycle through the rows so every kind of element is measured.
                 i = (i + 97) % n;
-                black_box(ff.row(i, &mut out));
+                black_box(ff.row(i, &mut out).unwrap());
             })
         });
     }
@@ -88,7 +88,7 @@ fn progressive(c: &mut Criterion) {
     let edge = ClassicConfig::default().resolved_max_edge(&scene);
     let els = elements::uniform(&scene, edge);
     let bvh = Bvh::build(&scene.polygons());
-    let ff = FormFactors::new(&els, &bvh, ClassicKernel::Exact, 1, 0);
+    let ff = FormFactors::new(&els, &bvh, ClassicKernel::Exact, 1, 0).unwrap();
     let (reflectance, emission) = radiosity::classic::matrix::element_materials(&scene, &els);
     let area: Vec<Real> = els.elements.iter().map(|e| e.area).collect();
     let problem = ProgressiveProblem {

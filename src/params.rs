@@ -289,12 +289,14 @@ pub struct ClassicParams {
     pub max_edge: Option<Real>,
     /// Form-factor kernel: exact, quadrature (adaptive, to
     /// [`quadrature::DEFAULT_TOLERANCE`](crate::form_factor::quadrature::DEFAULT_TOLERANCE)),
-    /// quadrature:ORDER (forced) or hemicube or hemicube:RESOLUTION (default
-    /// [`DEFAULT_HEMICUBE_RESOLUTION`]).
+    /// quadrature:ORDER (forced), hemicube or hemicube:RESOLUTION (default
+    /// [`DEFAULT_HEMICUBE_RESOLUTION`]), or gpu-hemicube[:RESOLUTION], the
+    /// hemicube on graphics hardware.
     #[arg(long, default_value_t = ClassicParams::default().kernel, help = format!(
         "Form-factor kernel: exact, quadrature (adaptive: the order doubled until two estimates \
-         agree to {}), quadrature:ORDER (forced) or hemicube[:RESOLUTION] (resolution \
-         {DEFAULT_HEMICUBE_RESOLUTION})",
+         agree to {}), quadrature:ORDER (forced), hemicube[:RESOLUTION] (resolution \
+         {DEFAULT_HEMICUBE_RESOLUTION}) or gpu-hemicube[:RESOLUTION] (the hemicube on graphics \
+         hardware: any Vulkan, Metal or DX12 adapter)",
         short(crate::form_factor::quadrature::DEFAULT_TOLERANCE)
     ))]
     pub kernel: ClassicKernel,
@@ -526,6 +528,8 @@ pub enum KernelKind {
     Disk,
     /// The hemicube at `resolution`.
     Hemicube,
+    /// The same hemicube on graphics hardware (`gpu-hemicube`).
+    GpuHemicube,
 }
 
 /// Which closed forms a form-factor experiment measures against.
@@ -567,7 +571,7 @@ display_by_serde!(KernelKind, CaseSet);
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, Args)]
 #[serde(default, deny_unknown_fields)]
 pub struct FormFactorParams {
-    /// Form-factor kernel: exact, quadrature, disk or hemicube.
+    /// Form-factor kernel: exact, quadrature, disk, hemicube or gpu-hemicube.
     #[arg(long, default_value_t = FormFactorParams::default().kernel)]
     pub kernel: KernelKind,
     /// Gauss-Legendre points per direction of the quadrature kernel, forced

@@ -25,7 +25,7 @@ const GOOD_OMEGA: Real = 1.15;
 fn system_for(scene: &Scene, max_edge: Real, visibility_samples: usize) -> DenseSystem {
     let els = elements::uniform(scene, max_edge);
     let bvh = Bvh::build(&scene.polygons());
-    let ff = FormFactors::new(&els, &bvh, ClassicKernel::Exact, visibility_samples, 0);
+    let ff = FormFactors::new(&els, &bvh, ClassicKernel::Exact, visibility_samples, 0).unwrap();
     classic::matrix::assemble(scene, &ff, 4096.0).unwrap().0
 }
 
@@ -67,14 +67,14 @@ struct NormalisedColumns<'a> {
 }
 
 impl ColumnSource for NormalisedColumns<'_> {
-    fn column(&self, shooter: usize, out: &mut [Real]) -> Cost {
-        let cost = self.inner.column(shooter, out);
+    fn column(&self, shooter: usize, out: &mut [Real]) -> Result<Cost, SolveError> {
+        let cost = self.inner.column(shooter, out)?;
         for (o, s) in out.iter_mut().zip(&self.row_sums) {
             if *s > 0.0 {
                 *o /= s;
             }
         }
-        cost
+        Ok(cost)
     }
 }
 
@@ -123,7 +123,7 @@ fn furnace_every_method_gives_e_over_one_minus_rho() {
         assert_eq!(els.len(), 96);
         let bvh = Bvh::build(&scene.polygons());
         // The cube is convex: no occlusion test needed (visibility_samples 0).
-        let ff = FormFactors::new(&els, &bvh, ClassicKernel::Exact, 0, 0);
+        let ff = FormFactors::new(&els, &bvh, ClassicKernel::Exact, 0, 0).unwrap();
         let (mut system, _) = classic::matrix::assemble(&scene, &ff, 4096.0).unwrap();
         system.normalise_rows();
         let exact = PI / (1.0 - rho);
@@ -151,7 +151,7 @@ fn furnace_every_method_gives_e_over_one_minus_rho() {
         let mut row = vec![0.0; els.len()];
         let row_sums = (0..els.len())
             .map(|i| {
-                ff.row(i, &mut row);
+                ff.row(i, &mut row).unwrap();
                 row.iter().sum()
             })
             .collect();
@@ -309,7 +309,7 @@ fn progressive_unshot_decreases_and_matches_direct() {
     let scene = presets::cornell();
     let els = elements::uniform(&scene, CORNELL_EDGE);
     let bvh = Bvh::build(&scene.polygons());
-    let ff = FormFactors::new(&els, &bvh, ClassicKernel::Exact, 1, 0);
+    let ff = FormFactors::new(&els, &bvh, ClassicKernel::Exact, 1, 0).unwrap();
     let (system, _) = classic::matrix::assemble(&scene, &ff, 4096.0).unwrap();
     let reference = solve::direct(&system, &opts(0.0, 1)).unwrap().radiosity;
     let floor = 1e-3 * max_b(&reference);
@@ -660,11 +660,15 @@ fn furnace_with_quadrature_and_hemicube_kernels() {
     });
     let els = elements::uniform(&scene, 0.5);
     let bvh = Bvh::build(&scene.polygons());
-    for kernel in [
+    let mut kernels = vec![
         ClassicKernel::Quadrature { order: 4 },
         ClassicKernel::Hemicube { resolution: 64 },
-    ] {
-        let ff = FormFactors::new(&els, &bvh, kernel, 0, 0);
+    ];
+    if crate::gpu_hemicube::gpu_context().is_some() {
+        kernels.push(ClassicKernel::GpuHemicube { resolution: 64 });
+    }
+    for kernel in kernels {
+        let ff = FormFactors::new(&els, &bvh, kernel, 0, 0).unwrap();
         let (mut system, cost) = classic::matrix::assemble(&scene, &ff, 4096.0).unwrap();
         assert!(cost.form_factor_evals > 0);
         // Before normalising, closure. The quadrature integrates the exact
@@ -676,9 +680,9 @@ fn furnace_with_quadrature_and_hemicube_kernels() {
         // to 1 (1e-12, `form_factor::hemicube_deltas_sum_to_one`); only pixel
         // centres that fall exactly on a projected edge between two faces can
         // be lost, at most one row of pixels, res · (2/res)²/π = 4/(π·res).
-        let bound = match kernel {
-            ClassicKernel::Hemicube { resolution } => 4.0 / (PI * resolution as Real),
-            _ => 1e-9,
+        let bound = match kernel.hemicube_resolution() {
+            Some(resolution) => 4.0 / (PI * resolution as Real),
+            None => 1e-9,
         };
         for i in 0..system.n {
             let sum: Real = system.row(i).iter().sum();
@@ -809,5 +813,63 @@ fn iteration_cap_and_time_budget_stop_unconverged_with_a_warning() {
             "{:?}",
             run.warnings
         );
+    }
+}
+
+#[test]
+fn gpu_hemicube_solve_matches_the_cpu_hemicube_solve() {
+    // The Cornell box's default classical mesh, Gauss-Seidel to 1e-9, with the
+    // CPU and the GPU hemicube at 128²; and progressive shooting (the GPU's
+    // one-row columns) with the GPU kernel against its own matrix solve. The
+    // rows differ only at tie pixels (`gpu_hemicube::gpu_rows_equal_cpu_rows_but_for_ties`:
+    // 0.025 % of pixels, each moving at most one pixel's delta, ≤ (2/128)²/π =
+    // 7.8e-5, between two neighbours); a surface's radiance is an area mean over
+    // hundreds of rows, in which those moves mostly cancel: it must agree
+    // within 1e-3, a tenth of the hemicube's own 1 % aliasing error at this
+    // resolution (`form_factor::hemicube_matches_closed_forms_at_512` scaled).
+    if crate::gpu_hemicube::gpu_context().is_none() {
+        return;
+    }
+    let scene = presets::cornell();
+    let solve = |kernel: &str, method: &str, max_edge: Option<Real>| {
+        let mut params = MethodParams::default();
+        params.classic.kernel = kernel.parse().unwrap();
+        params.classic.max_edge = max_edge;
+        params.stop.tolerance = 1e-9;
+        params.stop.max_iterations = Some(1_000_000);
+        let kind: MethodKind = method.parse().unwrap();
+        let config = ClassicConfig::from_params(kind, &params, &scene).unwrap();
+        classic::run(&scene, &config)
+            .unwrap()
+            .solution
+            .surface_radiance(&scene)
+    };
+    let cpu = solve("hemicube:128", "gauss-seidel", None);
+    let gpu = solve("gpu-hemicube:128", "gauss-seidel", None);
+    let mut worst: Real = 0.0;
+    for (c, g) in cpu.iter().zip(&gpu) {
+        for k in 0..3 {
+            let (c, g) = (c.radiance[k], g.radiance[k]);
+            worst = worst.max(((g - c) / c).abs());
+            assert!(((g - c) / c).abs() < 1e-3, "{k}: gpu {g} vs cpu {c}");
+        }
+    }
+    eprintln!("GPU against CPU hemicube, Cornell at 128²: worst surface {worst:e}");
+    // Shooting with the GPU's one-row columns (a coarse mesh: one submission
+    // per shot) against shooting with the CPU's: both take the column by
+    // reciprocity from the shooter's row (F_ji = F_ij·A_i/A_j, which the
+    // hemicube meets only approximately, so shooting converges to a slightly
+    // different system than the matrix), so they agree as the rows do.
+    let coarse = Some(scene.bbox().diagonal() / 4.0);
+    let cpu_shot = solve("hemicube:64", "progressive", coarse);
+    let gpu_shot = solve("gpu-hemicube:64", "progressive", coarse);
+    for (c, g) in cpu_shot.iter().zip(&gpu_shot) {
+        for k in 0..3 {
+            let (c, g) = (c.radiance[k], g.radiance[k]);
+            assert!(
+                ((g - c) / c).abs() < 1e-3,
+                "{k}: gpu shooting {g} vs cpu {c}"
+            );
+        }
     }
 }

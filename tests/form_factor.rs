@@ -1,6 +1,7 @@
 //! Form factors against Howell's closed forms, reciprocity, closure, occlusion
 //! and the hemicube's convergence.
 
+use crate::gpu_hemicube::row_kernels;
 use radiosity::form_factor::{
     Cost, Hemicube, HemicubeScratch, Kernel, VisibilityOptions, analytic, disk, estimate,
     quadrature, visibility,
@@ -300,39 +301,58 @@ fn hemicube_matches_closed_forms_at_512() {
     // 8 × 8 Gauss points of the source, whose own quadrature error is < 1e-5
     // for every catalog pair except the 0.1-apart squares (2e-4), well below 1%.
     let cat = catalog();
+    let mut kernels_seen = 0;
+    for case in &cat.polygon_to_polygon {
+        let polys = [polygon(&case.poly_i), polygon(&case.poly_j)];
+        for kernel in row_kernels(&polys, 512) {
+            for (from, expect) in [(0, case.f_ij), (1, case.f_ji)] {
+                let out = kernel.polygon_row(from, 8);
+                let f = out[1 - from];
+                let err = relative_difference(f, expect, 1e-300);
+                assert!(
+                    err < 1e-2,
+                    "{} {} from {from}: {f} vs {expect} (rel {err:e})",
+                    kernel.name,
+                    case.name
+                );
+                assert_eq!(out[from], 0.0, "a polygon does not see itself");
+            }
+            kernels_seen += 1;
+        }
+    }
+    for case in &cat.point_to_polygon {
+        for kernel in row_kernels(&[polygon(&case.polygon)], 512) {
+            let row = kernel.point_row(Vec3::from_array(case.point), Vec3::from_array(case.normal));
+            let err = relative_difference(row[0], case.f, 1e-300);
+            assert!(
+                err < 1e-2,
+                "{} {}: {} vs {} (rel {err:e})",
+                kernel.name,
+                case.name,
+                row[0],
+                case.f
+            );
+        }
+    }
+    assert!(kernels_seen >= cat.polygon_to_polygon.len());
+    // The cost convention: 16 pairs × 64 rows + 3 rows on the CPU.
     let cube = Hemicube::new(512);
     let mut scratch = HemicubeScratch::default();
     let mut cost = Cost::default();
     for case in &cat.polygon_to_polygon {
         let polys = [polygon(&case.poly_i), polygon(&case.poly_j)];
-        for (from, expect) in [(0, case.f_ij), (1, case.f_ji)] {
+        for from in 0..2 {
             let mut out = [0.0; 2];
             cube.polygon_row_into(&polys, from, 8, &mut scratch, &mut out, &mut cost);
-            let f = out[1 - from];
-            let err = relative_difference(f, expect, 1e-300);
-            assert!(
-                err < 1e-2,
-                "{} from {from}: {f} vs {expect} (rel {err:e})",
-                case.name
-            );
-            assert_eq!(out[from], 0.0, "a polygon does not see itself");
         }
     }
     for case in &cat.point_to_polygon {
-        let row = cube.row(
+        cube.row(
             &[polygon(&case.polygon)],
             Vec3::from_array(case.point),
             Vec3::from_array(case.normal),
             u32::MAX,
             &mut cost,
-        );
-        let err = relative_difference(row[0], case.f, 1e-300);
-        assert!(
-            err < 1e-2,
-            "{}: {} vs {} (rel {err:e})",
-            case.name,
-            row[0],
-            case.f
         );
     }
     // 16 pairs × 64 rows + 3 rows.
@@ -566,16 +586,15 @@ fn check_closure(
         );
     }
     assert!(cost.rays > 0);
-    let cube = Hemicube::new(res);
-    let mut scratch = HemicubeScratch::default();
-    let mut out = vec![0.0; polys.len()];
-    for i in rows {
-        cube.polygon_row_into(polys, i, 2, &mut scratch, &mut out, &mut cost);
-        let sum: Real = out.iter().sum();
-        assert!(
-            (sum - 1.0).abs() < hemicube_closure_bound(res),
-            "{name}: hemicube row {i} sums to {sum}"
-        );
+    for kernel in row_kernels(polys, res) {
+        for i in rows.clone() {
+            let sum: Real = kernel.polygon_row(i, 2).iter().sum();
+            assert!(
+                (sum - 1.0).abs() < hemicube_closure_bound(res),
+                "{name}: {} hemicube row {i} sums to {sum}",
+                kernel.name
+            );
+        }
     }
 }
 
@@ -589,33 +608,27 @@ fn furnace_rows_close() {
     check_closure("furnace", &polys, 0..polys.len(), 16, 256);
     // And each entry matches the catalog's cube values (1e-6 quadrature, 1% hemicube).
     let cat = catalog();
-    let cube = Hemicube::new(256);
-    let mut out = vec![0.0; 6];
-    cube.polygon_row_into(
-        &polys,
-        0,
-        4,
-        &mut HemicubeScratch::default(),
-        &mut out,
-        &mut Cost::default(),
-    );
-    for j in 1..6 {
-        let opposite = (polys[0].normal() + polys[j].normal()).length() < 1e-12;
-        let expect = if opposite {
-            cat.cube_faces.opposite
-        } else {
-            cat.cube_faces.adjacent
-        };
-        let f = quadrature::polygon_to_polygon(&polys[0], &polys[j], 16);
-        assert!(
-            relative_difference(f, expect, 1e-300) < 1e-6,
-            "face {j}: {f} vs {expect}"
-        );
-        assert!(
-            relative_difference(out[j], expect, 1e-300) < 1e-2,
-            "hemicube face {j}: {} vs {expect}",
-            out[j]
-        );
+    for kernel in row_kernels(&polys, 256) {
+        let out = kernel.polygon_row(0, 4);
+        for j in 1..6 {
+            let opposite = (polys[0].normal() + polys[j].normal()).length() < 1e-12;
+            let expect = if opposite {
+                cat.cube_faces.opposite
+            } else {
+                cat.cube_faces.adjacent
+            };
+            let f = quadrature::polygon_to_polygon(&polys[0], &polys[j], 16);
+            assert!(
+                relative_difference(f, expect, 1e-300) < 1e-6,
+                "face {j}: {f} vs {expect}"
+            );
+            assert!(
+                relative_difference(out[j], expect, 1e-300) < 1e-2,
+                "{} hemicube face {j}: {} vs {expect}",
+                kernel.name,
+                out[j]
+            );
+        }
     }
 }
 
@@ -654,19 +667,17 @@ fn closed_cornell_box_rows_close() {
     // blocks have no bottom face, so floor points under them see the blocks'
     // insides (back faces, which receive nothing): the floor row is left out.
     let (polys, names) = closed_cornell(true);
-    let cube = Hemicube::new(256);
-    let mut scratch = HemicubeScratch::default();
-    let mut out = vec![0.0; polys.len()];
-    let mut cost = Cost::default();
-    for i in (0..polys.len()).filter(|&i| names[i] != "floor") {
-        cube.polygon_row_into(&polys, i, 2, &mut scratch, &mut out, &mut cost);
-        let sum: Real = out.iter().sum();
-        assert!(
-            (sum - 1.0).abs() < hemicube_closure_bound(256),
-            "hemicube row {} ({}) sums to {sum}",
-            i,
-            names[i]
-        );
+    for kernel in row_kernels(&polys, 256) {
+        for i in (0..polys.len()).filter(|&i| names[i] != "floor") {
+            let sum: Real = kernel.polygon_row(i, 2).iter().sum();
+            assert!(
+                (sum - 1.0).abs() < hemicube_closure_bound(256),
+                "{} hemicube row {} ({}) sums to {sum}",
+                kernel.name,
+                i,
+                names[i]
+            );
+        }
     }
 }
 
@@ -712,23 +723,22 @@ fn blocker_between_plates_lowers_f_by_the_shadowed_part() {
         .collect();
     polys.push(upper);
     polys.push(blocker);
-    let cube = Hemicube::new(512);
-    let mut scratch = HemicubeScratch::default();
-    let mut out = vec![0.0; polys.len()];
-    let mut cost = Cost::default();
-    let mut hemi = 0.0;
-    for from in 0..4 {
-        cube.polygon_row_into(&polys, from, 8, &mut scratch, &mut out, &mut cost);
-        hemi += 0.25 * out[4];
-        assert_eq!(
-            out[5], 0.0,
-            "the blocker faces up, away from the lower plate: it receives nothing"
+    for kernel in row_kernels(&polys, 512) {
+        let mut hemi = 0.0;
+        for from in 0..4 {
+            let out = kernel.polygon_row(from, 8);
+            hemi += 0.25 * out[4];
+            assert_eq!(
+                out[5], 0.0,
+                "the blocker faces up, away from the lower plate: it receives nothing"
+            );
+        }
+        assert!(
+            relative_difference(hemi, occ, 1e-300) < 1e-2,
+            "{} hemicube {hemi} vs reference {occ}",
+            kernel.name
         );
     }
-    assert!(
-        relative_difference(hemi, occ, 1e-300) < 1e-2,
-        "hemicube {hemi} vs reference {occ}"
-    );
     // Ray-cast visibility is the kernel-weighted fraction of unoccluded
     // segments, a ratio estimate of F_occ / F: F·V estimates F_occ. Over 32
     // seeds of 16 × 16 stratified segments the mean must be within 4
@@ -738,6 +748,7 @@ fn blocker_between_plates_lowers_f_by_the_shadowed_part() {
     // give the unweighted fraction 1 − (3/4)² = 0.4375 instead, 12 % low.)
     let scene_polys = vec![lower, upper, blocker];
     let bvh = Bvh::build(&scene_polys);
+    let mut cost = Cost::default();
     let seeds = 32;
     let v: Vec<Real> = (0..seeds)
         .map(|seed| {

@@ -8,6 +8,7 @@ mod energy;
 mod experiment;
 mod form_factor;
 mod geometry;
+mod gpu_hemicube;
 mod hierarchy;
 mod live;
 mod mesh;

@@ -5,6 +5,7 @@
 
 use super::elements::Elements;
 use super::{ClassicError, ClassicKernel};
+use crate::form_factor::gpu::{GpuHemicube, HemicubeQuery};
 use crate::form_factor::quadrature::{self, GaussLegendre};
 use crate::form_factor::{
     Cost, Hemicube, HemicubeScratch, VisibilityOptions, analytic, visibility,
@@ -12,7 +13,7 @@ use crate::form_factor::{
 use crate::geometry::{Bvh, Polygon, Rng};
 use crate::math::{Real, Rgb};
 use crate::scene::Scene;
-use crate::solve::{ColumnSource, DenseSystem};
+use crate::solve::{ColumnSource, DenseSystem, SolveError};
 use rayon::prelude::*;
 use std::sync::Mutex;
 
@@ -39,6 +40,8 @@ pub struct FormFactors<'a> {
     rule: Option<GaussLegendre>,
     /// The hemicube and one set of buffers for column (progressive) use.
     hemicube: Option<(Hemicube, Mutex<HemicubeScratch>)>,
+    /// The GPU hemicube, for [`ClassicKernel::GpuHemicube`].
+    gpu: Option<GpuHemicube>,
 }
 
 impl<'a> FormFactors<'a> {
@@ -47,21 +50,30 @@ impl<'a> FormFactors<'a> {
     /// `visibility_samples` k: k × k jittered segments per element pair
     /// ([`visibility()`], one seed per unordered pair derived from `seed`, as
     /// the hierarchy's uniform mode derives it); 0: no occlusion test; the
-    /// hemicube has its own visibility and ignores it.
+    /// hemicubes have their own visibility and ignore it. The GPU kernel
+    /// uploads the elements here: [`ClassicError::Gpu`] without an adapter.
     pub fn new(
         elements: &'a Elements,
         bvh: &'a Bvh,
         kernel: ClassicKernel,
         visibility_samples: usize,
         seed: u64,
-    ) -> FormFactors<'a> {
-        FormFactors {
+    ) -> Result<FormFactors<'a>, ClassicError> {
+        let polygons = elements.polygons();
+        let gpu = match kernel {
+            ClassicKernel::GpuHemicube { resolution } => {
+                Some(GpuHemicube::new(&polygons, resolution)?)
+            }
+            _ => None,
+        };
+        Ok(FormFactors {
             elements,
             bvh,
             kernel,
             visibility_samples,
             seed,
-            polygons: elements.polygons(),
+            gpu,
+            polygons,
             rule: match kernel {
                 ClassicKernel::Quadrature { order } => Some(GaussLegendre::new(order)),
                 _ => None,
@@ -73,7 +85,7 @@ impl<'a> FormFactors<'a> {
                 )),
                 _ => None,
             },
-        }
+        })
     }
 
     /// The number of elements.
@@ -95,13 +107,18 @@ impl<'a> FormFactors<'a> {
     /// for i = j (planar elements do not see themselves) and for two elements of
     /// the same patch. For the hemicube this computes i's whole row (slow: use
     /// [`FormFactors::row`]).
-    pub fn entry(&self, i: usize, j: usize) -> (Real, Cost) {
+    pub fn entry(&self, i: usize, j: usize) -> Result<(Real, Cost), ClassicError> {
+        if self.gpu.is_some() {
+            let mut out = vec![0.0; self.len()];
+            let cost = self.row(i, &mut out)?;
+            return Ok((out[j], cost));
+        }
         if let Some((cube, _)) = &self.hemicube {
             let mut out = vec![0.0; self.len()];
             let cost = self.hemicube_row(cube, i, &mut HemicubeScratch::default(), &mut out);
-            return (out[j], cost);
+            return Ok((out[j], cost));
         }
-        self.pair(i, j)
+        Ok(self.pair(i, j))
     }
 
     /// A pair kernel (exact or quadrature) times visibility.
@@ -173,11 +190,50 @@ impl<'a> FormFactors<'a> {
     }
 
     /// Row i: `out[j] = F_ij` for every element j.
-    pub fn row(&self, i: usize, out: &mut [Real]) -> Cost {
-        self.row_with(i, out, &mut HemicubeScratch::default())
+    pub fn row(&self, i: usize, out: &mut [Real]) -> Result<Cost, ClassicError> {
+        if self.gpu.is_some() {
+            return self.rows(i..i + 1, out);
+        }
+        Ok(self.row_with(i, out, &mut HemicubeScratch::default()))
     }
 
-    /// [`FormFactors::row`] with the caller's hemicube buffers (one per thread).
+    /// Rows `rows` into `out` (`rows.len() × n`, row-major). The GPU kernel
+    /// renders them in batches; the CPU kernels compute them one by one.
+    pub fn rows(
+        &self,
+        rows: std::ops::Range<usize>,
+        out: &mut [Real],
+    ) -> Result<Cost, ClassicError> {
+        let n = self.len();
+        assert_eq!(out.len(), rows.len() * n, "one output row per row");
+        let Some(gpu) = &self.gpu else {
+            let mut scratch = HemicubeScratch::default();
+            let mut cost = Cost::default();
+            for (i, row) in rows.zip(out.chunks_mut(n.max(1))) {
+                cost += self.row_with(i, row, &mut scratch);
+            }
+            return Ok(cost);
+        };
+        let el = &self.elements.elements;
+        let queries: Vec<HemicubeQuery> = rows
+            .map(|i| HemicubeQuery {
+                centre: el[i].centroid,
+                normal: el[i].normal,
+                skip: i as u32,
+            })
+            .collect();
+        let mut cost = Cost::default();
+        gpu.rows_into(&queries, out, &mut cost)?;
+        Ok(cost)
+    }
+
+    /// The GPU kernel's batch (rows per submission), for the GPU kernel.
+    pub fn gpu_batch(&self) -> Option<usize> {
+        self.gpu.as_ref().map(GpuHemicube::batch)
+    }
+
+    /// [`FormFactors::row`] with the caller's hemicube buffers (one per
+    /// thread), for the CPU kernels (the GPU kernel: [`FormFactors::rows`]).
     pub fn row_with(&self, i: usize, out: &mut [Real], scratch: &mut HemicubeScratch) -> Cost {
         if let Some((cube, _)) = &self.hemicube {
             return self.hemicube_row(cube, i, scratch, out);
@@ -202,29 +258,37 @@ fn pair_seed(seed: u64, lo: usize, hi: usize) -> u64 {
 /// exact and quadrature kernels a ray-cast column: F_ji from each receiver j
 /// to the shooter's polygon, times visibility, receivers in parallel (each
 /// entry computed alone: the same bits on any thread count), equal to column
-/// `shooter` of the assembled matrix. For the hemicube, one hemicube row at the
-/// shooter and reciprocity, F_ji = F_ij·A_i/A_j.
+/// `shooter` of the assembled matrix. For the hemicubes, one hemicube row at
+/// the shooter and reciprocity, F_ji = F_ij·A_i/A_j.
 impl ColumnSource for FormFactors<'_> {
-    fn column(&self, shooter: usize, out: &mut [Real]) -> Cost {
-        if let Some((cube, scratch)) = &self.hemicube {
-            let mut guard = scratch.lock().unwrap_or_else(|p| p.into_inner());
-            let cost = self.hemicube_row(cube, shooter, &mut guard, out);
+    fn column(&self, shooter: usize, out: &mut [Real]) -> Result<Cost, SolveError> {
+        if self.hemicube.is_some() || self.gpu.is_some() {
+            let cost = match &self.hemicube {
+                Some((cube, scratch)) => {
+                    let mut guard = scratch.lock().unwrap_or_else(|p| p.into_inner());
+                    self.hemicube_row(cube, shooter, &mut guard, out)
+                }
+                None => self
+                    .rows(shooter..shooter + 1, out)
+                    .map_err(|e| SolveError::Kernel(e.to_string()))?,
+            };
             let el = &self.elements.elements;
             let a_i = el[shooter].area;
             for (o, e) in out.iter_mut().zip(el) {
                 *o = if e.area > 0.0 { *o * a_i / e.area } else { 0.0 };
             }
-            return cost;
+            return Ok(cost);
         }
         // Costs are integer counts: their sum is exact in any order.
-        out.par_iter_mut()
+        Ok(out
+            .par_iter_mut()
             .enumerate()
             .map(|(j, o)| {
                 let (f, c) = self.pair(j, shooter);
                 *o = f;
                 c
             })
-            .reduce(Cost::default, |a, c| a + c)
+            .reduce(Cost::default, |a, c| a + c))
     }
 }
 
@@ -274,16 +338,19 @@ pub fn assemble_watched(
         });
     }
     let mut f = vec![0.0; n * n];
-    // Costs are integer counts: their sum is exact in any order.
-    let cost = f
-        .par_chunks_mut(n.max(1))
-        .enumerate()
-        .map_init(HemicubeScratch::default, |scratch, (i, row)| {
-            let cost = form_factors.row_with(i, row, scratch);
-            progress.advance(1);
-            cost
-        })
-        .reduce(Cost::default, |a, c| a + c);
+    // The GPU renders rows in batches, one submission at a time.
+    let cost = if let Some(batch) = form_factors.gpu_batch() {
+        let mut cost = Cost::default();
+        for (k, rows) in f.chunks_mut((batch * n).max(1)).enumerate() {
+            let start = k * batch;
+            let count = rows.len() / n.max(1);
+            cost += form_factors.rows(start..start + count, rows)?;
+            progress.advance(count as u64);
+        }
+        cost
+    } else {
+        assemble_rows(form_factors, &mut f, progress)
+    };
     let (reflectance, emission) = element_materials(scene, elements);
     let area = elements.elements.iter().map(|e| e.area).collect();
     Ok((
@@ -296,4 +363,23 @@ pub fn assemble_watched(
         },
         cost,
     ))
+}
+
+/// The CPU kernels' rows in parallel (rayon; each row computed alone, costs
+/// reduced in row order, so the bits do not depend on the thread count).
+fn assemble_rows(
+    form_factors: &FormFactors,
+    f: &mut [Real],
+    progress: &dyn crate::progress::Progress,
+) -> Cost {
+    let n = form_factors.len();
+    // Costs are integer counts: their sum is exact in any order.
+    f.par_chunks_mut(n.max(1))
+        .enumerate()
+        .map_init(HemicubeScratch::default, |scratch, (i, row)| {
+            let cost = form_factors.row_with(i, row, scratch);
+            progress.advance(1);
+            cost
+        })
+        .reduce(Cost::default, |a, c| a + c)
 }

@@ -56,6 +56,14 @@ pub enum ClassicKernel {
         /// Pixels along the top face's side, 2 ..= [`MAX_HEMICUBE_RESOLUTION`].
         resolution: usize,
     },
+    /// The same hemicube rendered on graphics hardware
+    /// ([`form_factor::gpu::GpuHemicube`]): rows in batches, equal to the
+    /// CPU's but for pixel-centre ties. Name: `gpu-hemicube[:RESOLUTION]`.
+    GpuHemicube {
+        /// Pixels along the top face's side, 2 ..= [`MAX_HEMICUBE_RESOLUTION`]
+        /// (and what the adapter's texture size allows).
+        resolution: usize,
+    },
 }
 
 /// The largest quadrature order accepted (32, i.e. 1024 kernel evaluations per pair).
@@ -71,14 +79,34 @@ impl ClassicKernel {
             ClassicKernel::Exact => "exact",
             ClassicKernel::Quadrature { .. } | ClassicKernel::AdaptiveQuadrature => "quadrature",
             ClassicKernel::Hemicube { .. } => "hemicube",
+            ClassicKernel::GpuHemicube { .. } => "gpu-hemicube",
         }
     }
 
-    /// The kernel called `name`: `exact`, `quadrature` (order 4), `quadrature:N`,
+    /// The hemicube resolution of either hemicube kernel.
+    pub fn hemicube_resolution(&self) -> Option<usize> {
+        match *self {
+            ClassicKernel::Hemicube { resolution } | ClassicKernel::GpuHemicube { resolution } => {
+                Some(resolution)
+            }
+            _ => None,
+        }
+    }
+
+    /// The kernel called `name`: `exact`, `quadrature` (adaptive), `quadrature:N`,
     /// `hemicube` (resolution 256) or `hemicube:N`, as [`form_factor::Kernel`]
-    /// spells them.
+    /// spells them, or `gpu-hemicube[:N]`.
     pub fn from_name(name: &str) -> Result<ClassicKernel, ClassicError> {
-        let kernel = match name.parse::<form_factor::Kernel>() {
+        let trimmed = name.trim();
+        let gpu = trimmed
+            .get(..4)
+            .is_some_and(|p| p.eq_ignore_ascii_case("gpu-"));
+        let cpu_name = if gpu { &trimmed[4..] } else { trimmed };
+        let kernel = match cpu_name.parse::<form_factor::Kernel>() {
+            Ok(form_factor::Kernel::Hemicube { resolution }) if gpu => {
+                ClassicKernel::GpuHemicube { resolution }
+            }
+            _ if gpu => return Err(ClassicError::Kernel(name.to_string())),
             Ok(form_factor::Kernel::Exact) => ClassicKernel::Exact,
             Ok(form_factor::Kernel::Quadrature { order }) => ClassicKernel::Quadrature { order },
             Ok(form_factor::Kernel::AdaptiveQuadrature) => ClassicKernel::AdaptiveQuadrature,
@@ -97,10 +125,10 @@ impl ClassicKernel {
             ClassicKernel::Quadrature { order } if !(1..=MAX_QUADRATURE_ORDER).contains(&order) => {
                 Err(ClassicError::Kernel(format!("quadrature:{order}")))
             }
-            ClassicKernel::Hemicube { resolution }
+            ClassicKernel::Hemicube { resolution } | ClassicKernel::GpuHemicube { resolution }
                 if !(2..=MAX_HEMICUBE_RESOLUTION).contains(&resolution) =>
             {
-                Err(ClassicError::Kernel(format!("hemicube:{resolution}")))
+                Err(ClassicError::Kernel(self.to_string()))
             }
             _ => Ok(()),
         }
@@ -114,6 +142,7 @@ impl std::fmt::Display for ClassicKernel {
             ClassicKernel::Quadrature { order } => write!(f, "quadrature:{order}"),
             ClassicKernel::AdaptiveQuadrature => f.write_str("quadrature"),
             ClassicKernel::Hemicube { resolution } => write!(f, "hemicube:{resolution}"),
+            ClassicKernel::GpuHemicube { resolution } => write!(f, "gpu-hemicube:{resolution}"),
         }
     }
 }
@@ -339,9 +368,12 @@ pub enum ClassicError {
     VisibilitySamples(usize),
     /// An unknown kernel, or a kernel parameter out of range.
     #[error(
-        "kernel `{0}` is unknown or out of range: use exact, quadrature:N (N in 1..={MAX_QUADRATURE_ORDER}) or hemicube:N (N in 2..={MAX_HEMICUBE_RESOLUTION})"
+        "kernel `{0}` is unknown or out of range: use exact, quadrature, quadrature:N (N in 1..={MAX_QUADRATURE_ORDER}), hemicube:N or gpu-hemicube:N (N in 2..={MAX_HEMICUBE_RESOLUTION})"
     )]
     Kernel(String),
+    /// The GPU kernel cannot run (no adapter, or the device failed).
+    #[error(transparent)]
+    Gpu(#[from] form_factor::gpu::GpuError),
     /// The scene has no patches.
     #[error("the scene has no patches to solve")]
     EmptyScene,
@@ -512,7 +544,7 @@ pub fn run_with(
         config.kernel,
         config.visibility_samples,
         config.seed,
-    );
+    )?;
 
     // The caller's error measure, of the per-surface radiance.
     let error_fn =

@@ -5,6 +5,8 @@
 use super::scene_args::SceneArgs;
 use anyhow::{Context, bail};
 use clap::Args;
+use radiosity::form_factor::gpu::GpuHemicube;
+use radiosity::form_factor::hemicube::NO_SKIP;
 use radiosity::form_factor::{
     Cost, Hemicube, HemicubeScratch, Kernel, VisibilityOptions, estimate_counted, visibility,
 };
@@ -33,7 +35,9 @@ pub struct FormfactorArgs {
     /// instead of one pair.
     #[arg(long, value_name = "NAME", conflicts_with_all = ["from", "to"])]
     pub row: Option<String>,
-    /// Kernels, comma-separated: exact, quadrature, disk, hemicube or all (default: all).
+    /// Kernels, comma-separated: exact, quadrature, disk, hemicube,
+    /// gpu-hemicube (the hemicube on graphics hardware) or all (default: all
+    /// CPU kernels).
     #[arg(long, default_value = "all")]
     pub method: String,
     /// Hemicube resolution: pixels along the top face (default: 256).
@@ -111,27 +115,81 @@ struct RowReport {
     results: Vec<RowResult>,
 }
 
+/// A kernel of `--method`: a CPU kernel, or the hemicube on the GPU.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Method {
+    Cpu(Kernel),
+    Gpu { resolution: usize },
+}
+
+impl Method {
+    fn name(&self) -> &'static str {
+        match self {
+            Method::Cpu(k) => k.name(),
+            Method::Gpu { .. } => "gpu-hemicube",
+        }
+    }
+
+    fn full_name(&self) -> String {
+        match self {
+            Method::Cpu(k) => k.to_string(),
+            Method::Gpu { resolution } => format!("gpu-hemicube:{resolution}"),
+        }
+    }
+
+    /// True for the hemicubes, whose visibility is their own.
+    fn is_hemicube(&self) -> bool {
+        matches!(
+            self,
+            Method::Gpu { .. } | Method::Cpu(Kernel::Hemicube { .. })
+        )
+    }
+}
+
 /// The kernels that `--method` names, with the other options applied.
-fn kernels(args: &FormfactorArgs) -> anyhow::Result<Vec<Kernel>> {
+fn kernels(args: &FormfactorArgs) -> anyhow::Result<Vec<Method>> {
     let mut out = Vec::new();
     for name in args.method.split(',').map(str::trim) {
+        if let Some(rest) = name
+            .get(..12)
+            .filter(|p| p.eq_ignore_ascii_case("gpu-hemicube"))
+            .map(|_| &name[12..])
+        {
+            let resolution = match rest.strip_prefix(':') {
+                Some(r) => r
+                    .trim()
+                    .parse()
+                    .ok()
+                    .filter(|&r: &usize| r >= 2)
+                    .with_context(|| {
+                        format!("`{name}`: give gpu-hemicube or gpu-hemicube:N with N ≥ 2")
+                    })?,
+                None if rest.is_empty() => args.resolution,
+                None => bail!("unknown kernel `{name}`: did you mean gpu-hemicube:N?"),
+            };
+            out.push(Method::Gpu { resolution });
+            continue;
+        }
         if name.eq_ignore_ascii_case("all") {
-            out.extend([
-                Kernel::Exact,
-                args.order
-                    .map_or(Kernel::AdaptiveQuadrature, |order| Kernel::Quadrature {
-                        order,
-                    }),
-                Kernel::Disk,
-                Kernel::Hemicube {
-                    resolution: args.resolution,
-                },
-            ]);
+            out.extend(
+                [
+                    Kernel::Exact,
+                    args.order
+                        .map_or(Kernel::AdaptiveQuadrature, |order| Kernel::Quadrature {
+                            order,
+                        }),
+                    Kernel::Disk,
+                    Kernel::Hemicube {
+                        resolution: args.resolution,
+                    },
+                ]
+                .map(Method::Cpu),
+            );
             continue;
         }
         let k: Kernel = name.parse()?;
         // A bare name takes its parameter from --order / --resolution.
-        out.push(match k {
+        out.push(Method::Cpu(match k {
             Kernel::AdaptiveQuadrature => {
                 args.order
                     .map_or(Kernel::AdaptiveQuadrature, |order| Kernel::Quadrature {
@@ -142,7 +200,7 @@ fn kernels(args: &FormfactorArgs) -> anyhow::Result<Vec<Kernel>> {
                 resolution: args.resolution,
             },
             k => k,
-        });
+        }));
     }
     out.dedup();
     Ok(out)
@@ -202,15 +260,19 @@ fn sums(
     setup: &Setup,
     from: &[usize],
     only: Option<u32>,
-    kernel: &Kernel,
+    method: &Method,
     args: &FormfactorArgs,
-) -> Sums {
+) -> anyhow::Result<Sums> {
+    let kernel = match *method {
+        Method::Cpu(kernel) => kernel,
+        Method::Gpu { resolution } => return gpu_sums(setup, from, only, resolution, args),
+    };
     let surfaces = setup.names.len();
     let opts = VisibilityOptions {
         samples: args.samples,
         seed: args.seed,
     };
-    let per_source: Vec<Sums> = match *kernel {
+    let per_source: Vec<Sums> = match kernel {
         Kernel::Hemicube { resolution } => {
             let cube = Hemicube::new(resolution);
             from.par_iter()
@@ -274,7 +336,7 @@ fn sums(
                     if q == p || only.is_some_and(|o| o != s) {
                         continue;
                     }
-                    let f = estimate_counted(&setup.polygons[p], poly, kernel, &mut cost);
+                    let f = estimate_counted(&setup.polygons[p], poly, &kernel, &mut cost);
                     if f <= 0.0 {
                         continue;
                     }
@@ -302,7 +364,67 @@ fn sums(
             })
             .collect(),
     };
-    // Reduce in source order, so the sums do not depend on the thread count.
+    Ok(reduce(per_source, surfaces))
+}
+
+/// The hemicube sums on the GPU: every source's hemicubes in one batched
+/// run over the whole scene, and for the unoccluded value a second run over
+/// the receiving surface's polygons alone (what the CPU's subset hemicube
+/// sees: the source is left out there, and coplanar with its own hemicubes
+/// here). Per source in index order, as the CPU's.
+fn gpu_sums(
+    setup: &Setup,
+    from: &[usize],
+    only: Option<u32>,
+    resolution: usize,
+    args: &FormfactorArgs,
+) -> anyhow::Result<Sums> {
+    let surfaces = setup.names.len();
+    let n = setup.polygons.len();
+    let mut cost = Cost::default();
+    let gpu = GpuHemicube::new(&setup.polygons, resolution)?;
+    let mut rows = vec![0.0; from.len() * n];
+    gpu.polygon_rows_into(from, args.hemicube_points, &mut rows, &mut cost)?;
+    let mut free_rows = Vec::new();
+    let mut targets = 0;
+    if let Some(to) = only {
+        let subset: Vec<Polygon> = setup
+            .patches_of(to)
+            .iter()
+            .map(|&q| setup.polygons[q])
+            .collect();
+        targets = subset.len();
+        let gpu_to = GpuHemicube::new(&subset, resolution)?;
+        let sources: Vec<(Polygon, u32)> =
+            from.iter().map(|&p| (setup.polygons[p], NO_SKIP)).collect();
+        free_rows = vec![0.0; from.len() * targets];
+        gpu_to.source_rows_into(&sources, args.hemicube_points, &mut free_rows, &mut cost)?;
+    }
+    let per_source = from.iter().enumerate().map(|(k, &p)| {
+        let a = setup.polygons[p].area();
+        let mut occluded = vec![0.0; surfaces];
+        let mut free = vec![0.0; surfaces];
+        for (q, f) in rows[k * n..(k + 1) * n].iter().enumerate() {
+            occluded[setup.surface_of[q] as usize] += a * f;
+        }
+        if let Some(to) = only {
+            let sub = &free_rows[k * targets..(k + 1) * targets];
+            free[to as usize] += a * sub.iter().sum::<Real>();
+        }
+        Sums {
+            occluded,
+            free,
+            cost: Cost::default(),
+        }
+    });
+    let mut total = reduce(per_source, surfaces);
+    total.cost = cost;
+    Ok(total)
+}
+
+/// Sums per source reduced in source order, so the totals do not depend on
+/// the thread count.
+fn reduce(per_source: impl IntoIterator<Item = Sums>, surfaces: usize) -> Sums {
     let mut total = Sums {
         occluded: vec![0.0; surfaces],
         free: vec![0.0; surfaces],
@@ -342,22 +464,23 @@ pub fn run(args: &FormfactorArgs) -> anyhow::Result<()> {
         let mut results = Vec::new();
         for kernel in &kernels {
             let start = Instant::now();
-            let s = sums(&setup, &sources, None, kernel, args);
+            let s = sums(&setup, &sources, None, kernel, args)?;
             let seconds = start.elapsed().as_secs_f64();
             let row: Vec<RowEntry> = (0..setup.names.len())
                 .map(|j| RowEntry {
                     to: setup.names[j].clone(),
                     area_to: setup.areas[j],
                     value: s.occluded[j] / area_from,
-                    visibility: match kernel {
-                        Kernel::Hemicube { .. } => None,
-                        _ => ratio(s.occluded[j], s.free[j]),
+                    visibility: if kernel.is_hemicube() {
+                        None
+                    } else {
+                        ratio(s.occluded[j], s.free[j])
                     },
                 })
                 .collect();
             results.push(RowResult {
                 method: kernel.name().to_string(),
-                kernel: kernel.to_string(),
+                kernel: kernel.full_name(),
                 seconds,
                 sum: row.iter().map(|e| e.value).sum(),
                 form_factor_evals: s.cost.form_factor_evals,
@@ -385,19 +508,19 @@ pub fn run(args: &FormfactorArgs) -> anyhow::Result<()> {
         let mut results = Vec::new();
         for kernel in &kernels {
             let start = Instant::now();
-            let s = sums(&setup, &sources, Some(to), kernel, args);
+            let s = sums(&setup, &sources, Some(to), kernel, args)?;
             let seconds = start.elapsed().as_secs_f64();
             let (occ, free) = (s.occluded[to as usize], s.free[to as usize]);
             results.push(PairResult {
                 method: kernel.name().to_string(),
                 value: occ / area_from,
-                visibility: if args.samples == 0 && !matches!(kernel, Kernel::Hemicube { .. }) {
+                visibility: if args.samples == 0 && !kernel.is_hemicube() {
                     None
                 } else {
                     ratio(occ, free)
                 },
                 seconds,
-                kernel: kernel.to_string(),
+                kernel: kernel.full_name(),
                 form_factor_evals: s.cost.form_factor_evals,
                 rays: s.cost.rays,
             });

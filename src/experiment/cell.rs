@@ -728,6 +728,52 @@ fn read_cases() -> Result<Vec<Case>, ExperimentError> {
     Ok(cases)
 }
 
+/// One closed-form case by the GPU hemicube: the source alone on the device,
+/// one hemicube at the receiving point, or at the centres of the receiver's
+/// samples × samples grid (the midpoint rule of the CPU kernels), all in one
+/// batch.
+fn gpu_case(
+    case: &Case,
+    resolution: usize,
+    samples: usize,
+    cost: &mut Cost,
+) -> Result<Real, crate::form_factor::gpu::GpuError> {
+    use crate::form_factor::gpu::{GpuHemicube, HemicubeQuery};
+    let gpu = GpuHemicube::new(std::slice::from_ref(&case.source), resolution)?;
+    let (queries, weights): (Vec<HemicubeQuery>, Vec<Real>) = match &case.receiver {
+        Receiver::Point(x, n) => (
+            vec![HemicubeQuery {
+                centre: *x,
+                normal: *n,
+                skip: NO_SKIP,
+            }],
+            vec![1.0],
+        ),
+        Receiver::Polygon(p) => {
+            let h = 1.0 / samples as Real;
+            (0..samples * samples)
+                .map(|k| {
+                    let (u, v) = (
+                        (k / samples) as Real * h + 0.5 * h,
+                        (k % samples) as Real * h + 0.5 * h,
+                    );
+                    (
+                        HemicubeQuery {
+                            centre: p.point_at(u, v),
+                            normal: p.normal(),
+                            skip: NO_SKIP,
+                        },
+                        p.jacobian_at(u, v) * h * h / p.area(),
+                    )
+                })
+                .unzip()
+        }
+    };
+    let mut rows = vec![0.0; queries.len()];
+    gpu.rows_into(&queries, &mut rows, cost)?;
+    Ok(rows.iter().zip(&weights).map(|(f, w)| f * w).sum())
+}
+
 fn run_form_factor(cell: &Cell, result: &mut CellResult) -> Result<(), ExperimentError> {
     let p = method_params(cell, MethodKind::FormFactor)?.form_factor;
     let (order, resolution) = (p.order.map(|o| o as usize), p.resolution as usize);
@@ -738,8 +784,9 @@ fn run_form_factor(cell: &Cell, result: &mut CellResult) -> Result<(), Experimen
             Kernel::Quadrature { order }
         }),
         KernelKind::Disk => Kernel::Disk,
-        KernelKind::Hemicube => Kernel::Hemicube { resolution },
+        KernelKind::Hemicube | KernelKind::GpuHemicube => Kernel::Hemicube { resolution },
     };
+    let on_gpu = p.kernel == KernelKind::GpuHemicube;
     let cases: Vec<Case> = read_cases()?
         .into_iter()
         .filter(|c| match p.cases {
@@ -785,6 +832,12 @@ fn run_form_factor(cell: &Cell, result: &mut CellResult) -> Result<(), Experimen
     let mut max_rel: Real = 0.0;
     for case in &cases {
         let f = match (&case.receiver, &kernel) {
+            _ if on_gpu => gpu_case(case, resolution, samples, &mut cost).map_err(|e| {
+                ExperimentError::Cell {
+                    label: cell.id.clone(),
+                    message: e.to_string(),
+                }
+            })?,
             (Receiver::Point(x, n), _) => at_point(*x, *n, &case.source, &mut cost),
             (Receiver::Polygon(p), Kernel::Quadrature { .. } | Kernel::AdaptiveQuadrature) => {
                 estimate_counted(p, &case.source, &kernel, &mut cost)

@@ -21,7 +21,10 @@ pub const NO_SKIP: u32 = u32::MAX;
 
 /// Tag of a pixel that shows the back of a polygon (an occluder that receives
 /// nothing from the front). Polygon j's tag is j + 1; an empty pixel's word is 0.
-const BACK: u32 = u32::MAX;
+pub(crate) const BACK: u32 = u32::MAX;
+
+/// Where in its pixel the hemicube samples: the centre (Cohen & Greenberg).
+pub const PIXEL_CENTRE: (Real, Real) = (0.5, 0.5);
 
 /// The most vertices a triangle or quad has after clipping by five planes.
 const MAX_CLIPPED: usize = 12;
@@ -217,49 +220,7 @@ impl Hemicube {
         if n == Vec3::ZERO || !x.is_finite() {
             return;
         }
-        let (t, b) = orthonormal_basis(n);
-        // Bring every polygon into the frame (t, b, n) at x, once for all faces.
-        scratch.prepared.clear();
-        for (j, poly) in polygons.iter().enumerate() {
-            if j as u32 == skip {
-                continue;
-            }
-            let mut p = Prepared {
-                len: poly.len() as u8,
-                ..Default::default()
-            };
-            let mut scale: Real = 0.0;
-            for (k, &v) in poly.vertices().iter().enumerate() {
-                let d = v - x;
-                p.verts[k] = Vec3::new(d.dot(t), d.dot(b), d.dot(n));
-                scale = scale.max(p.verts[k].abs().max_element());
-            }
-            let pn = poly.normal();
-            p.normal = Vec3::new(pn.dot(t), pn.dot(b), pn.dot(n));
-            p.d = p.normal.dot(p.verts[0]);
-            // Edge-on (x in the polygon's plane) or degenerate: no projected area.
-            if p.d.abs() <= 1e-12 * scale || !p.d.is_finite() || p.normal == Vec3::ZERO {
-                continue;
-            }
-            // Entirely below the horizon: invisible on every face.
-            if p.verts[..p.len as usize].iter().all(|v| v.z <= 0.0) {
-                continue;
-            }
-            p.tag = if p.d < 0.0 { j as u32 + 1 } else { BACK };
-            p.near = 1e-9 * scale;
-            scratch.prepared.push(p);
-        }
-        // Normalise inverse depths so that every visible one is ≥ 1 and fits an f32.
-        let depth_scale = scratch
-            .prepared
-            .iter()
-            .map(|p| {
-                p.verts[..p.len as usize]
-                    .iter()
-                    .map(|v| v.length())
-                    .fold(0.0, Real::max)
-            })
-            .fold(0.0, Real::max);
+        let depth_scale = prepare(polygons, x, n, skip, &mut scratch.prepared);
         let res = self.resolution;
         let size = res * res;
         if scratch.buffer.len() < size {
@@ -269,7 +230,7 @@ impl Hemicube {
             let rows = if face == 0 { res } else { res / 2 };
             let buffer = &mut scratch.buffer[..rows * res];
             for p in &scratch.prepared {
-                rasterise(p, face, res, rows, depth_scale, buffer);
+                rasterise(p, face, res, rows, depth_scale, PIXEL_CENTRE, buffer);
             }
             // Each run of pixels showing one polygon adds its delta form factors
             // (from the row's running sums); reading a pixel clears it for the next face.
@@ -302,6 +263,51 @@ impl Hemicube {
         }
     }
 
+    /// The item buffer of the hemicube at `x` (normal `n`, polygon `skip`
+    /// left out), sampled at `sample` within each pixel ([`PIXEL_CENTRE`] is
+    /// what [`Hemicube::row_into`] sums): per pixel the tag of the polygon it
+    /// shows, j + 1 for polygon j's front, `u32::MAX` for a back, 0 for none.
+    /// Laid out as one atlas of `resolution` columns: the top face's
+    /// `resolution` rows, then the four side faces' `resolution/2` rows each
+    /// (row 0 of a side at the horizon), the layout of
+    /// [`GpuHemicube`](super::gpu::GpuHemicube). For comparing kernels
+    /// pixel by pixel; allocates.
+    pub fn items(
+        &self,
+        polygons: &[Polygon],
+        x: Vec3,
+        n: Vec3,
+        skip: u32,
+        sample: (Real, Real),
+    ) -> Vec<u32> {
+        let res = self.resolution;
+        let mut atlas = vec![0; 3 * res * res];
+        let n = n.normalize_or_zero();
+        if n == Vec3::ZERO || !x.is_finite() {
+            return atlas;
+        }
+        let mut prepared = Vec::new();
+        let depth_scale = prepare(polygons, x, n, skip, &mut prepared);
+        let mut buffer = vec![0u64; res * res];
+        let mut start = 0;
+        for face in 0..5 {
+            let rows = if face == 0 { res } else { res / 2 };
+            let buffer = &mut buffer[..rows * res];
+            buffer.fill(0);
+            for p in &prepared {
+                rasterise(p, face, res, rows, depth_scale, sample, buffer);
+            }
+            for (o, &word) in atlas[start..start + rows * res]
+                .iter_mut()
+                .zip(buffer.iter())
+            {
+                *o = word as u32;
+            }
+            start += rows * res;
+        }
+        atlas
+    }
+
     /// F_{i→j} for every j, visibility included, averaged over the polygon
     /// `polygons[from]`: one hemicube at each of its order × order Gauss–Legendre
     /// points, weighted by area (order 1 is the classical hemicube at the
@@ -319,31 +325,94 @@ impl Hemicube {
         assert_eq!(out.len(), polygons.len(), "one output per polygon");
         out.fill(0.0);
         let poly = polygons[from];
-        let area = poly.area();
-        if area <= 0.0 || !area.is_finite() {
-            return;
-        }
         let n = poly.normal();
-        let rule = quadrature::rule(order);
         let mut row = std::mem::take(&mut scratch.row);
         row.resize(polygons.len(), 0.0);
-        for (&v, &wv) in rule.nodes.iter().zip(&rule.weights) {
-            for (&u, &wu) in rule.nodes.iter().zip(&rule.weights) {
-                let x = poly.point_at(u, v);
-                let w = wu * wv * poly.jacobian_at(u, v) / area;
-                self.row_into(polygons, x, n, from as u32, scratch, &mut row, cost);
-                for (o, r) in out.iter_mut().zip(&row) {
-                    *o += w * r;
-                }
+        for (x, w) in placements(&poly, order) {
+            self.row_into(polygons, x, n, from as u32, scratch, &mut row, cost);
+            for (o, r) in out.iter_mut().zip(&row) {
+                *o += w * r;
             }
         }
         scratch.row = row;
     }
 }
 
+/// Where [`Hemicube::polygon_row_into`] places its hemicubes on `poly`, with
+/// their weights (summing to 1): the order × order Gauss–Legendre points of
+/// the parameter square, weighted by area. None for a zero-area polygon.
+pub fn placements(poly: &Polygon, order: usize) -> Vec<(Vec3, Real)> {
+    let area = poly.area();
+    if area <= 0.0 || !area.is_finite() {
+        return Vec::new();
+    }
+    let rule = quadrature::rule(order);
+    let mut out = Vec::with_capacity(rule.nodes.len() * rule.nodes.len());
+    for (&v, &wv) in rule.nodes.iter().zip(&rule.weights) {
+        for (&u, &wu) in rule.nodes.iter().zip(&rule.weights) {
+            out.push((poly.point_at(u, v), wu * wv * poly.jacobian_at(u, v) / area));
+        }
+    }
+    out
+}
+
+/// Brings every polygon but `skip` into the frame (t, b, n) at `x` (unit `n`),
+/// once for all faces, leaving out those edge-on or below the horizon; returns
+/// the inverse-depth normalisation (the farthest vertex's distance).
+fn prepare(
+    polygons: &[Polygon],
+    x: Vec3,
+    n: Vec3,
+    skip: u32,
+    prepared: &mut Vec<Prepared>,
+) -> Real {
+    let (t, b) = orthonormal_basis(n);
+    // Bring every polygon into the frame (t, b, n) at x, once for all faces.
+    prepared.clear();
+    for (j, poly) in polygons.iter().enumerate() {
+        if j as u32 == skip {
+            continue;
+        }
+        let mut p = Prepared {
+            len: poly.len() as u8,
+            ..Default::default()
+        };
+        let mut scale: Real = 0.0;
+        for (k, &v) in poly.vertices().iter().enumerate() {
+            let d = v - x;
+            p.verts[k] = Vec3::new(d.dot(t), d.dot(b), d.dot(n));
+            scale = scale.max(p.verts[k].abs().max_element());
+        }
+        let pn = poly.normal();
+        p.normal = Vec3::new(pn.dot(t), pn.dot(b), pn.dot(n));
+        p.d = p.normal.dot(p.verts[0]);
+        // Edge-on (x in the polygon's plane) or degenerate: no projected area.
+        if p.d.abs() <= 1e-12 * scale || !p.d.is_finite() || p.normal == Vec3::ZERO {
+            continue;
+        }
+        // Entirely below the horizon: invisible on every face.
+        if p.verts[..p.len as usize].iter().all(|v| v.z <= 0.0) {
+            continue;
+        }
+        p.tag = if p.d < 0.0 { j as u32 + 1 } else { BACK };
+        p.near = 1e-9 * scale;
+        prepared.push(p);
+    }
+    // Normalise inverse depths so that every visible one is ≥ 1 and fits an f32.
+    prepared
+        .iter()
+        .map(|p| {
+            p.verts[..p.len as usize]
+                .iter()
+                .map(|v| v.length())
+                .fold(0.0, Real::max)
+        })
+        .fold(0.0, Real::max)
+}
+
 /// An orthonormal basis (t, b) perpendicular to the unit vector n, with
 /// (t, b, n) right-handed (Duff et al. 2017).
-fn orthonormal_basis(n: Vec3) -> (Vec3, Vec3) {
+pub(crate) fn orthonormal_basis(n: Vec3) -> (Vec3, Vec3) {
     let sign = 1.0_f64.copysign(n.z);
     let a = -1.0 / (sign + n.z);
     let bb = n.x * n.y * a;
@@ -366,6 +435,19 @@ fn to_face(p: Vec3, face: usize) -> Vec3 {
     }
 }
 
+/// The world directions of `face`'s coordinates (a, b, w) for the frame
+/// (t, b, n): [`to_face`] of a frame point p is (a·r, b·r, w·r) for the world
+/// offset r with p = (t·r, b·r, n·r).
+pub(crate) fn face_axes(t: Vec3, b: Vec3, n: Vec3, face: usize) -> [Vec3; 3] {
+    match face {
+        0 => [t, b, n],
+        1 => [b, n, t],
+        2 => [-b, n, -t],
+        3 => [-t, n, b],
+        _ => [t, n, -b],
+    }
+}
+
 /// Clips, projects and scan-converts one polygon onto one face's buffers.
 fn rasterise(
     p: &Prepared,
@@ -373,6 +455,7 @@ fn rasterise(
     res: usize,
     rows: usize,
     depth_scale: Real,
+    (sx, sy): (Real, Real),
     buffer: &mut [u64],
 ) {
     // The frustum as half-spaces c · (a, b, w) + c0 ≥ 0: the four sides of the
@@ -449,17 +532,17 @@ fn rasterise(
         ymax = ymax.max(py);
     }
     // Inverse depth along the face axis is affine in the screen coordinates:
-    // 1/w = (N · (sa, sb, 1))/d, with sa = (i + ½)/half − 1, sb = (j + ½)/half − off.
+    // 1/w = (N · (sa, sb, 1))/d, with sa = (i + sx)/half − 1, sb = (j + sy)/half − off.
     let nf = to_face(p.normal, face);
     let inv_d = depth_scale / p.d;
     let alpha = nf.x * inv_d / half;
     let beta = nf.y * inv_d / half;
-    let gamma = (nf.x * (0.5 / half - 1.0) + nf.y * (0.5 / half - off) + nf.z) * inv_d;
-    let j0 = ((ymin - 0.5).ceil().max(0.0)) as usize;
-    let j1 = ((ymax - 0.5).ceil().min(rows as Real)).max(0.0) as usize;
+    let gamma = (nf.x * (sx / half - 1.0) + nf.y * (sy / half - off) + nf.z) * inv_d;
+    let j0 = ((ymin - sy).ceil().max(0.0)) as usize;
+    let j1 = ((ymax - sy).ceil().min(rows as Real)).max(0.0) as usize;
     let pts = &pts[..count];
     for j in j0..j1 {
-        let yc = j as Real + 0.5;
+        let yc = j as Real + sy;
         // The span of this row: where the convex outline crosses the line y = yc.
         let (mut xl, mut xr) = (Real::INFINITY, Real::NEG_INFINITY);
         let mut prev = pts[count - 1];
@@ -474,8 +557,8 @@ fn rasterise(
         if xl >= xr {
             continue;
         }
-        let i0 = ((xl - 0.5).ceil().max(0.0)) as usize;
-        let i1 = ((xr - 0.5).ceil().min(res as Real)).max(0.0) as usize;
+        let i0 = ((xl - sx).ceil().max(0.0)) as usize;
+        let i1 = ((xr - sx).ceil().min(res as Real)).max(0.0) as usize;
         if i0 >= i1 {
             continue;
         }
@@ -512,6 +595,19 @@ mod tests {
             px * px / (crate::math::PI * (x * x + y * y + 1.0).powi(2))
         };
         assert!((c - mid).abs() < 1e-3 * mid, "{c} vs {mid}");
+    }
+
+    #[test]
+    fn face_axes_agree_with_to_face() {
+        let n = Vec3::new(0.3, -0.5, 0.8).normalize();
+        let (t, b) = orthonormal_basis(n);
+        let r = Vec3::new(0.7, -1.3, 2.1);
+        let p = Vec3::new(t.dot(r), b.dot(r), n.dot(r));
+        for face in 0..5 {
+            let [a, up, w] = face_axes(t, b, n, face);
+            let q = to_face(p, face);
+            assert!((q - Vec3::new(a.dot(r), up.dot(r), w.dot(r))).length() < 1e-14);
+        }
     }
 
     #[test]

@@ -31,6 +31,7 @@
 
 pub mod analytic;
 pub mod disk;
+pub mod gpu;
 pub mod hemicube;
 pub mod quadrature;
 pub mod visibility;

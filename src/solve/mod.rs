@@ -119,6 +119,9 @@ pub enum SolveError {
         /// 0 = red, 1 = green, 2 = blue.
         channel: usize,
     },
+    /// The form-factor kernel failed while computing a column (a GPU error).
+    #[error("the form-factor kernel failed: {0}")]
+    Kernel(String),
 }
 
 impl StopRule {

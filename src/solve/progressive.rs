@@ -21,18 +21,19 @@ use std::time::Instant;
 pub trait ColumnSource: Sync {
     /// Fills `out[j]` with F_j,shooter (the fraction of receiver j's energy that
     /// reaches the shooter, which is what j gathers from it) for every element
-    /// j, and returns what that cost.
-    fn column(&self, shooter: usize, out: &mut [Real]) -> Cost;
+    /// j, and returns what that cost; [`SolveError::Kernel`] where the kernel
+    /// failed (a GPU kernel's device error).
+    fn column(&self, shooter: usize, out: &mut [Real]) -> Result<Cost, SolveError>;
 }
 
 /// The stored matrix as a column source: column i of F, so that progressive
 /// refinement over a [`DenseSystem`] converges to that system's direct solution.
 impl ColumnSource for DenseSystem {
-    fn column(&self, shooter: usize, out: &mut [Real]) -> Cost {
+    fn column(&self, shooter: usize, out: &mut [Real]) -> Result<Cost, SolveError> {
         for (j, o) in out.iter_mut().enumerate() {
             *o = self.f[j * self.n + shooter];
         }
-        Cost::default()
+        Ok(Cost::default())
     }
 }
 
@@ -229,7 +230,7 @@ pub fn progressive(
             break;
         }
         // Its column F_j,shooter, then the shot ΔB_j += ρ_j F_j,shooter ΔB_shooter.
-        cost += columns.column(shooter, &mut column);
+        cost += columns.column(shooter, &mut column)?;
         let shot = unshot[shooter];
         unshot[shooter] = Rgb::ZERO;
         for j in 0..n {
