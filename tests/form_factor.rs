@@ -420,18 +420,24 @@ fn hemicube_error_falls_with_resolution() {
     let pair = &catalog().polygon_to_polygon[0];
     let polys = [polygon(&pair.poly_i), polygon(&pair.poly_j)];
     let quad_ref = quadrature::polygon_to_polygon(&polys[0], &polys[1], 4);
-    let mut cost = Cost::default();
-    let mut scratch = HemicubeScratch::default();
+    let resolutions = [32, 64, 128, 256, 512, 1024];
+    // Per kernel (CPU, then GPU where an adapter answers): errors by resolution.
     let (mut point_errs, mut pair_errs) = (Vec::new(), Vec::new());
-    for res in [32, 64, 128, 256, 512, 1024] {
-        let cube = Hemicube::new(res);
-        let row = cube.row(&[target], x, n, u32::MAX, &mut cost);
-        point_errs.push(relative_difference(row[0], exact, 1e-300));
-        let mut out = [0.0; 2];
-        cube.polygon_row_into(&polys, 0, 4, &mut scratch, &mut out, &mut cost);
-        pair_errs.push(relative_difference(out[1], quad_ref, 1e-300));
+    for res in resolutions {
+        let points = row_kernels(&[target], res);
+        let pairs = row_kernels(&polys, res);
+        point_errs.resize(points.len(), Vec::new());
+        pair_errs.resize(pairs.len(), Vec::new());
+        for (k, kernel) in points.iter().enumerate() {
+            let row = kernel.point_row(x, n);
+            point_errs[k].push(relative_difference(row[0], exact, 1e-300));
+        }
+        for (k, kernel) in pairs.iter().enumerate() {
+            let out = kernel.polygon_row(0, 4);
+            pair_errs[k].push(relative_difference(out[1], quad_ref, 1e-300));
+        }
     }
-    for errs in [&point_errs, &pair_errs] {
+    for errs in point_errs.iter().chain(&pair_errs) {
         assert!(
             errs[5] * 10.0 < errs[0],
             "32 → 1024 should gain 10×: {errs:?}"
@@ -831,26 +837,10 @@ fn visibility_is_one_or_zero_when_unambiguous() {
 
 #[test]
 fn hemicube_handles_behind_back_facing_and_near_polygons() {
-    let cube = Hemicube::new(64);
-    let mut cost = Cost::default();
     let x = Vec3::new(0.5, 0.5, 0.0);
     let above = square(0.0, 0.0, 1.0, 1.0, false);
     let below = square(0.0, 0.0, 1.0, -1.0, true);
-    // Behind the point: 0. Back-facing: 0, but it hides what lies behind it.
-    let row = cube.row(&[above, below], x, Vec3::Z, u32::MAX, &mut cost);
-    assert!(row[0] > 0.2 && row[1] == 0.0, "{row:?}");
     let far = square(-5.0, -5.0, 11.0, 2.0, false);
-    let row = cube.row(&[above.flipped(), far], x, Vec3::Z, u32::MAX, &mut cost);
-    let alone = cube.row(&[far], x, Vec3::Z, u32::MAX, &mut cost);
-    assert_eq!(row[0], 0.0);
-    assert!(
-        row[1] < alone[0] - 0.2,
-        "occluded {} vs alone {}",
-        row[1],
-        alone[0]
-    );
-    // A polygon straddling the horizon and passing right by the point: finite,
-    // and equal to the exact factor to pixel accuracy.
     let wall = quad(
         [1e-6, -1.0, -1.0],
         [1e-6, 1.0, -1.0],
@@ -858,22 +848,40 @@ fn hemicube_handles_behind_back_facing_and_near_polygons() {
         [1e-6, -1.0, 1.0],
     )
     .flipped();
-    let row = cube.row(&[wall], Vec3::ZERO, Vec3::Z, u32::MAX, &mut cost);
-    let exact = analytic::point_to_polygon(Vec3::ZERO, Vec3::Z, &wall);
-    assert!(
-        row[0].is_finite() && (row[0] - exact).abs() < 0.01,
-        "{} vs {exact}",
-        row[0]
-    );
-    // Skipping: the skipped polygon gets 0 and does not occlude.
-    let row = cube.row(&[above.flipped(), far], x, Vec3::Z, 0, &mut cost);
-    assert_eq!(row[1], alone[0]);
-    // Zero normal: all zeros.
-    assert!(
-        cube.row(&[above], x, Vec3::ZERO, u32::MAX, &mut cost)
-            .iter()
-            .all(|&f| f == 0.0)
-    );
+    let alone_kernels = row_kernels(&[far], 64);
+    for (k, kernel) in row_kernels(&[above, below], 64).iter().enumerate() {
+        let name = kernel.name;
+        // Behind the point: 0. Back-facing: 0, but it hides what lies behind it.
+        let row = kernel.point_row(x, Vec3::Z);
+        assert!(row[0] > 0.2 && row[1] == 0.0, "{name}: {row:?}");
+        let hidden = &row_kernels(&[above.flipped(), far], 64)[k];
+        let row = hidden.point_row(x, Vec3::Z);
+        let alone = alone_kernels[k].point_row(x, Vec3::Z);
+        assert_eq!(row[0], 0.0, "{name}");
+        assert!(
+            row[1] < alone[0] - 0.2,
+            "{name}: occluded {} vs alone {}",
+            row[1],
+            alone[0]
+        );
+        // A polygon straddling the horizon and passing right by the point: finite,
+        // and equal to the exact factor to pixel accuracy.
+        let row = row_kernels(&[wall], 64)[k].point_row(Vec3::ZERO, Vec3::Z);
+        let exact = analytic::point_to_polygon(Vec3::ZERO, Vec3::Z, &wall);
+        assert!(
+            row[0].is_finite() && (row[0] - exact).abs() < 0.01,
+            "{name}: {} vs {exact}",
+            row[0]
+        );
+        // Skipping: the skipped polygon gets 0 and does not occlude.
+        let row = hidden.point_row_skipping(x, Vec3::Z, 0);
+        assert_eq!(row[1], alone[0], "{name}");
+        // Zero normal: all zeros.
+        assert!(
+            kernel.point_row(x, Vec3::ZERO).iter().all(|&f| f == 0.0),
+            "{name}"
+        );
+    }
 }
 
 fn cli(args: &[&str]) -> std::process::Output {

@@ -217,15 +217,25 @@ impl RowKernel {
 
     /// The row of the point x with normal n, no polygon left out.
     pub fn point_row(&self, x: radiosity::math::Vec3, n: radiosity::math::Vec3) -> Vec<Real> {
+        self.point_row_skipping(x, n, u32::MAX)
+    }
+
+    /// The row of the point x with normal n, polygon `skip` left out.
+    pub fn point_row_skipping(
+        &self,
+        x: radiosity::math::Vec3,
+        n: radiosity::math::Vec3,
+        skip: u32,
+    ) -> Vec<Real> {
         let mut cost = Cost::default();
         match (&self.cpu, &self.gpu) {
-            (Some(cpu), _) => cpu.row(&self.polygons, x, n, u32::MAX, &mut cost),
+            (Some(cpu), _) => cpu.row(&self.polygons, x, n, skip, &mut cost),
             (_, Some(gpu)) => {
                 let mut out = vec![0.0; self.polygons.len()];
                 let q = HemicubeQuery {
                     centre: x,
                     normal: n,
-                    skip: u32::MAX,
+                    skip,
                 };
                 gpu.rows_into(&[q], &mut out, &mut cost).unwrap();
                 out

@@ -43,8 +43,10 @@ fn vs_main(
     var out: VertexOut;
     // The polygon's plane seen from the eye: d < 0 is its front.
     let d = dot(normal, r);
-    if item == f.skip || abs(d) <= 1e-6 * length(r) {
-        // Left out, or edge-on to f32 precision: behind the near plane, culled.
+    // Left out, or exactly edge-on (a polygon coplanar with the centre to f32
+    // rounding projects onto the horizon, below every pixel centre, and needs
+    // no test): behind the near plane, culled.
+    if item == f.skip || d == 0.0 {
         out.clip = vec4<f32>(0.0, 0.0, -1.0, 1.0);
         out.tag = 0u;
         return out;
