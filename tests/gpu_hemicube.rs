@@ -23,9 +23,10 @@ pub fn gpu_context() -> Option<GpuContext> {
     }
 }
 
-/// How far the sample may move for a pixel to count as a tie: the hardware
-/// snaps vertices to 2⁻⁸ pixel (Vulkan's sub-pixel precision) and works in
-/// f32; four times that step covers both.
+/// How far the sample may move for a pixel to count as a tie: lavapipe (and
+/// most GPUs) snap vertices to 2⁻⁸ pixel and work in f32; four times that step
+/// covers both. (Vulkan allows rasterisers as coarse as 2⁻⁴ pixel, on which
+/// this test would count more pixels as disagreeing.)
 const TIE_SHIFT: Real = 1.0 / 64.0;
 
 /// The pixels where the GPU's item buffer differs from the CPU's, and how
@@ -169,6 +170,17 @@ fn gpu_rows_are_the_same_bits_every_time() {
     gpu.rows_into(&queries[5..6], &mut one, &mut Cost::default())
         .unwrap();
     assert_eq!(one, a[5 * polys.len()..6 * polys.len()]);
+}
+
+#[test]
+fn too_large_a_hemicube_is_a_typed_error_before_any_work() {
+    // 3·2²⁰ texels a side exceeds every adapter's texture limit; refused before
+    // the 3·2⁴⁰ delta form factors would be computed.
+    let Some(ctx) = gpu_context() else { return };
+    let polys = presets::cornell().polygons();
+    let err = GpuHemicube::with_context(ctx, &polys, 1 << 20).unwrap_err();
+    assert!(matches!(err, GpuError::TooLarge(_)), "{err:?}");
+    assert!(err.to_string().contains("use a resolution"), "{err}");
 }
 
 #[test]
@@ -332,6 +344,20 @@ fn cli_refuses_bad_gpu_kernel_names() {
         assert!(
             err.contains("gpu-hemicube") && !err.contains("panicked"),
             "{bad}: {err}"
+        );
+    }
+    for method in ["gpu-hemicube:1", "gpu-hemicube:100000", "hemicube:100000"] {
+        let (ok, _, err) = radiosity(&[
+            "formfactor",
+            "cornell",
+            "--row",
+            "light",
+            "--method",
+            method,
+        ]);
+        assert!(
+            !ok && err.contains("4096") && !err.contains("panicked"),
+            "{method}: {err}"
         );
     }
     let (ok, _, err) = radiosity(&[

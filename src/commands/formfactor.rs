@@ -5,7 +5,8 @@
 use super::scene_args::SceneArgs;
 use anyhow::{Context, bail};
 use clap::Args;
-use radiosity::form_factor::gpu::GpuHemicube;
+use radiosity::classic::MAX_HEMICUBE_RESOLUTION;
+use radiosity::form_factor::gpu::{GpuContext, GpuHemicube};
 use radiosity::form_factor::hemicube::NO_SKIP;
 use radiosity::form_factor::{
     Cost, Hemicube, HemicubeScratch, Kernel, VisibilityOptions, estimate_counted, visibility,
@@ -160,9 +161,11 @@ fn kernels(args: &FormfactorArgs) -> anyhow::Result<Vec<Method>> {
                     .trim()
                     .parse()
                     .ok()
-                    .filter(|&r: &usize| r >= 2)
+                    .filter(|r: &usize| (2..=MAX_HEMICUBE_RESOLUTION).contains(r))
                     .with_context(|| {
-                        format!("`{name}`: give gpu-hemicube or gpu-hemicube:N with N ≥ 2")
+                        format!(
+                            "`{name}`: give gpu-hemicube or gpu-hemicube:N with N in 2..={MAX_HEMICUBE_RESOLUTION}"
+                        )
                     })?,
                 None if rest.is_empty() => args.resolution,
                 None => bail!("unknown kernel `{name}`: did you mean gpu-hemicube:N?"),
@@ -382,21 +385,25 @@ fn gpu_sums(
     let surfaces = setup.names.len();
     let n = setup.polygons.len();
     let mut cost = Cost::default();
-    let gpu = GpuHemicube::new(&setup.polygons, resolution)?;
+    let context = GpuContext::new()?;
+    let gpu = GpuHemicube::with_context(context.clone(), &setup.polygons, resolution)?;
     let mut rows = vec![0.0; from.len() * n];
     gpu.polygon_rows_into(from, args.hemicube_points, &mut rows, &mut cost)?;
     let mut free_rows = Vec::new();
     let mut targets = 0;
     if let Some(to) = only {
-        let subset: Vec<Polygon> = setup
-            .patches_of(to)
-            .iter()
-            .map(|&q| setup.polygons[q])
-            .collect();
+        let members = setup.patches_of(to);
+        let subset: Vec<Polygon> = members.iter().map(|&q| setup.polygons[q]).collect();
         targets = subset.len();
-        let gpu_to = GpuHemicube::new(&subset, resolution)?;
-        let sources: Vec<(Polygon, u32)> =
-            from.iter().map(|&p| (setup.polygons[p], NO_SKIP)).collect();
+        let gpu_to = GpuHemicube::with_context(context, &subset, resolution)?;
+        // A source inside the receiving surface is left out, as the CPU's subset leaves it.
+        let sources: Vec<(Polygon, u32)> = from
+            .iter()
+            .map(|&p| {
+                let skip = members.iter().position(|&q| q == p);
+                (setup.polygons[p], skip.map_or(NO_SKIP, |k| k as u32))
+            })
+            .collect();
         free_rows = vec![0.0; from.len() * targets];
         gpu_to.source_rows_into(&sources, args.hemicube_points, &mut free_rows, &mut cost)?;
     }
@@ -455,6 +462,16 @@ pub fn run(args: &FormfactorArgs) -> anyhow::Result<()> {
         bail!("--order and --hemicube-points must be at least 1");
     }
     let kernels = kernels(args)?;
+    for k in &kernels {
+        if let Method::Cpu(Kernel::Hemicube { resolution }) | Method::Gpu { resolution } = *k
+            && resolution > MAX_HEMICUBE_RESOLUTION
+        {
+            bail!(
+                "`{}`: the hemicube resolution must be at most {MAX_HEMICUBE_RESOLUTION}",
+                k.full_name()
+            );
+        }
+    }
     let scene = args.scene.load_geometry()?;
     let setup = Setup::new(&scene);
     let json = if let Some(name) = &args.row {

@@ -733,13 +733,18 @@ fn read_cases() -> Result<Vec<Case>, ExperimentError> {
 /// samples × samples grid (the midpoint rule of the CPU kernels), all in one
 /// batch.
 fn gpu_case(
+    context: Option<crate::form_factor::gpu::GpuContext>,
     case: &Case,
     resolution: usize,
     samples: usize,
     cost: &mut Cost,
 ) -> Result<Real, crate::form_factor::gpu::GpuError> {
-    use crate::form_factor::gpu::{GpuHemicube, HemicubeQuery};
-    let gpu = GpuHemicube::new(std::slice::from_ref(&case.source), resolution)?;
+    use crate::form_factor::gpu::{GpuContext, GpuHemicube, HemicubeQuery};
+    let context = match context {
+        Some(c) => c,
+        None => GpuContext::new()?,
+    };
+    let gpu = GpuHemicube::with_context(context, std::slice::from_ref(&case.source), resolution)?;
     let (queries, weights): (Vec<HemicubeQuery>, Vec<Real>) = match &case.receiver {
         Receiver::Point(x, n) => (
             vec![HemicubeQuery {
@@ -797,7 +802,19 @@ fn run_form_factor(cell: &Cell, result: &mut CellResult) -> Result<(), Experimen
         .collect();
     let start = Instant::now();
     // The hemicube's delta form factors are computed once per cell (setup).
-    let cube = matches!(kernel, Kernel::Hemicube { .. }).then(|| Hemicube::new(resolution));
+    let cube =
+        (matches!(kernel, Kernel::Hemicube { .. }) && !on_gpu).then(|| Hemicube::new(resolution));
+    // The GPU's device, found once per cell (setup); each case uploads its source.
+    let gpu =
+        match on_gpu {
+            true => Some(crate::form_factor::gpu::GpuContext::new().map_err(|e| {
+                ExperimentError::Cell {
+                    label: cell.id.clone(),
+                    message: e.to_string(),
+                }
+            })?),
+            false => None,
+        };
     let setup = start.elapsed().as_secs_f64();
     let mut scratch = HemicubeScratch::default();
     let mut cost = Cost::default();
@@ -832,12 +849,11 @@ fn run_form_factor(cell: &Cell, result: &mut CellResult) -> Result<(), Experimen
     let mut max_rel: Real = 0.0;
     for case in &cases {
         let f = match (&case.receiver, &kernel) {
-            _ if on_gpu => gpu_case(case, resolution, samples, &mut cost).map_err(|e| {
-                ExperimentError::Cell {
+            _ if gpu.is_some() => gpu_case(gpu.clone(), case, resolution, samples, &mut cost)
+                .map_err(|e| ExperimentError::Cell {
                     label: cell.id.clone(),
                     message: e.to_string(),
-                }
-            })?,
+                })?,
             (Receiver::Point(x, n), _) => at_point(*x, *n, &case.source, &mut cost),
             (Receiver::Polygon(p), Kernel::Quadrature { .. } | Kernel::AdaptiveQuadrature) => {
                 estimate_counted(p, &case.source, &kernel, &mut cost)

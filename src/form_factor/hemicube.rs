@@ -79,7 +79,7 @@ impl Hemicube {
     /// four side faces have `resolution × resolution/2` (resolution rounded up to
     /// an even number ≥ 2), with its delta form factors.
     pub fn new(resolution: usize) -> Hemicube {
-        let res = (resolution.max(2) + 1) & !1;
+        let res = Hemicube::even_resolution(resolution);
         let half = res / 2;
         let px = 2.0 / res as Real;
         // The exact form factor of a square [a0, a1] × [b0, b1] on the plane w = 1
@@ -148,6 +148,12 @@ impl Hemicube {
             top,
             side,
         }
+    }
+
+    /// The resolution [`Hemicube::new`] makes of `resolution`: rounded up to
+    /// an even number ≥ 2 (saturating).
+    pub fn even_resolution(resolution: usize) -> usize {
+        resolution.max(2).saturating_add(1) & !1
     }
 
     /// Pixels along the top face's side (even).

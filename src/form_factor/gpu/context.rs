@@ -2,6 +2,7 @@
 //! validation errors caught as [`GpuError`] instead of panics.
 
 use std::future::Future;
+use std::sync::{Arc, Mutex};
 
 /// Why the GPU kernel cannot run.
 #[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
@@ -35,8 +36,9 @@ pub enum GpuError {
 }
 
 /// A device and queue on the first adapter wgpu offers, high performance
-/// preferred.
-#[derive(Debug)]
+/// preferred. Cheap to clone (the device and queue are shared handles), so
+/// that one device serves many kernels.
+#[derive(Clone, Debug)]
 pub struct GpuContext {
     /// The device.
     pub device: wgpu::Device,
@@ -46,6 +48,9 @@ pub struct GpuContext {
     pub limits: wgpu::Limits,
     /// The adapter's name and driver, for reports.
     pub adapter: String,
+    /// Errors outside any error scope (wgpu would panic on them), and the
+    /// reason the device was lost: reported by the next [`GpuContext::checked`].
+    uncaptured: Arc<Mutex<Option<String>>>,
 }
 
 impl GpuContext {
@@ -80,28 +85,53 @@ impl GpuContext {
             adapter: name.clone(),
             message: e.to_string(),
         })?;
+        let uncaptured: Arc<Mutex<Option<String>>> = Arc::default();
+        let sink = uncaptured.clone();
+        device.on_uncaptured_error(Arc::new(move |e: wgpu::Error| {
+            record(&sink, e.to_string());
+        }));
+        let sink = uncaptured.clone();
+        device.set_device_lost_callback(move |reason, message| {
+            record(&sink, format!("device lost ({reason:?}): {message}"));
+        });
         Ok(GpuContext {
             device,
             queue,
             limits,
             adapter: name,
+            uncaptured,
         })
     }
 
-    /// Runs `work` with wgpu's validation and out-of-memory errors caught:
-    /// the first becomes [`GpuError::Failed`].
+    /// Runs `work` with wgpu's internal, out-of-memory and validation errors
+    /// caught: the first, or an error recorded outside any scope (a lost
+    /// device), becomes [`GpuError::Failed`].
     pub fn checked<T>(&self, work: impl FnOnce() -> T) -> Result<T, GpuError> {
+        let internal = self.device.push_error_scope(wgpu::ErrorFilter::Internal);
         let memory = self.device.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
         let validation = self.device.push_error_scope(wgpu::ErrorFilter::Validation);
         let out = work();
-        let errors = [block_on(validation.pop()), block_on(memory.pop())];
-        match errors.into_iter().flatten().next() {
-            Some(e) => Err(GpuError::Failed {
+        let errors = [
+            block_on(validation.pop()),
+            block_on(memory.pop()),
+            block_on(internal.pop()),
+        ];
+        let first = errors.into_iter().flatten().next().map(|e| e.to_string());
+        match first.or_else(|| self.take_uncaptured()) {
+            Some(message) => Err(GpuError::Failed {
                 adapter: self.adapter.clone(),
-                message: e.to_string(),
+                message,
             }),
             None => Ok(out),
         }
+    }
+
+    /// The error recorded outside any scope since the last call, if any.
+    pub fn take_uncaptured(&self) -> Option<String> {
+        self.uncaptured
+            .lock()
+            .unwrap_or_else(|p| p.into_inner())
+            .take()
     }
 
     /// Waits until the device has finished all submitted work.
@@ -114,6 +144,13 @@ impl GpuContext {
                 message: e.to_string(),
             })
     }
+}
+
+/// Keeps the first error recorded.
+fn record(sink: &Mutex<Option<String>>, message: String) {
+    sink.lock()
+        .unwrap_or_else(|p| p.into_inner())
+        .get_or_insert(message);
 }
 
 fn block_on<F: Future>(f: F) -> F::Output {

@@ -102,10 +102,9 @@ impl GpuHemicube {
         polygons: &[Polygon],
         resolution: usize,
     ) -> Result<GpuHemicube, GpuError> {
-        let cpu = Hemicube::new(resolution);
-        let res = cpu.resolution();
+        let res = Hemicube::even_resolution(resolution);
         let limits = &context.limits;
-        let atlas_rows = 3 * res;
+        let atlas_rows = res.saturating_mul(3);
         if atlas_rows > limits.max_texture_dimension_2d as usize {
             return Err(GpuError::TooLarge(format!(
                 "hemicube resolution {res} needs a {res} × {atlas_rows} texture; `{}` allows \
@@ -115,18 +114,38 @@ impl GpuHemicube {
                 (limits.max_texture_dimension_2d / 3) & !1
             )));
         }
-        let storage = limits.max_storage_buffer_binding_size as usize;
-        let delta_bytes = atlas_rows * res * 8;
-        let row_bytes = polygons.len().max(1) * 8;
-        if delta_bytes > storage || row_bytes > storage {
+        // Every buffer within what the adapter binds and allocates.
+        let storage = limits
+            .max_storage_buffer_binding_size
+            .min(limits.max_buffer_size);
+        let delta_bytes = (atlas_rows * res * 8) as u64;
+        let row_bytes = polygons.len().max(1) as u64 * 8;
+        let vertex_bytes = polygons.iter().map(|p| p.len() as u64).sum::<u64>()
+            * std::mem::size_of::<GpuVertex>() as u64;
+        let index_bytes = polygons
+            .iter()
+            .map(|p| p.len().saturating_sub(2) as u64 * 12)
+            .sum::<u64>();
+        if delta_bytes > storage
+            || row_bytes > storage
+            || vertex_bytes.max(index_bytes) > limits.max_buffer_size
+        {
             return Err(GpuError::TooLarge(format!(
-                "{} polygons at hemicube resolution {res} need storage buffers of {} bytes; `{}` \
-                 binds at most {storage}",
+                "{} polygons at hemicube resolution {res} need buffers of {} bytes; `{}` \
+                 allocates at most {} (and binds {storage}): use fewer elements (a larger \
+                 --max-edge), a lower resolution, or the CPU kernel",
                 polygons.len(),
-                delta_bytes.max(row_bytes),
-                context.adapter
+                delta_bytes
+                    .max(row_bytes)
+                    .max(vertex_bytes)
+                    .max(index_bytes),
+                context.adapter,
+                limits.max_buffer_size
             )));
         }
+        let storage = storage as usize;
+        let row_bytes = row_bytes as usize;
+        let cpu = Hemicube::new(res);
         let layer_bytes = atlas_rows * res * 8;
         let batch = (BATCH_TEXTURE_BYTES / layer_bytes)
             .min(storage / row_bytes)
@@ -178,10 +197,11 @@ impl GpuHemicube {
             deltas.extend(cpu.side_deltas().iter().map(|&d| fixed(d)));
         }
 
-        let device = &context.device;
+        let (device, queue) = (&context.device, &context.queue);
         let built = context.checked(|| {
             build_resources(
                 device,
+                queue,
                 res,
                 batch,
                 polygons.len(),
@@ -325,12 +345,14 @@ impl GpuHemicube {
         let padded = (res * 4).div_ceil(256) * 256;
         let _turn = self.turn.lock().unwrap_or_else(|p| p.into_inner());
         let ctx = &self.context;
-        let buffer = ctx.device.create_buffer(&wgpu::BufferDescriptor {
-            label: Some("hemicube items readback"),
-            size: u64::from(padded * rows),
-            usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
-            mapped_at_creation: false,
-        });
+        let buffer = ctx.checked(|| {
+            ctx.device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some("hemicube items readback"),
+                size: u64::from(padded * rows),
+                usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
+                mapped_at_creation: false,
+            })
+        })?;
         ctx.checked(|| {
             self.write_faces(std::slice::from_ref(query));
             let mut encoder = ctx.device.create_command_encoder(&Default::default());
@@ -416,8 +438,12 @@ impl GpuHemicube {
     fn query_faces(&self, q: &HemicubeQuery) -> [GpuFace; 5] {
         let n = q.normal.normalize_or_zero();
         if n == Vec3::ZERO || !q.centre.is_finite() {
-            // w = 0 with z = near > 0: every vertex falls outside the clip volume.
-            return [GpuFace::default(); 5];
+            // Clip (0, 0, 1, 0): z > w for every vertex, outside the clip volume.
+            let outside = GpuFace {
+                eye: [0.0, 0.0, 0.0, 1.0],
+                ..GpuFace::default()
+            };
+            return [outside; 5];
         }
         let (t, b) = orthonormal_basis(n);
         let far = self
@@ -425,7 +451,8 @@ impl GpuHemicube {
             .iter()
             .map(|c| (*c - q.centre).length())
             .fold(0.0, Real::max);
-        let near = (NEAR_FRACTION * far).max(Real::MIN_POSITIVE) as f32;
+        // Positive in f32 even for a point-sized scene, so that depths order.
+        let near = ((NEAR_FRACTION * far) as f32).max(f32::MIN_POSITIVE);
         let eye = f32x3(q.centre - self.origin);
         std::array::from_fn(|face| {
             let [a, up, w] = face_axes(t, b, n, face);
@@ -488,32 +515,35 @@ impl GpuHemicube {
         }
     }
 
-    /// Maps `buffer`'s first `bytes`, copies them out as words, unmaps.
+    /// Maps `buffer`'s first `bytes`, copies them out as words, unmaps; wgpu's
+    /// errors on the way are caught as [`GpuError`].
     fn read_back(&self, buffer: &wgpu::Buffer, bytes: u64) -> Result<Vec<u32>, GpuError> {
         let ctx = &self.context;
-        let done: Arc<Mutex<Option<Result<(), wgpu::BufferAsyncError>>>> = Arc::default();
-        let flag = done.clone();
-        buffer.map_async(wgpu::MapMode::Read, ..bytes, move |r| {
-            *flag.lock().unwrap_or_else(|p| p.into_inner()) = Some(r);
-        });
-        ctx.wait()?;
         let failed = |message: String| GpuError::Failed {
             adapter: ctx.adapter.clone(),
             message,
         };
+        let done: Arc<Mutex<Option<Result<(), wgpu::BufferAsyncError>>>> = Arc::default();
+        let flag = done.clone();
+        ctx.checked(|| {
+            buffer.map_async(wgpu::MapMode::Read, ..bytes, move |r| {
+                *flag.lock().unwrap_or_else(|p| p.into_inner()) = Some(r);
+            });
+        })?;
+        ctx.wait()?;
         match done.lock().unwrap_or_else(|p| p.into_inner()).take() {
             Some(Ok(())) => {}
             Some(Err(e)) => return Err(failed(e.to_string())),
             None => return Err(failed("the readback was never mapped".into())),
         }
-        let words = {
-            let view = buffer
+        ctx.checked(|| {
+            let words = buffer
                 .get_mapped_range(..bytes)
-                .map_err(|e| failed(e.to_string()))?;
-            bytemuck::cast_slice::<u8, u32>(&view).to_vec()
-        };
-        buffer.unmap();
-        Ok(words)
+                .map(|view| bytemuck::cast_slice::<u8, u32>(&view).to_vec())
+                .map_err(|e| failed(e.to_string()));
+            buffer.unmap();
+            words
+        })?
     }
 }
 
@@ -534,8 +564,10 @@ struct Resources {
 }
 
 /// The pipelines, buffers and textures of a batch of `batch` hemicubes.
+#[allow(clippy::too_many_arguments)]
 fn build_resources(
     device: &wgpu::Device,
+    queue: &wgpu::Queue,
     res: usize,
     batch: usize,
     polygons: usize,
@@ -543,7 +575,18 @@ fn build_resources(
     indices: &[u32],
     deltas: &[[u32; 2]],
 ) -> Resources {
-    use wgpu::util::DeviceExt;
+    // Buffers with contents: created unmapped and written by the queue, so
+    // that a failed allocation is an error in the caller's scope, not a panic.
+    let filled = |label: &str, contents: &[u8], usage: wgpu::BufferUsages| {
+        let buffer = device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some(label),
+            size: contents.len() as u64,
+            usage: usage | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        queue.write_buffer(&buffer, 0, contents);
+        buffer
+    };
     let shader = device.create_shader_module(wgpu::ShaderModuleDescriptor {
         label: Some("hemicube.wgsl"),
         source: wgpu::ShaderSource::Wgsl(include_str!("hemicube.wgsl").into()),
@@ -569,7 +612,9 @@ fn build_resources(
         depth_stencil: Some(wgpu::DepthStencilState {
             format: wgpu::TextureFormat::Depth32Float,
             depth_write_enabled: Some(true),
-            // The larger near/w is the nearer; on a tie the later (larger) index wins.
+            // The larger near/w is the nearer; on a tie the later (larger) index
+            // wins (the CPU gives a tie to the larger tag, a back face's
+            // u32::MAX over any front: another tie the two may settle apart).
             depth_compare: Some(wgpu::CompareFunction::GreaterEqual),
             stencil: Default::default(),
             bias: Default::default(),
@@ -651,32 +696,28 @@ fn build_resources(
     } else {
         bytemuck::cast_slice(vertices)
     };
-    let vertex_buffer = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-        label: Some("hemicube vertices"),
-        contents: vertex_bytes,
-        usage: wgpu::BufferUsages::VERTEX,
-    });
+    let vertex_buffer = filled(
+        "hemicube vertices",
+        vertex_bytes,
+        wgpu::BufferUsages::VERTEX,
+    );
     let index_bytes: &[u8] = if indices.is_empty() {
         &[0; 4]
     } else {
         bytemuck::cast_slice(indices)
     };
-    let index_buffer = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-        label: Some("hemicube indices"),
-        contents: index_bytes,
-        usage: wgpu::BufferUsages::INDEX,
-    });
+    let index_buffer = filled("hemicube indices", index_bytes, wgpu::BufferUsages::INDEX);
     let faces = device.create_buffer(&wgpu::BufferDescriptor {
         label: Some("hemicube faces"),
         size: (batch * 5 * std::mem::size_of::<GpuFace>()) as u64,
         usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
         mapped_at_creation: false,
     });
-    let delta_buffer = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-        label: Some("hemicube deltas"),
-        contents: bytemuck::cast_slice(deltas),
-        usage: wgpu::BufferUsages::STORAGE,
-    });
+    let delta_buffer = filled(
+        "hemicube deltas",
+        bytemuck::cast_slice(deltas),
+        wgpu::BufferUsages::STORAGE,
+    );
     let row_bytes = (batch * polygons.max(1) * 8) as u64;
     let rows = device.create_buffer(&wgpu::BufferDescriptor {
         label: Some("hemicube rows"),
@@ -692,11 +733,11 @@ fn build_resources(
         usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
         mapped_at_creation: false,
     });
-    let dims = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-        label: Some("hemicube dims"),
-        contents: bytemuck::cast_slice(&[polygons as u32, w, h, 0]),
-        usage: wgpu::BufferUsages::UNIFORM,
-    });
+    let dims = filled(
+        "hemicube dims",
+        bytemuck::cast_slice(&[polygons as u32, w, h, 0]),
+        wgpu::BufferUsages::UNIFORM,
+    );
     let render_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
         label: Some("hemicube render"),
         layout: &render.get_bind_group_layout(0),

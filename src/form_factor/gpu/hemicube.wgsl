@@ -43,9 +43,11 @@ fn vs_main(
     var out: VertexOut;
     // The polygon's plane seen from the eye: d < 0 is its front.
     let d = dot(normal, r);
-    // Left out, or exactly edge-on (a polygon coplanar with the centre to f32
-    // rounding projects onto the horizon, below every pixel centre, and needs
-    // no test): behind the near plane, culled.
+    // Left out, or seen exactly edge-on from this vertex: behind the near
+    // plane, culled. (A polygon whose plane passes through the centre projects
+    // onto a line, its great circle, and covers no pixel centre whatever its
+    // f32 rounding; a triangle culled at only some of its vertices collapses
+    // to such a sliver.)
     if item == f.skip || d == 0.0 {
         out.clip = vec4<f32>(0.0, 0.0, -1.0, 1.0);
         out.tag = 0u;

@@ -8,10 +8,15 @@
 //! the same faces, pixel grid, delta form factors (the CPU's, uploaded in
 //! fixed point and summed exactly in integers), tags and back-face rule. What
 //! differs is the rasteriser: the hardware snaps vertices to its sub-pixel
-//! grid (2⁻⁸ pixel on Vulkan) and works in f32, so a pixel whose centre lies
-//! within that precision of a polygon's outline, or whose two nearest
-//! polygons are equally deep in f32, may show the other polygon. Those ties
-//! are the only source of disagreement; `tests/gpu_hemicube.rs` counts them.
+//! grid (Vulkan guarantees 2⁻⁴ pixel; lavapipe and most GPUs use 2⁻⁸) and
+//! works in f32, positions relative to the scene's centre. So a pixel whose
+//! centre lies within that precision of a polygon's outline, or whose two
+//! nearest polygons are equally deep in f32, may show the other polygon (on
+//! an exact depth tie the GPU keeps the later polygon, the CPU the larger tag,
+//! a back face over any front). Those ties are the only source of
+//! disagreement; `tests/gpu_hemicube.rs` counts them. The near plane sits at
+//! 10⁻⁹ of the farthest scene corner's distance (the CPU's at 10⁻⁹ of each
+//! polygon's own extent): they differ only for polygons passing that close.
 //!
 //! Any Vulkan, Metal or DX12 adapter serves, a software one included (Mesa's
 //! lavapipe: Debian's `mesa-vulkan-drivers`). Without one, [`GpuHemicube::new`]
