@@ -305,8 +305,18 @@ fn hemicube_matches_closed_forms_at_512() {
     for case in &cat.polygon_to_polygon {
         let polys = [polygon(&case.poly_i), polygon(&case.poly_j)];
         for kernel in row_kernels(&polys, 512) {
+            let rows = [kernel.polygon_row(0, 8), kernel.polygon_row(1, 8)];
+            // Reciprocity, A_i F_ij = A_j F_ji: each direction is within 1 % of
+            // Howell's reciprocal pair, so the two products within 2 %.
+            let (ab, ba) = (polys[0].area() * rows[0][1], polys[1].area() * rows[1][0]);
+            assert!(
+                (ab - ba).abs() <= 0.02 * ab.max(ba),
+                "{} {}: A_i F_ij = {ab} vs A_j F_ji = {ba}",
+                kernel.name,
+                case.name
+            );
             for (from, expect) in [(0, case.f_ij), (1, case.f_ji)] {
-                let out = kernel.polygon_row(from, 8);
+                let out = &rows[from];
                 let f = out[1 - from];
                 let err = relative_difference(f, expect, 1e-300);
                 assert!(
