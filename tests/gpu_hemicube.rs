@@ -200,9 +200,14 @@ fn no_adapter_is_a_typed_error_that_names_the_fix() {
 pub struct RowKernel {
     /// `cpu` or `gpu`.
     pub name: &'static str,
-    cpu: Option<Hemicube>,
-    gpu: Option<GpuHemicube>,
+    cube: Cube,
     polygons: Vec<Polygon>,
+}
+
+/// Which hemicube a [`RowKernel`] runs.
+enum Cube {
+    Cpu(Hemicube),
+    Gpu(Box<GpuHemicube>),
 }
 
 impl RowKernel {
@@ -210,8 +215,8 @@ impl RowKernel {
     pub fn polygon_row(&self, from: usize, order: usize) -> Vec<Real> {
         let mut out = vec![0.0; self.polygons.len()];
         let mut cost = Cost::default();
-        match (&self.cpu, &self.gpu) {
-            (Some(cpu), _) => cpu.polygon_row_into(
+        match &self.cube {
+            Cube::Cpu(cpu) => cpu.polygon_row_into(
                 &self.polygons,
                 from,
                 order,
@@ -219,10 +224,9 @@ impl RowKernel {
                 &mut out,
                 &mut cost,
             ),
-            (_, Some(gpu)) => gpu
+            Cube::Gpu(gpu) => gpu
                 .polygon_rows_into(&[from], order, &mut out, &mut cost)
                 .unwrap(),
-            _ => unreachable!(),
         }
         out
     }
@@ -240,9 +244,9 @@ impl RowKernel {
         skip: u32,
     ) -> Vec<Real> {
         let mut cost = Cost::default();
-        match (&self.cpu, &self.gpu) {
-            (Some(cpu), _) => cpu.row(&self.polygons, x, n, skip, &mut cost),
-            (_, Some(gpu)) => {
+        match &self.cube {
+            Cube::Cpu(cpu) => cpu.row(&self.polygons, x, n, skip, &mut cost),
+            Cube::Gpu(gpu) => {
                 let mut out = vec![0.0; self.polygons.len()];
                 let q = HemicubeQuery {
                     centre: x,
@@ -252,7 +256,6 @@ impl RowKernel {
                 gpu.rows_into(&[q], &mut out, &mut cost).unwrap();
                 out
             }
-            _ => unreachable!(),
         }
     }
 }
@@ -262,15 +265,15 @@ impl RowKernel {
 pub fn row_kernels(polygons: &[Polygon], res: usize) -> Vec<RowKernel> {
     let mut out = vec![RowKernel {
         name: "cpu",
-        cpu: Some(Hemicube::new(res)),
-        gpu: None,
+        cube: Cube::Cpu(Hemicube::new(res)),
         polygons: polygons.to_vec(),
     }];
     if let Some(ctx) = gpu_context() {
         out.push(RowKernel {
             name: "gpu",
-            cpu: None,
-            gpu: Some(GpuHemicube::with_context(ctx, polygons, res).unwrap()),
+            cube: Cube::Gpu(Box::new(
+                GpuHemicube::with_context(ctx, polygons, res).unwrap(),
+            )),
             polygons: polygons.to_vec(),
         });
     }
@@ -359,17 +362,8 @@ fn cli_refuses_bad_gpu_kernel_names() {
             !ok && err.contains("4096") && !err.contains("panicked"),
             "{method}: {err}"
         );
+        if method.starts_with("gpu-") {
+            assert!(err.contains("gpu-hemicube:N"), "{method}: {err}");
+        }
     }
-    let (ok, _, err) = radiosity(&[
-        "formfactor",
-        "cornell",
-        "--row",
-        "light",
-        "--method",
-        "gpu-hemicube:1",
-    ]);
-    assert!(
-        !ok && err.contains("gpu-hemicube:N") && !err.contains("panicked"),
-        "{err}"
-    );
 }

@@ -108,14 +108,9 @@ impl<'a> FormFactors<'a> {
     /// the same patch. For the hemicube this computes i's whole row (slow: use
     /// [`FormFactors::row`]).
     pub fn entry(&self, i: usize, j: usize) -> Result<(Real, Cost), ClassicError> {
-        if self.gpu.is_some() {
+        if self.hemicube.is_some() || self.gpu.is_some() {
             let mut out = vec![0.0; self.len()];
             let cost = self.row(i, &mut out)?;
-            return Ok((out[j], cost));
-        }
-        if let Some((cube, _)) = &self.hemicube {
-            let mut out = vec![0.0; self.len()];
-            let cost = self.hemicube_row(cube, i, &mut HemicubeScratch::default(), &mut out);
             return Ok((out[j], cost));
         }
         Ok(self.pair(i, j))
@@ -269,7 +264,7 @@ impl ColumnSource for FormFactors<'_> {
                     self.hemicube_row(cube, shooter, &mut guard, out)
                 }
                 None => self
-                    .rows(shooter..shooter + 1, out)
+                    .row(shooter, out)
                     .map_err(|e| SolveError::Kernel(e.to_string()))?,
             };
             let el = &self.elements.elements;

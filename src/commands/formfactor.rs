@@ -5,7 +5,7 @@
 use super::scene_args::SceneArgs;
 use anyhow::{Context, bail};
 use clap::Args;
-use radiosity::classic::MAX_HEMICUBE_RESOLUTION;
+use radiosity::classic::{ClassicKernel, MAX_HEMICUBE_RESOLUTION};
 use radiosity::form_factor::gpu::{GpuContext, GpuHemicube};
 use radiosity::form_factor::hemicube::NO_SKIP;
 use radiosity::form_factor::{
@@ -151,24 +151,16 @@ impl Method {
 fn kernels(args: &FormfactorArgs) -> anyhow::Result<Vec<Method>> {
     let mut out = Vec::new();
     for name in args.method.split(',').map(str::trim) {
-        if let Some(rest) = name
-            .get(..12)
-            .filter(|p| p.eq_ignore_ascii_case("gpu-hemicube"))
-            .map(|_| &name[12..])
+        // The GPU hemicube is spelt as the classical kernel spells it.
+        if name
+            .get(..4)
+            .is_some_and(|p| p.eq_ignore_ascii_case("gpu-"))
         {
-            let resolution = match rest.strip_prefix(':') {
-                Some(r) => r
-                    .trim()
-                    .parse()
-                    .ok()
-                    .filter(|r: &usize| (2..=MAX_HEMICUBE_RESOLUTION).contains(r))
-                    .with_context(|| {
-                        format!(
-                            "`{name}`: give gpu-hemicube or gpu-hemicube:N with N in 2..={MAX_HEMICUBE_RESOLUTION}"
-                        )
-                    })?,
-                None if rest.is_empty() => args.resolution,
-                None => bail!("unknown kernel `{name}`: did you mean gpu-hemicube:N?"),
+            let resolution = match ClassicKernel::from_name(name)? {
+                // A bare name takes its resolution from --resolution.
+                ClassicKernel::GpuHemicube { .. } if !name.contains(':') => args.resolution,
+                ClassicKernel::GpuHemicube { resolution } => resolution,
+                _ => bail!("unknown kernel `{name}`: the GPU kernel is gpu-hemicube[:N]"),
             };
             out.push(Method::Gpu { resolution });
             continue;

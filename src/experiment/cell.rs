@@ -728,23 +728,32 @@ fn read_cases() -> Result<Vec<Case>, ExperimentError> {
     Ok(cases)
 }
 
+/// The centres (u, v) of a samples × samples grid over the parameter square,
+/// u outer: the receiver points of the form-factor experiments' midpoint rule.
+fn midpoint_grid(samples: usize) -> impl Iterator<Item = (Real, Real)> {
+    let h = 1.0 / samples as Real;
+    (0..samples).flat_map(move |a| {
+        (0..samples).map(move |b| ((a as Real + 0.5) * h, (b as Real + 0.5) * h))
+    })
+}
+
 /// One closed-form case by the GPU hemicube: the source alone on the device,
 /// one hemicube at the receiving point, or at the centres of the receiver's
 /// samples × samples grid (the midpoint rule of the CPU kernels), all in one
 /// batch.
 fn gpu_case(
-    context: Option<crate::form_factor::gpu::GpuContext>,
+    context: &crate::form_factor::gpu::GpuContext,
     case: &Case,
     resolution: usize,
     samples: usize,
     cost: &mut Cost,
 ) -> Result<Real, crate::form_factor::gpu::GpuError> {
-    use crate::form_factor::gpu::{GpuContext, GpuHemicube, HemicubeQuery};
-    let context = match context {
-        Some(c) => c,
-        None => GpuContext::new()?,
-    };
-    let gpu = GpuHemicube::with_context(context, std::slice::from_ref(&case.source), resolution)?;
+    use crate::form_factor::gpu::{GpuHemicube, HemicubeQuery};
+    let gpu = GpuHemicube::with_context(
+        context.clone(),
+        std::slice::from_ref(&case.source),
+        resolution,
+    )?;
     let (queries, weights): (Vec<HemicubeQuery>, Vec<Real>) = match &case.receiver {
         Receiver::Point(x, n) => (
             vec![HemicubeQuery {
@@ -756,12 +765,8 @@ fn gpu_case(
         ),
         Receiver::Polygon(p) => {
             let h = 1.0 / samples as Real;
-            (0..samples * samples)
-                .map(|k| {
-                    let (u, v) = (
-                        (k / samples) as Real * h + 0.5 * h,
-                        (k % samples) as Real * h + 0.5 * h,
-                    );
+            midpoint_grid(samples)
+                .map(|(u, v)| {
                     (
                         HemicubeQuery {
                             centre: p.point_at(u, v),
@@ -849,11 +854,14 @@ fn run_form_factor(cell: &Cell, result: &mut CellResult) -> Result<(), Experimen
     let mut max_rel: Real = 0.0;
     for case in &cases {
         let f = match (&case.receiver, &kernel) {
-            _ if gpu.is_some() => gpu_case(gpu.clone(), case, resolution, samples, &mut cost)
-                .map_err(|e| ExperimentError::Cell {
-                    label: cell.id.clone(),
-                    message: e.to_string(),
-                })?,
+            _ if let Some(context) = &gpu => {
+                gpu_case(context, case, resolution, samples, &mut cost).map_err(|e| {
+                    ExperimentError::Cell {
+                        label: cell.id.clone(),
+                        message: e.to_string(),
+                    }
+                })?
+            }
             (Receiver::Point(x, n), _) => at_point(*x, *n, &case.source, &mut cost),
             (Receiver::Polygon(p), Kernel::Quadrature { .. } | Kernel::AdaptiveQuadrature) => {
                 estimate_counted(p, &case.source, &kernel, &mut cost)
@@ -864,12 +872,9 @@ fn run_form_factor(cell: &Cell, result: &mut CellResult) -> Result<(), Experimen
                 let n = p.normal();
                 let h = 1.0 / samples as Real;
                 let mut acc = 0.0;
-                for a in 0..samples {
-                    for b in 0..samples {
-                        let (u, v) = ((a as Real + 0.5) * h, (b as Real + 0.5) * h);
-                        acc += p.jacobian_at(u, v)
-                            * at_point(p.point_at(u, v), n, &case.source, &mut cost);
-                    }
+                for (u, v) in midpoint_grid(samples) {
+                    acc += p.jacobian_at(u, v)
+                        * at_point(p.point_at(u, v), n, &case.source, &mut cost);
                 }
                 acc * h * h / p.area()
             }

@@ -6,7 +6,7 @@
 use super::context::{GpuContext, GpuError};
 use crate::form_factor::Cost;
 use crate::form_factor::hemicube::{Hemicube, face_axes, orthonormal_basis, placements};
-use crate::geometry::Polygon;
+use crate::geometry::{Aabb, Polygon};
 use crate::math::{Real, Vec3};
 use bytemuck::{Pod, Zeroable};
 use std::sync::{Arc, Mutex};
@@ -67,25 +67,14 @@ pub struct GpuHemicube {
     resolution: usize,
     /// The scene's polygons (their hemicube placements are computed here).
     scene: Vec<Polygon>,
-    polygons: usize,
     /// Triangle-list indices (three per triangle of each polygon's fan).
     indices: u32,
     /// Positions on the device are relative to this point (the scene's centre).
     origin: Vec3,
     corners: [Vec3; 8],
     batch: usize,
-    render: wgpu::RenderPipeline,
-    accumulate: wgpu::ComputePipeline,
-    vertex_buffer: wgpu::Buffer,
-    index_buffer: wgpu::Buffer,
-    faces: wgpu::Buffer,
-    rows: wgpu::Buffer,
-    readback: wgpu::Buffer,
-    render_group: wgpu::BindGroup,
-    accumulate_group: wgpu::BindGroup,
-    items: wgpu::Texture,
-    item_layers: Vec<wgpu::TextureView>,
-    depth_layers: Vec<wgpu::TextureView>,
+    /// The pipelines, buffers and textures on the device.
+    gpu: Resources,
     turn: Mutex<()>,
 }
 
@@ -153,7 +142,12 @@ impl GpuHemicube {
             .clamp(1, MAX_GPU_BATCH);
 
         // The scene, relative to its centre, one triangle fan per polygon.
-        let (lo, hi) = bounds(polygons);
+        let bbox = polygons.iter().fold(Aabb::EMPTY, |b, p| b.union(p.bbox()));
+        let (lo, hi) = if bbox.is_empty() {
+            (Vec3::ZERO, Vec3::ZERO)
+        } else {
+            (bbox.min, bbox.max)
+        };
         let origin = 0.5 * (lo + hi);
         let corners = std::array::from_fn(|k| {
             Vec3::new(
@@ -213,23 +207,11 @@ impl GpuHemicube {
         Ok(GpuHemicube {
             resolution: res,
             scene: polygons.to_vec(),
-            polygons: polygons.len(),
             indices: indices.len() as u32,
             origin,
             corners,
             batch,
-            render: built.render,
-            accumulate: built.accumulate,
-            vertex_buffer: built.vertex_buffer,
-            index_buffer: built.index_buffer,
-            faces: built.faces,
-            rows: built.rows,
-            readback: built.readback,
-            render_group: built.render_group,
-            accumulate_group: built.accumulate_group,
-            items: built.items,
-            item_layers: built.item_layers,
-            depth_layers: built.depth_layers,
+            gpu: built,
             turn: Mutex::new(()),
             context,
         })
@@ -252,12 +234,12 @@ impl GpuHemicube {
 
     /// The number of polygons (row length).
     pub fn len(&self) -> usize {
-        self.polygons
+        self.scene.len()
     }
 
     /// True for a scene without polygons.
     pub fn is_empty(&self) -> bool {
-        self.polygons == 0
+        self.scene.is_empty()
     }
 
     /// One row per query, `out[q·n + j] = F(query q → polygon j)`, visibility
@@ -269,7 +251,7 @@ impl GpuHemicube {
         out: &mut [Real],
         cost: &mut Cost,
     ) -> Result<(), GpuError> {
-        let n = self.polygons;
+        let n = self.scene.len();
         assert_eq!(out.len(), queries.len() * n, "one row per query");
         if n == 0 {
             return Ok(());
@@ -311,7 +293,7 @@ impl GpuHemicube {
         out: &mut [Real],
         cost: &mut Cost,
     ) -> Result<(), GpuError> {
-        let n = self.polygons;
+        let n = self.scene.len();
         assert_eq!(out.len(), sources.len() * n, "one row per source");
         out.fill(0.0);
         let mut queries = Vec::new();
@@ -359,7 +341,7 @@ impl GpuHemicube {
             self.encode_render(&mut encoder, 1);
             encoder.copy_texture_to_buffer(
                 wgpu::TexelCopyTextureInfo {
-                    texture: &self.items,
+                    texture: &self.gpu.items,
                     mip_level: 0,
                     origin: wgpu::Origin3d::ZERO,
                     aspect: wgpu::TextureAspect::All,
@@ -390,18 +372,18 @@ impl GpuHemicube {
 
     /// Renders and sums one batch (`queries.len()` ≤ batch) into `out`.
     fn run_batch(&self, queries: &[HemicubeQuery], out: &mut [Real]) -> Result<(), GpuError> {
-        let n = self.polygons;
+        let n = self.scene.len();
         let ctx = &self.context;
         let row_bytes = (queries.len() * n * 8) as u64;
         ctx.checked(|| {
             self.write_faces(queries);
             let mut encoder = ctx.device.create_command_encoder(&Default::default());
-            encoder.clear_buffer(&self.rows, 0, Some(row_bytes));
+            encoder.clear_buffer(&self.gpu.rows, 0, Some(row_bytes));
             self.encode_render(&mut encoder, queries.len());
             {
                 let mut pass = encoder.begin_compute_pass(&Default::default());
-                pass.set_pipeline(&self.accumulate);
-                pass.set_bind_group(0, &self.accumulate_group, &[]);
+                pass.set_pipeline(&self.gpu.accumulate);
+                pass.set_bind_group(0, &self.gpu.accumulate_group, &[]);
                 let res = self.resolution as u32;
                 pass.dispatch_workgroups(
                     res.div_ceil(8),
@@ -409,10 +391,10 @@ impl GpuHemicube {
                     queries.len() as u32,
                 );
             }
-            encoder.copy_buffer_to_buffer(&self.rows, 0, &self.readback, 0, row_bytes);
+            encoder.copy_buffer_to_buffer(&self.gpu.rows, 0, &self.gpu.readback, 0, row_bytes);
             ctx.queue.submit([encoder.finish()]);
         })?;
-        let words = self.read_back(&self.readback, row_bytes)?;
+        let words = self.read_back(&self.gpu.readback, row_bytes)?;
         for (o, w) in out.iter_mut().zip(words.chunks_exact(2)) {
             let fixed = u64::from(w[0]) | (u64::from(w[1]) << 32);
             *o = fixed as Real / FIXED_ONE;
@@ -428,7 +410,7 @@ impl GpuHemicube {
         }
         self.context
             .queue
-            .write_buffer(&self.faces, 0, bytemuck::cast_slice(&faces));
+            .write_buffer(&self.gpu.faces, 0, bytemuck::cast_slice(&faces));
     }
 
     /// The clip rows of one hemicube's faces. With (a, b, w) the face's
@@ -477,7 +459,7 @@ impl GpuHemicube {
             let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
                 label: Some("hemicube"),
                 color_attachments: &[Some(wgpu::RenderPassColorAttachment {
-                    view: &self.item_layers[slot],
+                    view: &self.gpu.item_layers[slot],
                     depth_slice: None,
                     resolve_target: None,
                     ops: wgpu::Operations {
@@ -486,7 +468,7 @@ impl GpuHemicube {
                     },
                 })],
                 depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
-                    view: &self.depth_layers[slot],
+                    view: &self.gpu.depth_layers[slot],
                     depth_ops: Some(wgpu::Operations {
                         load: wgpu::LoadOp::Clear(0.0),
                         store: wgpu::StoreOp::Discard,
@@ -497,10 +479,10 @@ impl GpuHemicube {
                 occlusion_query_set: None,
                 multiview_mask: None,
             });
-            pass.set_pipeline(&self.render);
-            pass.set_bind_group(0, &self.render_group, &[]);
-            pass.set_vertex_buffer(0, self.vertex_buffer.slice(..));
-            pass.set_index_buffer(self.index_buffer.slice(..), wgpu::IndexFormat::Uint32);
+            pass.set_pipeline(&self.gpu.render);
+            pass.set_bind_group(0, &self.gpu.render_group, &[]);
+            pass.set_vertex_buffer(0, self.gpu.vertex_buffer.slice(..));
+            pass.set_index_buffer(self.gpu.index_buffer.slice(..), wgpu::IndexFormat::Uint32);
             for face in 0..5u32 {
                 let (y, h) = if face == 0 {
                     (0, res)
@@ -548,6 +530,7 @@ impl GpuHemicube {
 }
 
 /// What [`build_resources`] makes.
+#[derive(Debug)]
 struct Resources {
     render: wgpu::RenderPipeline,
     accumulate: wgpu::ComputePipeline,
@@ -781,21 +764,6 @@ fn build_resources(
         items,
         item_layers,
         depth_layers,
-    }
-}
-
-/// The polygons' bounding box (the origin's point for none).
-fn bounds(polygons: &[Polygon]) -> (Vec3, Vec3) {
-    let mut lo = Vec3::splat(Real::INFINITY);
-    let mut hi = Vec3::splat(Real::NEG_INFINITY);
-    for v in polygons.iter().flat_map(|p| p.vertices()) {
-        lo = lo.min(*v);
-        hi = hi.max(*v);
-    }
-    if lo.x > hi.x {
-        (Vec3::ZERO, Vec3::ZERO)
-    } else {
-        (lo, hi)
     }
 }
 
