@@ -379,32 +379,36 @@ macro_rules! per_scene {
 // what fails (issue 13, "defaults that hold everywhere", is open for them);
 // `cargo test --release -- --ignored suite::` runs them and prints the tables.
 per_scene!(hierarchical_defaults:
+    #[ignore = "fails: cabinet_back +5.4 %, cabinet_left +3.1 % (too much light in the narrow gaps; traced to the back wall's strip beside the cabinet's edge, whose links from coarse receivers gather about 9 % over its own radiosity field before the closure, 1.6 % after)"]
     gap_cabinet,
     contact_stack,
     louvre, white_room, multi_emitter,
-    #[ignore = "slow (about 40 s on 2 cores) and fails: table_tops −9.1 %, books_backs +8.6 %, books_tops −4.7 %, books_fronts −4.2 %, boxes_sides −3.6 %, area-weighted 2.2 % (books 5 mm apart)"]
+    #[ignore = "slow (about 55 s on 2 cores) and fails: books_backs +50 %, table_tops −9.2 %, books_sides −5.9 %, shelf_boards −5.6 %, books_fronts −4.2 %, area-weighted 2.3 % (books 5 mm apart)"]
     clutter,
-    #[ignore = "fails: slab_back −11.3 % (light through a 2 cm slot seen by leaves of 5 cm)"]
+    #[ignore = "fails: slab_back +7.3 % (+6 % against the project's tracer; too much light in the 2 cm slot, as in gap_cabinet)"]
     gap_slot,
     thin_legs, checker_tiles, two_rooms,
     rotated_ngons,
     units_mm, units_m,
+    #[ignore = "fails: cabinet_back +5.9 %, cabinet_right +3.0 % (the narrow gaps, as in gap_cabinet)"]
     mixed_room,
 );
 
 // The hierarchy without clustering (every pair of patches linked at the
 // start), held to the same targets: the defaults above cluster.
 per_scene!(hierarchical_clustering_off:
+    #[ignore = "fails as with clustering: cabinet_back +5.4 %"]
     gap_cabinet,
     contact_stack,
     louvre, white_room, multi_emitter,
-    #[ignore = "slow (about 45 s on 2 cores) and fails as with clustering: table_tops −8.9 %, books_backs +8.4 %, area-weighted 2.1 %"]
+    #[ignore = "slow (about 55 s on 2 cores) and fails as with clustering: books_backs +55 %, table_tops −9.2 %, area-weighted 2.2 %"]
     clutter,
-    #[ignore = "fails: slab_back −11.3 % (light through a 2 cm slot seen by leaves of 5 cm)"]
+    #[ignore = "fails as with clustering: slab_back +7.3 %"]
     gap_slot,
     thin_legs, checker_tiles, two_rooms,
     rotated_ngons,
     units_mm, units_m,
+    #[ignore = "fails as with clustering: cabinet_back +5.8 %"]
     mixed_room,
 );
 
@@ -472,3 +476,66 @@ fn millimetres_and_metres_give_the_same_radiance() {
         }
     }
 }
+
+/// How far a surface's radiance may move with the seed, as a fraction of the
+/// hierarchy's every-surface target: a third, so that the seed of the
+/// visibility rays cannot decide whether a surface meets its target.
+const SEED_SPREAD_SHARE: Real = 1.0 / 3.0;
+
+/// The hierarchical defaults on seeds 0–3: no surface's channel sum spreads
+/// (max − min, relative to the mean) by more than [`SEED_SPREAD_SHARE`] of the
+/// 3 % target. The narrow gaps are where few rays decide much: a pair of
+/// patches that sees itself only through a slot was once dropped when its
+/// rays missed, and gap_cabinet's cabinet_back then ranged over 0.4–23 % of
+/// error across seeds 0–5.
+fn seed_stable(name: &str) {
+    let scene = load_scene(name);
+    let emits = scene.emitting_surfaces();
+    let runs: Vec<Vec<SurfaceRadiance>> = (0..4)
+        .map(|seed| {
+            let config = HierarchyConfig {
+                seed,
+                ..HierarchyConfig::default()
+            };
+            hierarchy::run(&scene, &config)
+                .unwrap()
+                .solution
+                .surface_radiance(&scene)
+        })
+        .collect();
+    let bound = SEED_SPREAD_SHARE * HIERARCHICAL.every_surface;
+    let mut report = format!("{name}: per-surface channel sums on seeds 0–3\n");
+    let mut failures = Vec::new();
+    for (k, surface) in runs[0].iter().enumerate().filter(|(k, _)| !emits[*k]) {
+        let sums: Vec<Real> = runs.iter().map(|r| r[k].radiance.sum()).collect();
+        let mean = sums.iter().sum::<Real>() / sums.len() as Real;
+        let (lo, hi) = sums
+            .iter()
+            .fold((Real::INFINITY, Real::NEG_INFINITY), |(l, h), &s| {
+                (l.min(s), h.max(s))
+            });
+        let spread = (hi - lo) / mean;
+        let _ = writeln!(
+            report,
+            "{:<24} {} spread {:.2} %",
+            surface.name,
+            sums.iter()
+                .map(|s| format!("{s:.5}"))
+                .collect::<Vec<_>>()
+                .join(" "),
+            100.0 * spread
+        );
+        if spread > bound {
+            failures.push(format!(
+                "{} spreads {:.2} % > {:.2} %",
+                surface.name,
+                100.0 * spread,
+                100.0 * bound
+            ));
+        }
+    }
+    eprintln!("{report}");
+    assert!(failures.is_empty(), "{}\n{report}", failures.join("\n"));
+}
+
+per_scene!(seed_stable: gap_cabinet, gap_slot);

@@ -99,8 +99,8 @@ fn facing(r: &Element, s: &Element) -> Facing {
     }
 }
 
-/// The largest k of the 2k × 2k rays that confirm an input pair fully occluded
-/// before it goes unlinked.
+/// The largest k of the 2k × 2k rays cast again on an input pair whose first
+/// rays all found it occluded.
 const QUICK_TEST_MAX: usize = 16;
 
 /// The seed stream of the visibility rays between two elements.
@@ -319,11 +319,12 @@ impl LinkKernel<'_> {
     }
 }
 
-/// Links every pair of roots that face each other and are not fully occluded
-/// (k × k rays, cast once per pair and shared by both directions). With
-/// `keep_occluded` (uniform refinement) occluded pairs are linked too, so that
-/// every pair of elements gets its own visibility.
-pub(crate) fn link_roots(h: &mut Hierarchy, kernel: &LinkKernel, keep_occluded: bool) {
+/// Links every pair of roots that face each other (k × k rays, cast once per
+/// pair and shared by both directions), whatever the rays find: see
+/// [`root_visibility`]. With `plain` (uniform refinement, which must cast the
+/// classical method's segments) a pair whose rays find it occluded is not
+/// tried again.
+pub(crate) fn link_roots(h: &mut Hierarchy, kernel: &LinkKernel, plain: bool) {
     let n = h.roots;
     let elements = &h.elements;
     // Each unordered pair i < j that faces is cast once, for both directions
@@ -337,7 +338,7 @@ pub(crate) fn link_roots(h: &mut Hierarchy, kernel: &LinkKernel, keep_occluded: 
             kernel.progress.advance(1);
             let mut row = Vec::new();
             for j in i + 1..n {
-                pair_links(elements, kernel, (i, j), keep_occluded, &mut row);
+                pair_links(elements, kernel, (i, j), plain, &mut row);
             }
             row
         })
@@ -347,34 +348,31 @@ pub(crate) fn link_roots(h: &mut Hierarchy, kernel: &LinkKernel, keep_occluded: 
 }
 
 /// The links of input pair (i, j), i < j, both ways, onto `out`: none when
-/// they do not face each other, or (unless `keep_occluded`) rays find them
-/// fully occluded.
+/// they do not face each other. A pair that faces is linked whatever its
+/// rays find ([`root_visibility`]; with `plain`, without a second try).
 fn pair_links(
     elements: &[Element],
     kernel: &LinkKernel,
     (i, j): (usize, usize),
-    keep_occluded: bool,
+    plain: bool,
     out: &mut Vec<Link>,
 ) {
     let lie = facing(&elements[i], &elements[j]);
     if !lie.faces {
         return;
     }
-    let v = root_visibility(elements, kernel, (i, j), lie.straddles, keep_occluded);
-    if v.0 > 0.0 || keep_occluded {
-        for (a, b) in [(i, j), (j, i)] {
-            let group = closure_group(&elements[a], &elements[b]);
-            let (a, b) = (ElementId(a as u32), ElementId(b as u32));
-            out.push(kernel.link(elements, a, b, Some(v), group));
-        }
+    let v = root_visibility(elements, kernel, (i, j), lie.straddles, plain);
+    for (a, b) in [(i, j), (j, i)] {
+        let group = closure_group(&elements[a], &elements[b]);
+        let (a, b) = (ElementId(a as u32), ElementId(b as u32));
+        out.push(kernel.link(elements, a, b, Some(v), group));
     }
 }
 
-/// Adds the root links of the input `pairs` (i < j, sorted) that face and are
-/// not fully occluded, as [`link_roots`] links every pair: the pairs the
-/// cluster links hand to the element hierarchy. The leaves of every patch
-/// that gains a link lose their closure, which a solve recomputes. Returns
-/// the links added.
+/// Adds the root links of the input `pairs` (i < j, sorted) that face, as
+/// [`link_roots`] links every pair: the pairs the cluster links hand to the
+/// element hierarchy. The leaves of every patch that gains a link lose their
+/// closure, which a solve recomputes. Returns the links added.
 pub(crate) fn link_root_pairs(
     h: &mut Hierarchy,
     kernel: &LinkKernel,
@@ -446,22 +444,31 @@ fn set_initial_links(h: &mut Hierarchy, new: &[Link]) {
 }
 
 /// The visibility of input pair (i, j), i < j, that faces: k × k rays; a pair
-/// they find occluded is tried again with 2k × 2k before it is dropped (a
-/// link never made is light lost for good). When either polygon crosses the
-/// other's plane, only segments between the parts in front of each other
-/// count, which may be a sliver of both (a wall seen edge-on past a block's
-/// face): such a pair gets QUICK_TEST_MAX² rays before it is dropped.
+/// they find occluded is tried again with 2k × 2k. When either polygon
+/// crosses the other's plane, only segments between the parts in front of
+/// each other count, which may be a sliver of both (a wall seen edge-on past
+/// a block's face): such a pair gets QUICK_TEST_MAX² rays.
+///
+/// A pair that all these rays find occluded is still linked, with V = 0 and
+/// an all-or-nothing verdict: the oracle weighs it as any link whose rays
+/// may have missed an opening (`VERDICT_UNCERTAINTY_RAYS`), and its
+/// children cast rays of their own as it refines. Dropping it would lose the
+/// pair's light for good on the seeds whose rays miss: the back wall behind
+/// a slab in `gap_slot` sees the ceiling only through a 2 cm slot, and with
+/// the pair dropped on half the seeds the slab's back face read 12–15 % low
+/// on those seeds and about right on the others; `gap_cabinet`'s
+/// cabinet_back ranged from 0.4 % to 23 % over seeds 0–5.
 fn root_visibility(
     elements: &[Element],
     kernel: &LinkKernel,
     (i, j): (usize, usize),
     straddle: bool,
-    keep_occluded: bool,
+    plain: bool,
 ) -> (Real, Verdict) {
     let pair_ids = (ElementId(i as u32), ElementId(j as u32));
     let pair = stream(pair_ids.0, pair_ids.1);
     let mut v = kernel.visibility(elements, pair_ids, pair, kernel.samples);
-    if v.0 == 0.0 && !keep_occluded {
+    if v.0 == 0.0 && !plain {
         let retry = (2 * kernel.samples).min(QUICK_TEST_MAX);
         v = kernel.visibility(elements, pair_ids, pair ^ (1 << 63), retry);
         if v.0 == 0.0 && straddle && retry < QUICK_TEST_MAX {
