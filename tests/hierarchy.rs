@@ -828,9 +828,11 @@ fn closure_groups_of_the_cornell_links() {
 
 /// tall_block_left's plane cuts the back wall: it sees only a strip about 37 mm
 /// wide of it (x > 519), edge-on, so few of the quick test's segments join
-/// parts in front of each other. The pair must be linked with every seed
-/// (before the straddling retry, seed 1 dropped it: 1.6 % of the face's
-/// green irradiance lost for good).
+/// parts in front of each other. The pair must be linked, and its rays must
+/// find the strip, with every seed (before the straddling retry, seed 1
+/// found it occluded, and the pair, then dropped, lost 1.6 % of the face's
+/// green irradiance for good; a pair found occluded is now linked with
+/// V = 0, which the oracle must first refine to see).
 #[test]
 fn a_sliver_of_mutual_view_is_linked_with_every_seed() {
     use radiosity::hierarchy::Stages;
@@ -854,6 +856,12 @@ fn a_sliver_of_mutual_view_is_linked_with_every_seed() {
             h.initial_sources(wall as usize).contains(&face),
             "seed {seed}"
         );
+        let link = h
+            .links()
+            .iter()
+            .find(|l| l.receiver.0 == face && l.source.0 == wall)
+            .unwrap_or_else(|| panic!("seed {seed}: no root link tall_block_left ← back_wall"));
+        assert!(link.vis() > 0.0, "seed {seed}: the strip's rays all missed");
     }
 }
 

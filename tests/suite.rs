@@ -478,16 +478,18 @@ fn millimetres_and_metres_give_the_same_radiance() {
 }
 
 /// How far a surface's radiance may move with the seed, as a fraction of the
-/// hierarchy's every-surface target: a third, so that the seed of the
-/// visibility rays cannot decide whether a surface meets its target.
+/// hierarchy's target for that surface: a third, so that the seed of the
+/// visibility rays moves a surface by little next to its target, and can
+/// only decide a pass for a surface already within a third of its bound.
 const SEED_SPREAD_SHARE: Real = 1.0 / 3.0;
 
 /// The hierarchical defaults on seeds 0–3: no surface's channel sum spreads
-/// (max − min, relative to the mean) by more than [`SEED_SPREAD_SHARE`] of the
-/// 3 % target. The narrow gaps are where few rays decide much: a pair of
-/// patches that sees itself only through a slot was once dropped when its
-/// rays missed, and gap_cabinet's cabinet_back then ranged over 0.4–23 % of
-/// error across seeds 0–5.
+/// (max − min, relative to the mean) by more than [`SEED_SPREAD_SHARE`] of
+/// its target (1 % for surfaces of at least [`BIG_SURFACE`] of the area, 3 %
+/// for the others). The narrow gaps are where few rays decide much: a pair
+/// of patches that sees itself only through a slot was once dropped when
+/// its rays missed, and gap_cabinet's cabinet_back then ranged over 0.4–23 %
+/// of error across seeds 0–5.
 fn seed_stable(name: &str) {
     let scene = load_scene(name);
     let emits = scene.emitting_surfaces();
@@ -503,10 +505,16 @@ fn seed_stable(name: &str) {
                 .surface_radiance(&scene)
         })
         .collect();
-    let bound = SEED_SPREAD_SHARE * HIERARCHICAL.every_surface;
+    let total: Real = runs[0].iter().map(|s| s.area).sum();
     let mut report = format!("{name}: per-surface channel sums on seeds 0–3\n");
     let mut failures = Vec::new();
     for (k, surface) in runs[0].iter().enumerate().filter(|(k, _)| !emits[*k]) {
+        let target = if surface.area >= BIG_SURFACE * total {
+            HIERARCHICAL.big_surface
+        } else {
+            HIERARCHICAL.every_surface
+        };
+        let bound = SEED_SPREAD_SHARE * target;
         let sums: Vec<Real> = runs.iter().map(|r| r[k].radiance.sum()).collect();
         let mean = sums.iter().sum::<Real>() / sums.len() as Real;
         let (lo, hi) = sums
@@ -525,7 +533,8 @@ fn seed_stable(name: &str) {
                 .join(" "),
             100.0 * spread
         );
-        if spread > bound {
+        // A NaN spread (a surface with no light) fails too.
+        if spread.is_nan() || spread > bound {
             failures.push(format!(
                 "{} spreads {:.2} % > {:.2} %",
                 surface.name,

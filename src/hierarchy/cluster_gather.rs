@@ -45,7 +45,7 @@ pub struct Clusters {
     /// The links, both ways each.
     pub links: Vec<ClusterLink>,
     /// Every input pair (i < j) the links have reached, sorted: linked, or
-    /// found facing away or occluded.
+    /// found facing away.
     pub pairs: Vec<(u32, u32)>,
     /// Entries grouped by receiver slot: `entries[start[s]..start[s + 1]]`.
     start: Vec<u32>,

@@ -4,7 +4,7 @@
 //! coarsest level the error allows, so the links grow about linearly with the elements.
 //!
 //! [`run`] builds one quadtree root per input polygon, links every pair of
-//! roots that can see each other, refines the links with an [`Oracle`] and
+//! roots that face each other, refines the links with an [`Oracle`] and
 //! solves by gathering along the links and push-pull, alternating refinement
 //! and solving while the oracle reads the radiosity (`bf`, `bf-vis`, `bf-delta`).
 //!
@@ -475,8 +475,8 @@ impl<'p> Stages<'p> {
     }
 
     /// One root per patch (on a uniform mesh: already split to it), and a link
-    /// between every pair of roots that face each other and are not fully
-    /// occluded; with clustering, a cluster tree over the roots whose root
+    /// between every pair of roots that face each other (those that rays find
+    /// occluded with V = 0); with clustering, a cluster tree over the roots whose root
     /// self-link is refined (with the emitted radiosity) into cluster links
     /// and the input pairs they hand to the elements, linked the same way.
     pub fn link(&self, scene: &Scene) -> Result<Hierarchy, HierarchyError> {

@@ -33,7 +33,9 @@ pub enum OracleKind {
     /// its would-be children ([`Link::f_spread`]), ΔB_s the range of the leaf
     /// radiosity under the source ([`Element::radiosity_spread`]) and V_err the visibility's
     /// uncertainty (0 when shaft culling proves the pair unblocked, two rays'
-    /// worth for an all-or-nothing verdict of k × k rays, 8 for a partial one).
+    /// worth for an all-or-nothing verdict of k × k rays, 8 for a partial one;
+    /// an input pair that more rays found occluded is weighed as if k × k
+    /// had, which errs towards refining it).
     /// ε shrinks on receivers dimmer than the scene's mean emitted radiosity
     /// (down to a quarter), and the same terms are also weighed against the
     /// reflected power of the receiver's surface and of the surfaces it
@@ -226,7 +228,12 @@ pub const VERDICT_UNCERTAINTY_RAYS: Real = 2.0;
 /// cheapest whose worst surface over gap_cabinet, contact_stack, louvre,
 /// white_room and multi_emitter comes within 5 % of the least: 2.87 %,
 /// 2.16 % and 2.09 % (the suite's 13 scenes other than clutter in 26 s,
-/// 26 s and 48 s).
+/// 26 s and 48 s). Those figures were measured on seed 0 while input pairs
+/// that rays found occluded were dropped (before stop 30), which decided
+/// gap_cabinet's by chance. Since they are kept, a stricter ratio does not
+/// mend the gaps: at 1.25 and 0.4 (ε_surface 10⁻⁴ and 3·10⁻⁵) cabinet_back
+/// is still about 5.9 % and 5.5 % off (relative L2 against Mitsuba; 3.75:
+/// 5.7 %), at 5× and 10× the seconds.
 pub const SURFACE_EPS_RATIO: Real = 3.75;
 
 /// The smallest factor by which `bf-delta` scales ε on receivers dimmer than

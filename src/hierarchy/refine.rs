@@ -1,5 +1,5 @@
 //! Initial linking and hierarchical refinement (Hanrahan, Salzman & Aupperle
-//! 1991, §4): every pair of input polygons that can see each other is linked;
+//! 1991, §4): every pair of input polygons that face each other is linked;
 //! a link whose oracle error exceeds ε is replaced by four links to the
 //! children of the element the oracle names (by default the larger), until
 //! the error is small or the elements reach the minimum area.
@@ -100,7 +100,8 @@ fn facing(r: &Element, s: &Element) -> Facing {
 }
 
 /// The largest k of the 2k × 2k rays cast again on an input pair whose first
-/// rays all found it occluded.
+/// rays all found it occluded, and the k of the third cast, k × k rays, on
+/// such a pair when either polygon crosses the other's plane.
 const QUICK_TEST_MAX: usize = 16;
 
 /// The seed stream of the visibility rays between two elements.
