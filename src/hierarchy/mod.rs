@@ -475,8 +475,8 @@ impl<'p> Stages<'p> {
     }
 
     /// One root per patch (on a uniform mesh: already split to it), and a link
-    /// between every pair of roots that face each other (those that rays find
-    /// occluded with V = 0); with clustering, a cluster tree over the roots whose root
+    /// between every pair of roots that face each other (with V = 0 where
+    /// their rays find them occluded); with clustering, a cluster tree over the roots whose root
     /// self-link is refined (with the emitted radiosity) into cluster links
     /// and the input pairs they hand to the elements, linked the same way.
     pub fn link(&self, scene: &Scene) -> Result<Hierarchy, HierarchyError> {
