@@ -3,8 +3,7 @@
 
 use crate::gpu_hemicube::row_kernels;
 use radiosity::form_factor::{
-    Cost, Hemicube, HemicubeScratch, Kernel, VisibilityOptions, analytic, disk, estimate,
-    quadrature, visibility,
+    Cost, Hemicube, Kernel, VisibilityOptions, analytic, disk, estimate, quadrature, visibility,
 };
 use radiosity::geometry::{Bvh, NO_PRIMITIVE, Polygon, Rng};
 use radiosity::math::{PI, Real, Vec3, relative_difference};
@@ -302,6 +301,8 @@ fn hemicube_matches_closed_forms_at_512() {
     // for every catalog pair except the 0.1-apart squares (2e-4), well below 1%.
     let cat = catalog();
     let mut kernels_seen = 0;
+    // Per kernel name, the rows' cost summed over the cases.
+    let mut evals: std::collections::BTreeMap<&str, u64> = Default::default();
     for case in &cat.polygon_to_polygon {
         let polys = [polygon(&case.poly_i), polygon(&case.poly_j)];
         for kernel in row_kernels(&polys, 512) {
@@ -328,6 +329,7 @@ fn hemicube_matches_closed_forms_at_512() {
                 assert_eq!(out[from], 0.0, "a polygon does not see itself");
             }
             kernels_seen += 1;
+            *evals.entry(kernel.name).or_default() += kernel.cost().form_factor_evals;
         }
     }
     for case in &cat.point_to_polygon {
@@ -342,31 +344,16 @@ fn hemicube_matches_closed_forms_at_512() {
                 row[0],
                 case.f
             );
+            *evals.entry(kernel.name).or_default() += kernel.cost().form_factor_evals;
         }
     }
     assert!(kernels_seen >= cat.polygon_to_polygon.len());
-    // The cost convention: 16 pairs × 64 rows + 3 rows on the CPU.
-    let cube = Hemicube::new(512);
-    let mut scratch = HemicubeScratch::default();
-    let mut cost = Cost::default();
-    for case in &cat.polygon_to_polygon {
-        let polys = [polygon(&case.poly_i), polygon(&case.poly_j)];
-        for from in 0..2 {
-            let mut out = [0.0; 2];
-            cube.polygon_row_into(&polys, from, 8, &mut scratch, &mut out, &mut cost);
-        }
+    // The cost convention, on every kernel: one evaluation per hemicube,
+    // 16 polygon rows × 64 placements + 3 point rows.
+    assert!(evals.contains_key("cpu"), "{evals:?}");
+    for (name, e) in &evals {
+        assert_eq!(*e, 16 * 64 + 3, "{name}");
     }
-    for case in &cat.point_to_polygon {
-        cube.row(
-            &[polygon(&case.polygon)],
-            Vec3::from_array(case.point),
-            Vec3::from_array(case.normal),
-            u32::MAX,
-            &mut cost,
-        );
-    }
-    // 16 pairs × 64 rows + 3 rows.
-    assert_eq!(cost.form_factor_evals, 16 * 64 + 3);
 }
 
 #[test]
@@ -858,13 +845,16 @@ fn hemicube_handles_behind_back_facing_and_near_polygons() {
         [1e-6, -1.0, 1.0],
     )
     .flipped();
+    // Each scene's kernels once (the CPU's, then the GPU's where one answers).
     let alone_kernels = row_kernels(&[far], 64);
+    let hidden_kernels = row_kernels(&[above.flipped(), far], 64);
+    let wall_kernels = row_kernels(&[wall], 64);
     for (k, kernel) in row_kernels(&[above, below], 64).iter().enumerate() {
         let name = kernel.name;
         // Behind the point: 0. Back-facing: 0, but it hides what lies behind it.
         let row = kernel.point_row(x, Vec3::Z);
         assert!(row[0] > 0.2 && row[1] == 0.0, "{name}: {row:?}");
-        let hidden = &row_kernels(&[above.flipped(), far], 64)[k];
+        let hidden = &hidden_kernels[k];
         let row = hidden.point_row(x, Vec3::Z);
         let alone = alone_kernels[k].point_row(x, Vec3::Z);
         assert_eq!(row[0], 0.0, "{name}");
@@ -876,7 +866,7 @@ fn hemicube_handles_behind_back_facing_and_near_polygons() {
         );
         // A polygon straddling the horizon and passing right by the point: finite,
         // and equal to the exact factor to pixel accuracy.
-        let row = row_kernels(&[wall], 64)[k].point_row(Vec3::ZERO, Vec3::Z);
+        let row = wall_kernels[k].point_row(Vec3::ZERO, Vec3::Z);
         let exact = analytic::point_to_polygon(Vec3::ZERO, Vec3::Z, &wall);
         assert!(
             row[0].is_finite() && (row[0] - exact).abs() < 0.01,

@@ -202,6 +202,8 @@ pub struct RowKernel {
     pub name: &'static str,
     cube: Cube,
     polygons: Vec<Polygon>,
+    /// What every row so far cost, as the kernel counts it.
+    cost: std::cell::Cell<Cost>,
 }
 
 /// Which hemicube a [`RowKernel`] runs.
@@ -211,10 +213,15 @@ enum Cube {
 }
 
 impl RowKernel {
+    /// What the rows so far cost, as the kernel counts it.
+    pub fn cost(&self) -> Cost {
+        self.cost.get()
+    }
+
     /// The row of polygon `from`, as [`Hemicube::polygon_row_into`].
     pub fn polygon_row(&self, from: usize, order: usize) -> Vec<Real> {
         let mut out = vec![0.0; self.polygons.len()];
-        let mut cost = Cost::default();
+        let mut cost = self.cost.get();
         match &self.cube {
             Cube::Cpu(cpu) => cpu.polygon_row_into(
                 &self.polygons,
@@ -228,6 +235,7 @@ impl RowKernel {
                 .polygon_rows_into(&[from], order, &mut out, &mut cost)
                 .unwrap(),
         }
+        self.cost.set(cost);
         out
     }
 
@@ -243,8 +251,8 @@ impl RowKernel {
         n: radiosity::math::Vec3,
         skip: u32,
     ) -> Vec<Real> {
-        let mut cost = Cost::default();
-        match &self.cube {
+        let mut cost = self.cost.get();
+        let row = match &self.cube {
             Cube::Cpu(cpu) => cpu.row(&self.polygons, x, n, skip, &mut cost),
             Cube::Gpu(gpu) => {
                 let mut out = vec![0.0; self.polygons.len()];
@@ -256,7 +264,9 @@ impl RowKernel {
                 gpu.rows_into(&[q], &mut out, &mut cost).unwrap();
                 out
             }
-        }
+        };
+        self.cost.set(cost);
+        row
     }
 }
 
@@ -267,6 +277,7 @@ pub fn row_kernels(polygons: &[Polygon], res: usize) -> Vec<RowKernel> {
         name: "cpu",
         cube: Cube::Cpu(Hemicube::new(res)),
         polygons: polygons.to_vec(),
+        cost: Default::default(),
     }];
     if let Some(ctx) = gpu_context() {
         out.push(RowKernel {
@@ -275,6 +286,7 @@ pub fn row_kernels(polygons: &[Polygon], res: usize) -> Vec<RowKernel> {
                 GpuHemicube::with_context(ctx, polygons, res).unwrap(),
             )),
             polygons: polygons.to_vec(),
+            cost: Default::default(),
         });
     }
     out

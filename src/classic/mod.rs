@@ -83,6 +83,13 @@ impl ClassicKernel {
         }
     }
 
+    /// True when `name` (trimmed) names a GPU kernel: it starts with `gpu-`,
+    /// in any case.
+    pub fn is_gpu_name(name: &str) -> bool {
+        name.get(..4)
+            .is_some_and(|p| p.eq_ignore_ascii_case("gpu-"))
+    }
+
     /// The hemicube resolution of either hemicube kernel.
     pub fn hemicube_resolution(&self) -> Option<usize> {
         match *self {
@@ -98,9 +105,7 @@ impl ClassicKernel {
     /// spells them, or `gpu-hemicube[:N]`.
     pub fn from_name(name: &str) -> Result<ClassicKernel, ClassicError> {
         let trimmed = name.trim();
-        let gpu = trimmed
-            .get(..4)
-            .is_some_and(|p| p.eq_ignore_ascii_case("gpu-"));
+        let gpu = ClassicKernel::is_gpu_name(trimmed);
         let cpu_name = if gpu { &trimmed[4..] } else { trimmed };
         let kernel = match cpu_name.parse::<form_factor::Kernel>() {
             Ok(form_factor::Kernel::Hemicube { resolution }) if gpu => {

@@ -152,10 +152,7 @@ fn kernels(args: &FormfactorArgs) -> anyhow::Result<Vec<Method>> {
     let mut out = Vec::new();
     for name in args.method.split(',').map(str::trim) {
         // The GPU hemicube is spelt as the classical kernel spells it.
-        if name
-            .get(..4)
-            .is_some_and(|p| p.eq_ignore_ascii_case("gpu-"))
-        {
+        if ClassicKernel::is_gpu_name(name) {
             let resolution = match ClassicKernel::from_name(name)? {
                 // A bare name takes its resolution from --resolution.
                 ClassicKernel::GpuHemicube { .. } if !name.contains(':') => args.resolution,

@@ -809,17 +809,15 @@ fn run_form_factor(cell: &Cell, result: &mut CellResult) -> Result<(), Experimen
     // The hemicube's delta form factors are computed once per cell (setup).
     let cube =
         (matches!(kernel, Kernel::Hemicube { .. }) && !on_gpu).then(|| Hemicube::new(resolution));
+    let gpu_failed = |e: crate::form_factor::gpu::GpuError| ExperimentError::Cell {
+        label: cell.id.clone(),
+        message: e.to_string(),
+    };
     // The GPU's device, found once per cell (setup); each case uploads its source.
-    let gpu =
-        match on_gpu {
-            true => Some(crate::form_factor::gpu::GpuContext::new().map_err(|e| {
-                ExperimentError::Cell {
-                    label: cell.id.clone(),
-                    message: e.to_string(),
-                }
-            })?),
-            false => None,
-        };
+    let gpu = on_gpu
+        .then(crate::form_factor::gpu::GpuContext::new)
+        .transpose()
+        .map_err(gpu_failed)?;
     let setup = start.elapsed().as_secs_f64();
     let mut scratch = HemicubeScratch::default();
     let mut cost = Cost::default();
@@ -855,12 +853,7 @@ fn run_form_factor(cell: &Cell, result: &mut CellResult) -> Result<(), Experimen
     for case in &cases {
         let f = match (&case.receiver, &kernel) {
             _ if let Some(context) = &gpu => {
-                gpu_case(context, case, resolution, samples, &mut cost).map_err(|e| {
-                    ExperimentError::Cell {
-                        label: cell.id.clone(),
-                        message: e.to_string(),
-                    }
-                })?
+                gpu_case(context, case, resolution, samples, &mut cost).map_err(gpu_failed)?
             }
             (Receiver::Point(x, n), _) => at_point(*x, *n, &case.source, &mut cost),
             (Receiver::Polygon(p), Kernel::Quadrature { .. } | Kernel::AdaptiveQuadrature) => {
